@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# gravbal tests: set-up/build (scripts/setup.sh), then
+#   (a) the packages' tests:   colcon test (pytest in src/<pkg>/test) + colcon test-result --verbose
+#   (b) the workspace tests:   python -m pytest test/ -v   (with install/setup.bash sourced)
+# and a combined "N passed, M failed" line from the JUnit results. Exits non-zero if anything failed.
+#   bash scripts/test.sh
+# ROS discovery is kept on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless already set.
+set -uo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+say() { echo "[test] $*"; }
+
+if ! bash scripts/setup.sh; then
+  say "set-up/build failed"
+  echo "0 passed, 1 failed"
+  exit 1
+fi
+# shellcheck disable=SC1091
+. scripts/env.sh || { say "cannot source scripts/env.sh"; echo "0 passed, 1 failed"; exit 1; }
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+
+broken_steps=0   # steps that failed (non-zero exit) in a way the JUnit files may not show
+
+# (a) package tests
+colcon test-result --delete-yes >/dev/null 2>&1 || true
+rm -rf build/workspace_tests
+say "colcon test --base-paths src"
+colcon test --base-paths src --metas ./colcon.meta --return-code-on-test-failure \
+  --event-handlers console_direct- console_cohesion+
+rc=$?
+if [ $rc -ne 0 ]; then
+  say "colcon test exited with $rc"
+  broken_steps=$((broken_steps + 1))
+fi
+say "colcon test-result --verbose"
+colcon test-result --verbose || true
+
+# (b) workspace-level tests in test/
+if [ -d test ] && [ -n "$(find test \( -name 'test_*.py' -o -name '*_test.py' \) -print -quit)" ]; then
+  say "python -m pytest test/ -v"
+  mkdir -p build/workspace_tests
+  python -m pytest test/ -v --junit-xml=build/workspace_tests/pytest.xml \
+    -o cache_dir=build/workspace_tests/.pytest_cache
+  rc=$?
+  if [ $rc -ne 0 ]; then
+    say "pytest test/ exited with $rc"
+    broken_steps=$((broken_steps + 1))
+  fi
+else
+  say "no test files in test/: workspace tests skipped"
+fi
+
+# combined summary from all JUnit files under build/
+python - "$broken_steps" <<'PY'
+import glob, sys
+import xml.etree.ElementTree as ET
+
+broken = int(sys.argv[1])
+passed = failed = skipped = 0
+for path in sorted(glob.glob('build/**/*.xml', recursive=True)):
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        continue
+    suites = [root] if root.tag == 'testsuite' else root.findall('testsuite') if root.tag == 'testsuites' else []
+    for s in suites:
+        n = int(s.get('tests', 0))
+        f = int(s.get('failures', 0)) + int(s.get('errors', 0))
+        k = int(s.get('skipped', 0))
+        passed += n - f - k
+        failed += f
+        skipped += k
+if broken and failed == 0:
+    print(f'[test] {broken} step(s) failed without a failed test in the results; counted as failures')
+    failed = broken
+line = f'{passed} passed, {failed} failed'
+if skipped:
+    line += f', {skipped} skipped'
+print(line)
+sys.exit(1 if failed or broken else 0)
+PY
