@@ -1,0 +1,37 @@
+import numpy as np
+import pytest
+
+from gravbal_analysis.analysis import Analyzer
+from gravbal_analysis.arm_model import ArmModel
+from gravbal_analysis.robot_description import load_description
+
+
+@pytest.fixture(scope='session')
+def puma_desc():
+    return load_description('puma560')
+
+
+@pytest.fixture(scope='session')
+def puma(puma_desc):
+    return ArmModel(puma_desc)
+
+
+@pytest.fixture(scope='session')
+def analyzer():
+    return Analyzer('puma560', 'physical')
+
+
+@pytest.fixture(scope='session')
+def thesis_analyzer():
+    return Analyzer('puma560', 'thesis')
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20111213)
+
+
+def random_postures(rng, n):
+    """Postures in the PUMA's joint range, away from the elbow singularity."""
+    Q = rng.uniform([-np.pi, -2.6, -0.8], [np.pi, 0.6, 3.9], (n, 3))
+    return Q
