@@ -24,7 +24,7 @@ from .balancer import DESIGNS, MECHANISMS, BalancedArm, design_balancer
 from .robot_description import load_description
 
 __all__ = ['RequestError', 'RadiusResult', 'PostureReport', 'Analyzer', 'evaluate_posture',
-           'maneuverability_ratio']
+           'design_parameters', 'check_request', 'make_analyzer', 'maneuverability_ratio']
 
 
 class RequestError(ValueError):
@@ -118,6 +118,37 @@ class Analyzer:
         ri = self.radius(mechanism, Q, V, bound) if mechanism != 'none' else ro
         return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri
 
+    def design_parameters(self, mechanism: str) -> list:
+        """(name, value, unit) of both designs of ``mechanism`` (physical first)."""
+        if mechanism not in MECHANISMS:
+            raise RequestError(f'unknown mechanism {mechanism!r} for {self.robot}: '
+                               f'use one of {", ".join(MECHANISMS)}')
+        return [p for d in DESIGNS for p in self.balanced(mechanism, d).design.parameters]
+
+    def report(self, mechanism: str, position, velocity=(), service_years: float = 0.0,
+               torque_bound: str = '') -> PostureReport:
+        """One posture, checked: every bad input raises RequestError naming the problem."""
+        bound = check_request(mechanism, MECHANISMS, service_years, torque_bound, self.robot)
+        if service_years > 0:
+            raise RequestError('service_years > 0 needs the error and wear model, which this '
+                               'version does not have yet: use service_years = 0 (as built)')
+        q = self.check_posture(position, 'position')
+        v = self.check_posture(velocity, 'velocity', allow_empty=True)
+        ro, ri, mr, res = self.evaluate(mechanism, q[None], None if v is None else v[None], bound)
+        singular = bool(res.singular[0])
+        msg = ('singular posture: the end point cannot accelerate in every direction, radii are 0'
+               if singular else 'ok')
+        if not singular and ri[0] == 0.0:
+            msg = 'the actuators cannot hold the arm in this posture: acceleration radius 0'
+        grav = res.gravity[0]
+        return PostureReport(
+            robot=self.robot, mechanism=mechanism, design=self.design, bound=bound,
+            acceleration_radius=float(ri[0]), acceleration_radius_as_built=float(ri[0]),
+            acceleration_radius_unbalanced=float(ro[0]), maneuverability_ratio=float(mr[0]),
+            deterioration_rate=0.0, gravity_torque=grav.tolist(),
+            residual_torque=res.residual[0].tolist(),
+            compensation_torque=(grav - res.residual[0]).tolist(), singular=singular, message=msg)
+
     def check_posture(self, values, what: str, allow_empty: bool = False) -> np.ndarray:
         v = np.asarray(list(values), float)
         n = self.base.nq
@@ -131,35 +162,42 @@ class Analyzer:
         return v
 
 
+def make_analyzer(robot: str, design: str = 'physical', counterweight_distances=None):
+    """The analyser for a robot description (by name or path)."""
+    return Analyzer(robot, design, counterweight_distances)
+
+
 def evaluate_posture(analyzers: dict, robot: str, mechanism: str, position, velocity=(),
                      service_years: float = 0.0, torque_bound: str = '') -> PostureReport:
-    """Checked single-posture evaluation (the /evaluate_posture service's core)."""
+    """Checked single-posture evaluation (the /evaluate_posture service's core).
+
+    ``analyzers`` maps robot names to analysers (``Analyzer`` for serial arms, or any object
+    with the same ``report`` and ``design_parameters`` methods).
+    """
+    return _analyzer(analyzers, robot).report(mechanism, position, velocity, service_years,
+                                              torque_bound)
+
+
+def design_parameters(analyzers: dict, robot: str, mechanism: str) -> list:
+    """(name, value, unit) of every design of ``mechanism`` (the /design_balancer core)."""
+    return _analyzer(analyzers, robot).design_parameters(mechanism)
+
+
+def _analyzer(analyzers, robot):
     if robot not in analyzers:
         raise RequestError(f'unknown robot {robot!r}: this analyser serves {", ".join(analyzers)}')
-    an = analyzers[robot]
-    if mechanism not in MECHANISMS:
+    return analyzers[robot]
+
+
+def check_request(mechanism: str, mechanisms, service_years: float, torque_bound: str,
+                  robot: str) -> str:
+    """Common checks of a posture request; returns the torque bound to use."""
+    if mechanism not in mechanisms:
         raise RequestError(f'unknown mechanism {mechanism!r} for {robot}: '
-                           f'use one of {", ".join(MECHANISMS)}')
+                           f'use one of {", ".join(mechanisms)}')
     bound = torque_bound or 'ellipsoid'
     if bound not in BOUNDS:
         raise RequestError(f'unknown torque_bound {torque_bound!r}: use one of {", ".join(BOUNDS)}')
     if not math.isfinite(service_years) or service_years < 0:
         raise RequestError(f'service_years must be a finite number >= 0, got {service_years}')
-    if service_years > 0:
-        raise RequestError('service_years > 0 needs the error and wear model, which this version '
-                           'does not have yet: use service_years = 0 (as built)')
-    q = an.check_posture(position, 'position')
-    v = an.check_posture(velocity, 'velocity', allow_empty=True)
-    ro, ri, mr, res = an.evaluate(mechanism, q[None], None if v is None else v[None], bound)
-    singular = bool(res.singular[0])
-    msg = ('singular posture: the end point cannot accelerate in every direction, radii are 0'
-           if singular else 'ok')
-    if not singular and ri[0] == 0.0:
-        msg = 'the actuators cannot hold the arm in this posture: acceleration radius 0'
-    grav = res.gravity[0]
-    return PostureReport(
-        robot=robot, mechanism=mechanism, design=an.design, bound=bound,
-        acceleration_radius=float(ri[0]), acceleration_radius_as_built=float(ri[0]),
-        acceleration_radius_unbalanced=float(ro[0]), maneuverability_ratio=float(mr[0]),
-        deterioration_rate=0.0, gravity_torque=grav.tolist(), residual_torque=res.residual[0].tolist(),
-        compensation_torque=(grav - res.residual[0]).tolist(), singular=singular, message=msg)
+    return bound

@@ -1,0 +1,107 @@
+"""gravbal demo: bring up the analyser, ask it what a user would ask, print the answers.
+
+Starts the analyser in its own process, calls /design_balancer and /evaluate_posture from this
+process for the three PUMA 560 mechanisms at a few postures, prints a table of r_o, r_i, MR and
+torques, and stops the analyser. Uses ROS_DOMAIN_ID from the environment, or picks one from the
+process id, and keeps discovery on localhost unless told otherwise.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+__all__ = ['main']
+
+POSTURES = [(0.0, -0.5, 3.0), (0.0, -1.0, 2.5), (0.0, -1.4, 2.0), (0.0, 0.0, 0.0)]
+MECHANISMS = ('none', 'counterweight', 'parallelogram')
+
+
+def _env():
+    env = dict(os.environ)
+    env.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
+    return env
+
+
+def _print_design(caller, srv):
+    print('\n== /design_balancer (robot puma560) ==')
+    for mech in ('counterweight', 'parallelogram'):
+        r = caller.call(srv, 'design_balancer', robot='puma560', mechanism=mech)
+        if not r.success:
+            print(f'  {mech}: FAILED: {r.message}')
+            continue
+        print(f'  {mech}: {r.message}')
+        for n, v, u in zip(r.parameter_names, r.parameter_values, r.parameter_units):
+            if 'direction' in n or n.endswith(('_x_1', '_x_2', '_y_1', '_y_2')):
+                continue
+            print(f'    {n:<40s} {v:12.4f} {u}')
+
+
+def _print_postures(caller, srv, bound):
+    print(f'\n== /evaluate_posture (robot puma560, physical design, torque_bound {bound}) ==')
+    head = (f'{"q (rad)":<20s} {"mechanism":<14s} {"r_o":>8s} {"r_i":>8s} {"MR":>8s} '
+            f'{"g2":>8s} {"g3":>8s} {"res2":>8s} {"res3":>8s}')
+    print(head)
+    print(f'{"":<20s} {"":<14s} {"m/s^2":>8s} {"m/s^2":>8s} {"":>8s} {"N m":>8s} {"N m":>8s} '
+          f'{"N m":>8s} {"N m":>8s}')
+    print('-' * len(head))
+    for q in POSTURES:
+        for mech in MECHANISMS:
+            r = caller.call(srv, 'evaluate_posture', robot='puma560', mechanism=mech,
+                            position=list(q), torque_bound=bound)
+            qs = '(' + ', '.join(f'{x:.1f}' for x in q) + ')'
+            if not r.success:
+                print(f'{qs:<20s} {mech:<14s} FAILED: {r.message}')
+                continue
+            g, res = list(r.gravity_torque), list(r.residual_torque)
+            print(f'{qs:<20s} {mech:<14s} {r.acceleration_radius_unbalanced:8.3f} '
+                  f'{r.acceleration_radius:8.3f} {r.maneuverability_ratio:+8.3f} '
+                  f'{g[1]:8.2f} {g[2]:8.2f} {res[1]:8.2f} {res[2]:8.2f}'
+                  + ('  singular' if r.singular else ''))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='gravbal-demo', description=__doc__.splitlines()[0])
+    ap.add_argument('--timeout', type=float, default=60.0, help='seconds to wait for the analyser')
+    args = ap.parse_args(argv)
+    env = _env()
+    import rclpy
+    from gravbal_msgs.srv import DesignBalancer, EvaluatePosture
+
+    from .client import ServiceCaller, executable, start_node, stop_process
+
+    print(f'gravbal demo: ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}, '
+          f'discovery {env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}')
+    cmd = executable('gravbal_analysis', 'analyser')
+    print(f'starting the analyser: {" ".join(cmd)}')
+    proc = start_node(cmd, env=env)
+    rclpy.init()
+    node = rclpy.create_node('gravbal_demo')
+    caller = ServiceCaller(node)
+    t0 = time.monotonic()
+    try:
+        if not caller.wait(EvaluatePosture, 'evaluate_posture', args.timeout):
+            print('the analyser did not come up', file=sys.stderr)
+            return 1
+        print(f'analyser up after {time.monotonic() - t0:.1f} s')
+        _print_design(caller, DesignBalancer)
+        _print_postures(caller, EvaluatePosture, 'ellipsoid')
+        _print_postures(caller, EvaluatePosture, 'box')
+        bad = caller.call(EvaluatePosture, 'evaluate_posture', robot='puma560',
+                          mechanism='counterweight', position=[0.0, float('nan'), 1.0])
+        print(f'\nbad request (NaN position): success={bad.success}: {bad.message}')
+        print('\nr_o: unbalanced, r_i: with the mechanism (Cheng eqs. 12-30); '
+              'MR = (r_i - r_o)/r_o (eq. 31); res: torque still needed with the mechanism.')
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        rc = stop_process(proc)
+        print(f'analyser stopped (exit code {rc})')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

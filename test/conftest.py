@@ -1,0 +1,44 @@
+"""Workspace-level tests: real node processes, called from this process as a user would.
+
+Every test session uses its own ROS_DOMAIN_ID and localhost-only discovery, and stops every
+process it starts.
+"""
+import os
+
+import pytest
+
+os.environ['ROS_DOMAIN_ID'] = os.environ.get('GRAVBAL_TEST_DOMAIN_ID', str(1 + os.getpid() % 100))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import rclpy  # noqa: E402
+
+from gravbal_analysis.client import ServiceCaller, executable, start_node, stop_process  # noqa: E402
+
+
+@pytest.fixture(scope='session')
+def ros_node():
+    rclpy.init()
+    node = rclpy.create_node('gravbal_test_client')
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+@pytest.fixture(scope='session')
+def caller(ros_node):
+    return ServiceCaller(ros_node)
+
+
+@pytest.fixture(scope='session')
+def processes():
+    """Start node processes; all are stopped at the end of the session."""
+    started = []
+
+    def start(package, name, params=None, ns=None):
+        proc = start_node(executable(package, name), env=dict(os.environ), params=params, ns=ns)
+        started.append(proc)
+        return proc
+
+    yield start
+    for p in started:
+        stop_process(p)
