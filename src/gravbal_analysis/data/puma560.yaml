@@ -79,3 +79,37 @@ thesis_reading:
   com_distance: [0.2275, 0.0794]    # c_i = |r_z| of Table 4 taken as along-link distance (m)
   wrist_distance_eq3: 0.4331        # eq. 3 puts the wrist at the end of link 2 (l_2 = d_4)
   wrist_distance_eq10: 0.4141       # eq. 10 puts it at Table 4's wrist r_z
+# Error model (Cheng eqs. 33-49) and ageing (sec. 5, Table 1).
+error_model:
+  # Table 2 exactly as printed: standard D-H rows of eq. 12 / eq. 33 (theta_i is the joint
+  # angle, beta_i = 0 nominally). Row 4 is the wrist centre with theta_4 = 0. The error state
+  # Delta(theta, d, a, alpha, beta) is given per row of this table.
+  dh_table:
+    - {d: 0.0, a: 0.0, alpha_deg: -90.0}
+    - {d: 0.2435, a: 0.4318, alpha_deg: 0.0}
+    - {d: -0.0934, a: 0.0, alpha_deg: 90.0}
+    - {d: 0.4331, a: -0.0203, alpha_deg: -90.0}
+  # Controller ageing: every joint's angle error grows to final_error_deg at horizon_years
+  # (Table 1's column is 10^(-12/t) degrees).
+  ageing: {final_error_deg: 0.1, horizon_years: 12.0, joints: [1, 2, 3]}
+  # Table 1's wearing links: "Link 1" is the upper arm a_2 (row 2, worn at the shoulder joint_2),
+  # "Link 2" the forearm d_4 (row 4, worn at the elbow joint_3). The unbalanced arm loses
+  # allowable_fraction of each length over horizon_years (sec. 5: one thousandth in 12 years).
+  wear:
+    allowable_fraction: 0.001
+    horizon_years: 12.0
+    links:
+      - {name: a2, row: 2, parameter: a, joint: joint_2}
+      - {name: d4, row: 4, parameter: d, joint: joint_3}
+    # Wear ratios Table 1 implies for the thesis's parallelogram design (6.49e-4 / 3.58e-5 and
+    # 3.33e-4 / 3.58e-5): no joint-force model we can build reaches them (docs/service_life.md).
+    table1_parallelogram_ratio: [18.13, 9.30]
+# Default analysis region (Cheng eqs. 32, 51), a pick-and-place region in front of the arm: the
+# thesis's Fig. 13 region is not given in its text. q1 is irrelevant by symmetry (0). The wrist
+# centre stays 0.46-0.86 m out and within 0.52 m above/below the shoulder; the Hadamard ratio of
+# J stays above 0.13 (no singular posture).
+analysis_region:
+  axes: [joint_2, joint_3]
+  lower: [-0.8, 1.9]
+  upper: [0.2, 2.9]
+  samples: [41, 41]

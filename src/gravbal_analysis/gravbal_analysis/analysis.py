@@ -18,25 +18,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .acceleration_radius import BOUNDS, acceleration_radius, torque_map
+from .acceleration_radius import BOUNDS
 from .arm_model import ArmModel
-from .balancer import DESIGNS, MECHANISMS, BalancedArm, design_balancer
+from .balancer import (DESIGNS, MECHANISMS, BalancedArm, RadiusResult, balanced_radius,
+                       design_balancer)
+from .errors import RequestError
 from .robot_description import load_description
 
-__all__ = ['RequestError', 'RadiusResult', 'PostureReport', 'Analyzer', 'evaluate_posture',
+__all__ = ['RequestError', 'RadiusResult', 'PostureReport', 'Analyzer', 'balanced_radius',
+           'evaluate_posture',
            'design_parameters', 'check_request', 'make_analyzer', 'maneuverability_ratio']
-
-
-class RequestError(ValueError):
-    """A request the analysis cannot answer; the message says why."""
-
-
-@dataclass
-class RadiusResult:
-    radius: np.ndarray          # (N,) m/s^2
-    singular: np.ndarray        # (N,) bool
-    gravity: np.ndarray         # (N, n) g(q) of the unbalanced arm
-    residual: np.ndarray        # (N, n) torque still needed with the mechanism
 
 
 @dataclass
@@ -102,15 +93,7 @@ class Analyzer:
         """Acceleration radius of the arm with ``mechanism`` fitted, for every posture."""
         if bound not in BOUNDS:
             raise RequestError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
-        bal = self.balanced(mechanism, design)
-        Q = np.atleast_2d(np.asarray(Q, float))
-        t = bal.arm.terms(Q, V)
-        residual = bal.residual_torque(Q, t.g)
-        static = bal.static_torque_for_radius(Q, t.g)
-        W, h, singular = torque_map(t.M, t.J, static, velocity_terms=t.nle - t.g, jdqd=t.jdqd,
-                                    limits=bal.arm.limits)
-        gravity = t.g if not bal.design.counterweights else self.base.gravity(Q)
-        return RadiusResult(acceleration_radius(W, h, bound), singular, gravity, residual)
+        return balanced_radius(self.balanced(mechanism, design), Q, V, bound)
 
     def evaluate(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid'):
         """(r_o, r_i, MR_p, balanced RadiusResult) for every posture."""

@@ -47,19 +47,26 @@ class DynamicTerms:
 
 
 class ArmModel:
-    """Pinocchio model of a description, optionally with extra point masses."""
+    """Pinocchio model of a description, optionally with extra point masses.
 
-    def __init__(self, desc: RobotDescription, extra_masses=()):
+    ``placements`` (joint placements, end placement) replaces the description's nominal D-H
+    geometry: :mod:`gravbal_analysis.error_model` builds it for an arm whose kinematic
+    parameters carry errors (Cheng eqs. 33-38). Links and masses stay fixed to their joints.
+    """
+
+    def __init__(self, desc: RobotDescription, extra_masses=(), placements=None):
         self.desc = desc
         self.extra_masses = tuple(extra_masses)
+        self.placements = placements
         model = pin.Model()
         model.name = desc.name
         model.gravity = pin.Motion(np.array(desc.gravity), np.zeros(3))
         parent = 0
         self.joint_ids = {}
-        for j in desc.joints:
-            jid = model.addJoint(parent, pin.JointModelRZ(),
-                                 dh_placement(j.alpha_prev, j.a_prev, j.d), j.name)
+        for k, j in enumerate(desc.joints):
+            placement = (placements[0][k] if placements is not None
+                         else dh_placement(j.alpha_prev, j.a_prev, j.d))
+            jid = model.addJoint(parent, pin.JointModelRZ(), placement, j.name)
             com = np.array(j.r) - np.array([0.0, 0.0, j.d])   # r_z is read from the common normal
             model.appendBodyToJoint(jid, pin.Inertia(j.mass, com, np.diag(j.inertia)),
                                     pin.SE3.Identity())
@@ -67,7 +74,8 @@ class ArmModel:
             parent = jid
         e = desc.end_point
         self.end_parent = self.joint_ids[e.parent]
-        self.end_placement = dh_placement(e.alpha_prev, e.a_prev, e.d)
+        self.end_placement = (placements[1] if placements is not None
+                              else dh_placement(e.alpha_prev, e.a_prev, e.d))
         self.end_frame = model.addFrame(pin.Frame('end_point', self.end_parent, 0,
                                                   self.end_placement, pin.FrameType.OP_FRAME))
         for m in desc.point_masses:
@@ -92,7 +100,11 @@ class ArmModel:
 
     def with_masses(self, extra_masses) -> 'ArmModel':
         """The same arm with more point masses fixed to it."""
-        return ArmModel(self.desc, self.extra_masses + tuple(extra_masses))
+        return ArmModel(self.desc, self.extra_masses + tuple(extra_masses), self.placements)
+
+    def with_placements(self, placements) -> 'ArmModel':
+        """The same arm and masses with another geometry (see ``placements``)."""
+        return ArmModel(self.desc, self.extra_masses, placements)
 
     # -- batched evaluation -------------------------------------------------------------------
     def _postures(self, Q):
@@ -143,6 +155,26 @@ class ArmModel:
                 pin.forwardKinematics(m, d, Q[k], V[k], zero)
                 jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
+
+    def _rows_like(self, Q, X, what):
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if X.shape != Q.shape:
+            raise ValueError(f'{what} shape {X.shape} does not match positions {Q.shape}')
+        return X
+
+    def inverse_dynamics(self, Q, V, A) -> np.ndarray:
+        """tau = M(q) qdd + c(q, qd) + g(q) for every row (Pinocchio RNEA), (N, n), N m."""
+        Q = self._postures(Q)
+        V, A = self._rows_like(Q, V, 'velocity'), self._rows_like(Q, A, 'acceleration')
+        m, d = self.model, self.data
+        return np.array([pin.rnea(m, d, q, v, a) for q, v, a in zip(Q, V, A)])
+
+    def forward_dynamics(self, Q, V, Tau) -> np.ndarray:
+        """qdd with M(q) qdd + c(q, qd) + g(q) = tau for every row (Pinocchio ABA), (N, n)."""
+        Q = self._postures(Q)
+        V, T = self._rows_like(Q, V, 'velocity'), self._rows_like(Q, Tau, 'torque')
+        m, d = self.model, self.data
+        return np.array([pin.aba(m, d, q, v, t) for q, v, t in zip(Q, V, T)])
 
     def end_position(self, Q) -> np.ndarray:
         """End-point position in the base frame, (N, 3), m."""

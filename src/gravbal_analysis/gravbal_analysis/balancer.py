@@ -14,10 +14,11 @@ import numpy as np
 
 from . import counterweight as cw
 from . import parallelogram as pg
+from .acceleration_radius import acceleration_radius, torque_map
 from .arm_model import ArmModel
 
-__all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'design_balancer',
-           'thesis_sizing']
+__all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'RadiusResult',
+           'balanced_radius', 'design_balancer', 'thesis_sizing']
 
 MECHANISMS = ('none', 'counterweight', 'parallelogram')
 DESIGNS = ('physical', 'thesis')
@@ -152,3 +153,29 @@ def design_balancer(arm: ArmModel, mechanism: str, design: str = 'physical') -> 
         (f'thesis.eq9_10_spring_stiffness_{i}', v, 'N/m') for i, v in enumerate(k, 1)]
     return BalancerDesign(mechanism, design, springs=tuple(springs), idealised=True,
                           parameters=tuple(params))
+
+
+@dataclass
+class RadiusResult:
+    radius: np.ndarray          # (N,) m/s^2
+    singular: np.ndarray        # (N,) bool
+    gravity: np.ndarray         # (N, n) g(q) of the unbalanced arm
+    residual: np.ndarray        # (N, n) torque still needed with the mechanism
+
+
+def balanced_radius(bal: BalancedArm, Q, V=None, bound: str = 'ellipsoid', J=None,
+                    gravity=None) -> RadiusResult:
+    """Acceleration radius of a balanced arm (eqs. 27-30, 54, 57) for every posture.
+
+    ``J`` replaces the model's end-point Jacobian (the first-order corrected one of eqs. 39-47);
+    ``gravity`` is g(q) of the unbalanced arm, if already known.
+    """
+    Q = np.atleast_2d(np.asarray(Q, float))
+    t = bal.arm.terms(Q, V)
+    residual = bal.residual_torque(Q, t.g)
+    static = bal.static_torque_for_radius(Q, t.g)
+    W, h, singular = torque_map(t.M, t.J if J is None else J, static,
+                                velocity_terms=t.nle - t.g, jdqd=t.jdqd, limits=bal.arm.limits)
+    if gravity is None:
+        gravity = t.g if not bal.design.counterweights else bal.base.gravity(Q)
+    return RadiusResult(acceleration_radius(W, h, bound), singular, gravity, residual)
