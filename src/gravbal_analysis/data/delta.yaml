@@ -1,0 +1,68 @@
+# SurgiScope Delta robot with a pantograph balancer.
+# Source: Baradat, Arakelian, Briot, Guegan 2008, "Design and prototyping of a new balancing
+# mechanism for spatial parallel manipulators", J. Mech. Design 130(7), sec. 3.1 (numerical
+# example) and Fig. 6. Read by robot_description.load_description (kind: delta) and modelled by
+# gravbal_analysis/delta.py. docs/delta.md is the long form of this header.
+#
+# FROM THE PAPER: link lengths, masses and centres (sec. 3.1), three actuators (120 deg apart).
+# RECONSTRUCTED (the paper does not publish them; chosen here, sensitivity in docs/delta.md):
+#   * base_radius R and platform_radius r. Only R - r = 0.15 m enters the model (the
+#     parallelograms keep the platform parallel to the base, so C_i moves with P).
+#   * the workspace the constant force is optimised over (eqs. 10-12): a vertical cylinder of
+#     radius 0.7 m between z = -1.3 m and z = -0.7 m, a 0.025 m grid (61,325 points). It holds
+#     Table 8's points (x <= 0.4 m, -1.3 <= z <= -0.9 m) and Fig. 11's z = -1 m plane.
+#   * arm_inertia: a uniform 0.75 m, 2.3 kg rod about the actuator axis (m l^2 / 3); no motor or
+#     gearbox inertia (not published). Dynamics only.
+#   * torque_limit: 1000 N m per actuator, for the acceleration radius only: the smallest round
+#     number above the largest unbalanced holding torque in the workspace (its Euclidean norm
+#     over the three actuators is 935 N m), so the unbalanced robot can hold itself everywhere
+#     under the ellipsoid bound. The real actuators (Parvex RX320E, 1.08 N m rated, sec. 6.2)
+#     drive through a gearbox whose ratio is not published.
+#   * the trajectory of the dynamic cases (Fig. 8 / Fig. 14 are not given as numbers): a vertical
+#     0.7 m line above actuator 1, a stop, then a horizontal circle of radius 0.3 m about the
+#     base axis; trapezoidal speed laws timed to Table 2's (a, v) rows (pantograph.py).
+kind: delta
+name: delta
+description: "SurgiScope Delta with a pantograph balancer (Baradat et al. 2008, sec. 3.1)"
+gravity: [0.0, 0.0, -9.81]          # m/s^2, base frame z up (REP 103)
+geometry:
+  base_radius: 0.25                 # R, m (reconstruction)
+  platform_radius: 0.10             # r, m (reconstruction)
+  arm_length: 0.75                  # l_AiBi, m
+  forearm_length: 0.95              # l_BiCi (parallelogram), m
+  actuator_angles_deg: [0.0, 120.0, 240.0]   # actuator 1 on the +x axis
+masses:
+  arm: 2.3                          # m_1i, kg, centre P_1i
+  arm_centre: 0.5                   # l_AiP1i = l_AiBi / 2
+  arm_inertia: 0.43125              # kg m^2 about the actuator axis (reconstruction, see above)
+  forearm: 5.2                      # m_2i, parallelogram, kg, centre P_2i
+  forearm_centre: 0.5               # l_BiP2i = l_BiCi / 2
+  elbow: 3.1                        # m_3i, joint at B_i, kg
+  platform: 79.0                    # m, platform + joints + medical device, kg, centre P
+actuators:
+  names: [theta_1, theta_2, theta_3]   # rad, arm angle below the horizontal
+  torque_limit: [1000.0, 1000.0, 1000.0]   # N m (reconstruction, see above)
+workspace:                          # eqs. 10-12 (reconstruction)
+  shape: cylinder
+  radius: 0.7                       # m, about the base axis
+  z_min: -1.3                       # m
+  z_max: -0.7                       # m
+  spacing: 0.025                    # m, grid step
+trajectory:                         # eqs. 15-21, Tables 2-3 (reconstruction of Fig. 14)
+  line_top: [0.3, 0.0, -0.65]       # m
+  line_bottom: [0.3, 0.0, -1.35]    # m, also where the circle starts
+  circle_centre: [0.0, 0.0, -1.35]  # m, horizontal circle through line_bottom
+  time_step: 0.002                  # s, sampling of eqs. 15-17 and 20-21
+  cases: [[0.1, 0.26], [1.05, 0.79], [4.13, 1.57]]   # Table 2 rows: (a m/s^2, v m/s)
+paper:                              # printed results, for comparison only
+  platform_force: 931.0             # N, sec. 3.1
+  rms_reduction: 0.995              # "reduction of the RMS value of the input torque"
+  max_torque_reduction: 0.92        # "reduction of the maximum value of the torque"
+  table2:                           # a, v, max torque 1 unbalanced / balanced (N m), F (N), gain
+    - [0.1, 0.26, 645.0, 57.0, 956.0, 0.91]
+    - [1.05, 0.79, 652.0, 110.0, 897.0, 0.83]
+    - [4.13, 1.57, 677.0, 326.0, 779.0, 0.49]
+  table3:                           # a, v, max torque 1 unbalanced / balanced (N m), gain
+    - [0.1, 0.26, 645.0, 40.0, 0.94]
+    - [1.05, 0.79, 652.0, 96.0, 0.85]
+    - [4.13, 1.57, 677.0, 262.0, 0.60]
