@@ -72,7 +72,7 @@ def test_thesis_design_is_selected_by_parameter(analyser, caller):
     (dict(position=[0.0, math.inf, 1.0]), 'finite'),
     (dict(velocity=[0.1, 0.2]), 'velocity'),
     (dict(torque_bound='sphere'), 'torque_bound'),
-    (dict(service_years=3.0), 'service_years'),
+    (dict(service_years=-3.0), 'service_years'),
 ])
 def test_bad_requests_fail_cleanly_and_the_node_keeps_serving(analyser, caller, fields, match):
     req = dict(robot='puma560', mechanism='counterweight', position=[0.0, -0.5, 3.0])

@@ -14,7 +14,7 @@ input raises ``RequestError`` with a message naming the problem.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -22,12 +22,19 @@ from .acceleration_radius import BOUNDS
 from .arm_model import ArmModel
 from .balancer import (DESIGNS, MECHANISMS, BalancedArm, RadiusResult, balanced_radius,
                        design_balancer)
+from . import wear
+from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
+                            sign_vectors)
+from .error_model import perturbed_arm
 from .errors import RequestError
+from .service_life import project_service_life
+from .workspace import default_region, evaluate_region, make_region
 from .robot_description import load_description
 
 __all__ = ['RequestError', 'RadiusResult', 'PostureReport', 'Analyzer', 'balanced_radius',
            'evaluate_posture',
-           'design_parameters', 'check_request', 'make_analyzer', 'maneuverability_ratio']
+           'design_parameters', 'evaluate_workspace', 'project_life', 'check_request',
+           'make_analyzer', 'maneuverability_ratio']
 
 
 @dataclass
@@ -46,6 +53,8 @@ class PostureReport:
     compensation_torque: list
     singular: bool
     message: str
+    angular_error_deg: float = 0.0
+    length_error: list = field(default_factory=list)
 
 
 def maneuverability_ratio(r_balanced, r_unbalanced):
@@ -60,7 +69,12 @@ def maneuverability_ratio(r_balanced, r_unbalanced):
 class Analyzer:
     """One robot and its balancers (sized once, on first use)."""
 
-    def __init__(self, robot: str = 'puma560', design: str = 'physical', counterweight_distances=None):
+    def __init__(self, robot: str = 'puma560', design: str = 'physical', counterweight_distances=None,
+                 error_signs='positive', deterioration_method: str = 'exact',
+                 wear_ratio_override=None):
+        """``error_signs``/``deterioration_method``: see :mod:`deterioration`;
+        ``wear_ratio_override``: {mechanism: [ratio per wearing link]} replacing the joint-force
+        model's (or, for the thesis parallelograms, Table 1's) wear ratios."""
         if design not in DESIGNS:
             raise RequestError(f'unknown design {design!r}: use one of {", ".join(DESIGNS)}')
         desc = load_description(robot)
@@ -74,6 +88,23 @@ class Analyzer:
         self.design = design
         self.base = ArmModel(desc)
         self._balanced = {}
+        self._wear_ratios = {}
+        self.deterioration_method = deterioration_method
+        if deterioration_method not in METHODS:
+            raise RequestError(f'unknown deterioration_method {deterioration_method!r}: '
+                               f'use one of {", ".join(METHODS)}')
+        sign_vectors(desc, error_signs)           # checks the option
+        self.error_signs = error_signs
+        n_links = len(desc.error_model.get('wear', {}).get('links', []))
+        self.wear_ratio_override = {}
+        for mech, r in (wear_ratio_override or {}).items():
+            r = [float(x) for x in r]
+            if not r:
+                continue
+            if len(r) != n_links or not all(math.isfinite(x) and x > 0 for x in r):
+                raise RequestError(f'{mech} wear ratio override needs {n_links} positive numbers, '
+                                   f'got {r}')
+            self.wear_ratio_override[mech] = r
 
     @property
     def robot(self) -> str:
@@ -101,6 +132,34 @@ class Analyzer:
         ri = self.radius(mechanism, Q, V, bound) if mechanism != 'none' else ro
         return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri
 
+    def wear_ratios(self, mechanism: str) -> list:
+        """Joint-wear ratio of each wearing link against the unbalanced arm (Archard, eq. 58).
+
+        Override if given; else the thesis parallelograms take Table 1's implied ratios (no
+        joint-force model reproduces them), and everything else the joint-force model of
+        :mod:`wear` averaged over the default analysis region.
+        """
+        if mechanism in self.wear_ratio_override:
+            return list(self.wear_ratio_override[mechanism])
+        wl = self.desc.error_model['wear']
+        if mechanism == 'none':
+            return [1.0] * len(wl['links'])
+        if mechanism == 'parallelogram' and self.design == 'thesis':
+            return [float(x) for x in wl['table1_parallelogram_ratio']]
+        return self.model_wear_ratios(mechanism)
+
+    def model_wear_ratios(self, mechanism: str, design: str | None = None) -> list:
+        """The joint-force model's wear ratios (mean normal force over the default region)."""
+        key = (mechanism, design or self.design)
+        if key not in self._wear_ratios:
+            from .workspace import default_region, grid
+            Q = grid(self.desc, default_region(self.desc))
+            links = self.desc.error_model['wear']['links']
+            self._wear_ratios[key] = [
+                wear.wear_ratio(self.balanced(mechanism, design), self.balanced('none'), Q,
+                                lk['joint']) for lk in links]
+        return list(self._wear_ratios[key])
+
     def design_parameters(self, mechanism: str) -> list:
         """(name, value, unit) of both designs of ``mechanism`` (physical first)."""
         if mechanism not in MECHANISMS:
@@ -112,9 +171,6 @@ class Analyzer:
                torque_bound: str = '') -> PostureReport:
         """One posture, checked: every bad input raises RequestError naming the problem."""
         bound = check_request(mechanism, MECHANISMS, service_years, torque_bound, self.robot)
-        if service_years > 0:
-            raise RequestError('service_years > 0 needs the error and wear model, which this '
-                               'version does not have yet: use service_years = 0 (as built)')
         q = self.check_posture(position, 'position')
         v = self.check_posture(velocity, 'velocity', allow_empty=True)
         ro, ri, mr, res = self.evaluate(mechanism, q[None], None if v is None else v[None], bound)
@@ -124,13 +180,38 @@ class Analyzer:
         if not singular and ri[0] == 0.0:
             msg = 'the actuators cannot hold the arm in this posture: acceleration radius 0'
         grav = res.gravity[0]
+        r_e, dr, residual = ri[0], 0.0, res.residual[0]
+        state = ageing_state(self.desc, service_years, self.wear_ratios(mechanism))
+        if service_years > 0:
+            d, _, re_, used = deterioration_rate(
+                self.balanced(mechanism), q[None], state, None if v is None else v[None], bound,
+                self.error_signs, self.deterioration_method)
+            r_e, dr = re_[0], d[0]
+            E = error_state(self.desc, state, used[0])
+            aged = BalancedArm(perturbed_arm(self.base, E), self.balanced(mechanism).design)
+            residual = aged.residual_torque(q[None])[0]
         return PostureReport(
             robot=self.robot, mechanism=mechanism, design=self.design, bound=bound,
-            acceleration_radius=float(ri[0]), acceleration_radius_as_built=float(ri[0]),
+            acceleration_radius=float(r_e), acceleration_radius_as_built=float(ri[0]),
             acceleration_radius_unbalanced=float(ro[0]), maneuverability_ratio=float(mr[0]),
-            deterioration_rate=0.0, gravity_torque=grav.tolist(),
-            residual_torque=res.residual[0].tolist(),
-            compensation_torque=(grav - res.residual[0]).tolist(), singular=singular, message=msg)
+            deterioration_rate=float(dr), gravity_torque=grav.tolist(),
+            residual_torque=residual.tolist(),
+            compensation_torque=(grav - residual).tolist(), singular=singular, message=msg,
+            angular_error_deg=state.angular_error_deg, length_error=list(state.length_error))
+
+    def workspace(self, mechanism: str, service_years: float = 0.0, torque_bound: str = '',
+                  lower=(), upper=(), samples=()) -> tuple:
+        """Checked workspace evaluation (eqs. 32, 51): (Region, evaluate_region result)."""
+        bound = check_request(mechanism, MECHANISMS, service_years, torque_bound, self.robot)
+        region = make_region(self.desc, lower, upper, samples)
+        return region, evaluate_region(self, mechanism, region, service_years, bound,
+                                       self.error_signs, self.deterioration_method)
+
+    def service_life(self, mechanism: str, years: float):
+        """Checked service-life projection over the default region (ch. IV, sec. 5.4)."""
+        check_request(mechanism, MECHANISMS, 0.0, '', self.robot)
+        return project_service_life(self, mechanism, years, default_region(self.desc),
+                                    'ellipsoid', self.error_signs, self.deterioration_method)
 
     def check_posture(self, values, what: str, allow_empty: bool = False) -> np.ndarray:
         v = np.asarray(list(values), float)
@@ -145,9 +226,14 @@ class Analyzer:
         return v
 
 
-def make_analyzer(robot: str, design: str = 'physical', counterweight_distances=None):
-    """The analyser for a robot description (by name or path)."""
-    return Analyzer(robot, design, counterweight_distances)
+def make_analyzer(robot: str, design: str = 'physical', counterweight_distances=None,
+                  **options):
+    """The analyser for a robot description (by name or path).
+
+    ``options`` (error_signs, deterioration_method, wear_ratio_override) go to serial arms'
+    ``Analyzer``.
+    """
+    return Analyzer(robot, design, counterweight_distances, **options)
 
 
 def evaluate_posture(analyzers: dict, robot: str, mechanism: str, position, velocity=(),
@@ -159,6 +245,23 @@ def evaluate_posture(analyzers: dict, robot: str, mechanism: str, position, velo
     """
     return _analyzer(analyzers, robot).report(mechanism, position, velocity, service_years,
                                               torque_bound)
+
+
+def evaluate_workspace(analyzers: dict, robot: str, mechanism: str, service_years: float = 0.0,
+                       torque_bound: str = '', lower=(), upper=(), samples=()):
+    """Checked region evaluation (the /evaluate_workspace service's core): (Region, result)."""
+    an = _analyzer(analyzers, robot)
+    if not hasattr(an, 'workspace'):
+        raise RequestError(f'workspace maps are not available for {robot}')
+    return an.workspace(mechanism, service_years, torque_bound, lower, upper, samples)
+
+
+def project_life(analyzers: dict, robot: str, mechanism: str, years: float):
+    """Checked service-life projection (the /project_service_life service's core)."""
+    an = _analyzer(analyzers, robot)
+    if not hasattr(an, 'service_life'):
+        raise RequestError(f'service-life projection is not available for {robot}')
+    return an.service_life(mechanism, years)
 
 
 def design_parameters(analyzers: dict, robot: str, mechanism: str) -> list:

@@ -139,3 +139,25 @@ def plot_run_chart(path: Path, series: dict, title: str) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def evaluate_region(an, mechanism: str, region: Region, years: float = 0.0,
+                    bound: str = 'ellipsoid', signs='positive', method: str = 'exact',
+                    wear_ratios=None) -> dict:
+    """MR_w (eq. 32) and DR_w (eq. 51) over ``region`` for the analyser ``an``'s design.
+
+    Returns the grids (row-major): r_o, r_i, mr and, when years > 0, r_e and dr, plus the means
+    and the ageing state used.
+    """
+    from . import deterioration as de
+    Q = grid(an.desc, region)
+    r_o, r_i, mr, _ = an.evaluate(mechanism, Q, None, bound)
+    out = {'r_o': r_o, 'r_i': r_i, 'mr': mr, 'mr_w': float(np.mean(mr)),
+           'r_e': r_i, 'dr': np.zeros_like(r_i), 'dr_w': 0.0, 'state': None}
+    if years > 0:
+        ratios = an.wear_ratios(mechanism) if wear_ratios is None else wear_ratios
+        state = de.ageing_state(an.desc, years, ratios)
+        dr, _, r_e, _ = de.deterioration_rate(an.balanced(mechanism), Q, state, None, bound,
+                                              signs, method, per='region')
+        out.update(r_e=r_e, dr=dr, dr_w=float(np.mean(dr)), state=state)
+    return out

@@ -60,7 +60,7 @@ def test_report_fields(analyzers):
     (dict(velocity=[1.0]), 'velocity'),
     (dict(torque_bound='sphere'), 'torque_bound'),
     (dict(service_years=-1.0), 'service_years'),
-    (dict(service_years=2.0), 'service_years > 0'),
+    (dict(service_years=math.nan), 'service_years'),
 ])
 def test_bad_requests(analyzers, kwargs, match):
     args = dict(robot='puma560', mechanism='none', position=[0.0, -0.5, 3.0])
@@ -73,3 +73,16 @@ def test_singular_posture_reports_zero_with_flag(analyzers):
     r = evaluate_posture(analyzers, 'puma560', 'counterweight', [0.0, -0.4, np.arctan2(-0.4331, 0.0203)])
     assert r.singular and r.acceleration_radius == 0.0 and r.acceleration_radius_unbalanced == 0.0
     assert r.maneuverability_ratio == 0.0 and 'singular' in r.message
+
+
+def test_aged_posture(analyzers):
+    """After 12 years: Table 1's 0.1 deg and a_2 / 1000, d_4 / 1000 for the unbalanced arm; r_e
+    from the perturbed model, DR = (r_i - r_e) / r_i (eq. 50)."""
+    r = evaluate_posture(analyzers, 'puma560', 'none', [0.0, -0.5, 2.5], service_years=12.0)
+    assert r.angular_error_deg == pytest.approx(0.1)
+    assert r.length_error == pytest.approx([0.4318e-3, 0.4331e-3])
+    assert r.acceleration_radius != r.acceleration_radius_as_built
+    assert r.deterioration_rate == pytest.approx(
+        (r.acceleration_radius_as_built - r.acceleration_radius) / r.acceleration_radius_as_built)
+    new = evaluate_posture(analyzers, 'puma560', 'none', [0.0, -0.5, 2.5], service_years=0.0)
+    assert new.deterioration_rate == 0.0 and new.acceleration_radius == new.acceleration_radius_as_built
