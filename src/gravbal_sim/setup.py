@@ -9,6 +9,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/data', ['data/trajectories.yaml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -18,6 +19,8 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'sim = gravbal_sim.sim_node:main',
+        ],
     },
 )
