@@ -168,13 +168,21 @@ class DeltaModel:
         b = 2 * np.einsum('ij,ij->i', n, w)
         c = np.einsum('ij,ij->i', w, w) - self.lb ** 2
         disc = b * b - 4 * a * c
-        bad = ~((disc >= 0.0) & (nn > 0))
+        # |n| ~ 0: the centres S_i are (nearly) collinear or coincide, P is not determined
+        degenerate = ~(np.sqrt(nn) > SINGULAR_TOL * self.lb ** 2)
+        bad = ~(disc >= 0.0) | degenerate
         root = np.sqrt(np.where(bad, 0.0, disc))
         t1, t2 = (-b - root) / (2 * a), (-b + root) / (2 * a)
         z1, z2 = P0[:, 2] + t1 * n[:, 2], P0[:, 2] + t2 * n[:, 2]
         t = np.where(z1 <= z2, t1, t2)
         P = P0 + t[:, None] * n
         if check:
+            rows = np.flatnonzero(degenerate)
+            if rows.size:
+                raise SingularPostureError(
+                    f'singular posture at actuated angles {_fmt(th[rows[0]])} rad: parallel '
+                    f'singularity (the spheres of the three parallelograms have collinear '
+                    f'centres, the platform position is not determined)')
             rows = np.flatnonzero(bad)
             if rows.size:
                 raise UnreachableError(
