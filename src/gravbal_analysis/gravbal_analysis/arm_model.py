@@ -186,22 +186,17 @@ class ArmModel:
             out[k] = d.oMf[self.end_frame].translation
         return out
 
-    def joint_rotations(self, Q, joint: str):
-        """Rotation of a joint's frame and the world axes of it and the joints before it.
-
-        Returns (R (N, 3, 3), axes (N, i, 3)) with i the joint's 1-based index.
-        """
+    def joint_rotations(self, Q) -> np.ndarray:
+        """World rotation of every joint's frame, (N, n, 3, 3); column 2 is the joint's axis."""
         Q = self._postures(Q)
-        jid = self.joint_ids[joint]
         m, d = self.model, self.data
-        R = np.empty((len(Q), 3, 3))
-        axes = np.empty((len(Q), jid, 3))
+        R = np.empty((len(Q), self.nq, 3, 3))
+        fk = pin.forwardKinematics
         for k, q in enumerate(Q):
-            pin.forwardKinematics(m, d, q)
-            R[k] = d.oMi[jid].rotation
-            for j in range(1, jid + 1):
-                axes[k, j - 1] = d.oMi[j].rotation[:, 2]
-        return R, axes
+            fk(m, d, q)
+            for j in range(self.nq):
+                R[k, j] = d.oMi[j + 1].rotation
+        return R
 
     def subtree_first_moment(self, joint: str) -> tuple:
         """Mass and first moment of the links from ``joint`` on, in the joint's frame, at q = 0.

@@ -173,7 +173,7 @@ def balanced_radius(bal: BalancedArm, Q, V=None, bound: str = 'ellipsoid', J=Non
     Q = np.atleast_2d(np.asarray(Q, float))
     t = bal.arm.terms(Q, V)
     residual = bal.residual_torque(Q, t.g)
-    static = bal.static_torque_for_radius(Q, t.g)
+    static = np.zeros_like(residual) if bal.design.idealised else residual
     W, h, singular = torque_map(t.M, t.J if J is None else J, static,
                                 velocity_terms=t.nle - t.g, jdqd=t.jdqd, limits=bal.arm.limits)
     if gravity is None:

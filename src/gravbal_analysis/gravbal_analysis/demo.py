@@ -11,6 +11,7 @@ import argparse
 import os
 import sys
 import time
+from pathlib import Path
 
 __all__ = ['main']
 
@@ -63,9 +64,43 @@ def _print_postures(caller, srv, bound):
                   + ('  singular' if r.singular else ''))
 
 
+def _print_service_life(caller, ns, out_dir):
+    """Service-life table of the three designs (Cheng sec. 5.4) and the Fig. 31 run chart."""
+    from gravbal_msgs.srv import EvaluateWorkspace, ProjectServiceLife
+
+    from .workspace import plot_run_chart
+    series = {}
+    design = 'thesis' if ns.endswith('thesis') else 'physical'
+    print(f'\n== {ns}/project_service_life (robot puma560, {design} design, 12 years) ==')
+    print(f'{"mechanism":<14s} {"wear ratio a2, d4":>18s} {"fails":>6s} {"service every":>14s} '
+          f'{"max DR_w":>9s}  reason / delivery verdict')
+    for mech in MECHANISMS:
+        r = caller.call(ProjectServiceLife, f'{ns}/project_service_life', robot='puma560',
+                        mechanism=mech, years=12.0)
+        if not r.success:
+            print(f'{mech:<14s} FAILED: {r.message}')
+            continue
+        ratios = r.message.split('wear ratios ')[1].split(';')[0]
+        fails = f'{r.failure_year:.0f}' if r.failure_year > 0 else 'never'
+        print(f'{mech:<14s} {ratios:>18s} {fails:>6s} {r.maintenance_interval_years:10.2f} yr '
+              f'{100 * max(r.deterioration_rate_mean):8.4f}%  '
+              f'{r.failure_reason or "-"} / {r.message.split("; ", 1)[1]}')
+        series[mech] = (list(r.year), list(r.deterioration_rate_mean))
+    chart = plot_run_chart(out_dir / f'service_life_{design}.png', series,
+                           f'PUMA 560, {design} design: DR_w per year (Cheng Fig. 31)')
+    print(f'run chart: {chart}')
+    for mech in ('counterweight', 'parallelogram'):
+        r = caller.call(EvaluateWorkspace, f'{ns}/evaluate_workspace', robot='puma560',
+                        mechanism=mech, service_years=12.0,
+                        plot_path=f'workspace_{design}_{mech}.png')
+        print(f'{mech} over the default region: MR_w = {r.maneuverability_ratio_mean:+.4f}, '
+              f'DR_w(12 years) = {100 * r.deterioration_rate_mean:.4f} %; {r.message}')
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='gravbal-demo', description=__doc__.splitlines()[0])
     ap.add_argument('--timeout', type=float, default=60.0, help='seconds to wait for the analyser')
+    ap.add_argument('--output-dir', default='output', help='where the plots go (default ./output)')
     args = ap.parse_args(argv)
     env = _env()
     import rclpy
@@ -76,8 +111,12 @@ def main(argv=None) -> int:
     print(f'gravbal demo: ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}, '
           f'discovery {env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}')
     cmd = executable('gravbal_analysis', 'analyser')
-    print(f'starting the analyser: {" ".join(cmd)}')
-    proc = start_node(cmd, env=env)
+    out_dir = Path(args.output_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    print(f'starting the analysers (physical and thesis designs): {" ".join(cmd)}')
+    proc = start_node(cmd, env=env, params={'output_dir': str(out_dir)})
+    thesis = start_node(cmd, env=env, params={'output_dir': str(out_dir), 'design': 'thesis'},
+                        ns='/thesis')
     rclpy.init()
     node = rclpy.create_node('gravbal_demo')
     caller = ServiceCaller(node)
@@ -93,13 +132,16 @@ def main(argv=None) -> int:
         bad = caller.call(EvaluatePosture, 'evaluate_posture', robot='puma560',
                           mechanism='counterweight', position=[0.0, float('nan'), 1.0])
         print(f'\nbad request (NaN position): success={bad.success}: {bad.message}')
+        for ns in ('', '/thesis'):
+            _print_service_life(caller, ns, out_dir)
+        print(f'\nplots are in {out_dir}')
         print('\nr_o: unbalanced, r_i: with the mechanism (Cheng eqs. 12-30); '
               'MR = (r_i - r_o)/r_o (eq. 31); res: torque still needed with the mechanism.')
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        rc = stop_process(proc)
-        print(f'analyser stopped (exit code {rc})')
+        rc = max(stop_process(proc), stop_process(thesis))
+        print(f'analysers stopped (exit code {rc})')
     return 0
 
 

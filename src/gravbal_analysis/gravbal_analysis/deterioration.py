@@ -109,16 +109,18 @@ def _r_e(bal: BalancedArm, Q, V, bound, E, method):
 
 
 def deterioration_rate(bal: BalancedArm, Q, state: AgeingState, V=None, bound='ellipsoid',
-                       signs='positive', method='exact', per='posture'):
+                       signs='positive', method='exact', per='posture', r_i=None):
     """DR_p (eq. 50) for every posture. Returns (dr, r_i, r_e, signs used).
 
     ``per`` = 'posture': with signs='worst' each posture takes its own worst combination;
     'region': one combination for all, the one with the largest mean DR (eq. 51).
+    ``r_i``: the as-built radii, if already known.
     """
     if method not in METHODS:
         raise RequestError(f'unknown method {method!r}: use one of {", ".join(METHODS)}')
     Q = np.atleast_2d(np.asarray(Q, float))
-    r_i = balanced_radius(bal, Q, V, bound).radius
+    if r_i is None:
+        r_i = balanced_radius(bal, Q, V, bound).radius
     best = None
     for s in sign_vectors(bal.base.desc, signs):
         E = error_state(bal.base.desc, state, s)

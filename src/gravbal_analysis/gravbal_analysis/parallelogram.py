@@ -44,18 +44,19 @@ class Spring:
     direction: tuple           # unit vector in the joint's frame (x, y, 0)
 
 
-def _attachment_dirs(arm: ArmModel, spring: Spring, Q):
-    R, axes = arm.joint_rotations(Q, spring.joint)
-    w = R @ np.asarray(spring.direction, float)               # (N, 3)
-    return w, axes
+def attachment_directions(arm: ArmModel, springs, Q):
+    """World direction w_i of each spring's attachment and the joint axes, from one FK pass."""
+    R = arm.joint_rotations(Q)                                   # (N, n, 3, 3)
+    for s in springs:
+        k = arm.joint_ids[s.joint] - 1
+        yield s, R[:, k] @ np.asarray(s.direction, float), R[:, :k + 1, :, 2]
 
 
 def spring_torque(arm: ArmModel, springs, Q) -> np.ndarray:
     """Generalised force (N m) the springs supply at every joint, (N, n)."""
     Q = np.atleast_2d(np.asarray(Q, float))
     out = np.zeros((len(Q), arm.nq))
-    for s in springs:
-        w, axes = _attachment_dirs(arm, s, Q)
+    for s, w, axes in attachment_directions(arm, springs, Q):
         # z . (a_j x w) = a_j . (w x z)
         wxz = np.cross(w, arm.up)
         out[:, :axes.shape[1]] += s.stiffness * s.lc * s.lp * np.einsum('kjc,kc->kj', axes, wxz)
@@ -66,8 +67,7 @@ def spring_energy(arm: ArmModel, springs, Q) -> np.ndarray:
     """Elastic energy (J) of the springs, (N,), from the attachment and auxiliary-link points."""
     Q = np.atleast_2d(np.asarray(Q, float))
     out = np.zeros(len(Q))
-    for s in springs:
-        w, _ = _attachment_dirs(arm, s, Q)
+    for s, w, _ in attachment_directions(arm, springs, Q):
         d = s.lc * w - s.lp * arm.up
         out += 0.5 * s.stiffness * np.einsum('kc,kc->k', d, d)
     return out

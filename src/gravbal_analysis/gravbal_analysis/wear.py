@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .balancer import BalancedArm
+from .parallelogram import attachment_directions
 
 __all__ = ['joint_normal_force', 'wear_ratio', 'length_error']
 
@@ -31,11 +32,8 @@ def joint_normal_force(bal: BalancedArm, Q, joint: str) -> np.ndarray:
     mass, _ = arm.subtree_first_moment(joint)
     W = mass * np.asarray(arm.desc.gravity, float)            # weight of the subtree
     force = np.full(len(Q), np.linalg.norm(W))
-    for s in bal.design.springs:
-        if s.joint != joint:
-            continue
-        R, _ = arm.joint_rotations(Q, joint)
-        w = R @ np.asarray(s.direction, float)
+    springs = [s for s in bal.design.springs if s.joint == joint]
+    for s, w, _ in attachment_directions(arm, springs, Q):
         F = s.stiffness * (s.lp * arm.up[None, :] - s.lc * w)  # spring force on link i
         force = np.linalg.norm(W[None, :] + F, axis=1) + np.linalg.norm(F, axis=1)
     return force

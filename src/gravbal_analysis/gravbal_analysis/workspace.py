@@ -158,6 +158,6 @@ def evaluate_region(an, mechanism: str, region: Region, years: float = 0.0,
         ratios = an.wear_ratios(mechanism) if wear_ratios is None else wear_ratios
         state = de.ageing_state(an.desc, years, ratios)
         dr, _, r_e, _ = de.deterioration_rate(an.balanced(mechanism), Q, state, None, bound,
-                                              signs, method, per='region')
+                                              signs, method, per='region', r_i=r_i)
         out.update(r_e=r_e, dr=dr, dr_w=float(np.mean(dr)), state=state)
     return out
