@@ -2,7 +2,7 @@
 /project_service_life over the analysis core.
 
 Parameters (declared with defaults):
-  robots (string[], ['puma560'])  robot description names or YAML paths to serve
+  robots (string[], ['puma560', 'delta'])  robot description names or YAML paths to serve
   design (string, 'physical')     which balancer design the evaluations use: physical | thesis
   counterweight_distances (double[], [] = Table 5 of the data file)  wc_i, m
   output_dir (string, 'output')   where /evaluate_workspace writes its plot_path PNGs
@@ -35,7 +35,7 @@ class AnalyserNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('analyser', **kwargs)
-        self.declare_parameter('robots', ['puma560'])
+        self.declare_parameter('robots', ['puma560', 'delta'])
         self.declare_parameter('design', 'physical')
         self.declare_parameter('counterweight_distances', [], ParameterDescriptor(
             type=ParameterType.PARAMETER_DOUBLE_ARRAY,

@@ -231,8 +231,13 @@ def make_analyzer(robot: str, design: str = 'physical', counterweight_distances=
     """The analyser for a robot description (by name or path).
 
     ``options`` (error_signs, deterioration_method, wear_ratio_override) go to serial arms'
-    ``Analyzer``.
+    ``Analyzer``. A ``kind: delta`` description gets a ``delta_analysis.DeltaAnalyzer`` (which
+    has no counterweights: ``counterweight_distances`` and ``options`` do not apply to it).
     """
+    desc = load_description(robot)
+    if getattr(desc, 'kind', '') == 'delta':
+        from .delta_analysis import DeltaAnalyzer   # imports this module: import it late
+        return DeltaAnalyzer(desc, design)
     return Analyzer(robot, design, counterweight_distances, **options)
 
 
