@@ -97,6 +97,49 @@ def _print_service_life(caller, ns, out_dir):
               f'DR_w(12 years) = {100 * r.deterioration_rate_mean:.4f} %; {r.message}')
 
 
+DELTA_POSTURES = [(0.7, 0.7, 0.7), (0.6, 0.7, 0.8), (0.2, 0.9, 0.4)]
+
+
+def _print_delta(caller):
+    """The Delta of Baradat et al. 2008: the pantograph's force (eq. 12), its torque reductions
+    over the workspace, and the torques and acceleration radius at a few postures."""
+    from gravbal_msgs.srv import DesignBalancer, EvaluatePosture
+    print('\n== /design_balancer (robot delta, mechanism pantograph) ==')
+    r = caller.call(DesignBalancer, 'design_balancer', robot='delta', mechanism='pantograph')
+    if not r.success:
+        print(f'  FAILED: {r.message}')
+        return
+    p = dict(zip(r.parameter_names, r.parameter_values))
+    print(f'  balancing force F = {p["physical.platform_force"]:.1f} N (eq. 12; paper '
+          f'{p["thesis.platform_force"]:.0f} N), over the cylinder r <= '
+          f'{p["physical.workspace_radius"]} m, {p["physical.workspace_z_min"]} <= z <= '
+          f'{p["physical.workspace_z_max"]} m ({p["physical.workspace_points"]:.0f} points)')
+    print(f'  torque reductions: max {100 * p["physical.max_torque_reduction"]:.1f} % (paper '
+          f'{100 * p["thesis.max_torque_reduction"]:.0f} %), sum of squares '
+          f'{100 * p["physical.sum_of_squares_reduction"]:.2f} % (paper "RMS" '
+          f'{100 * p["thesis.rms_reduction"]:.1f} %), RMS value {100 * p["physical.rms_reduction"]:.1f} %')
+    print('\n== /evaluate_posture (robot delta, position = actuated angles) ==')
+    print(f'{"theta (rad)":<18s} {"mechanism":<11s} {"r_o":>7s} {"r_i":>7s} {"MR":>7s} '
+          f'{"g1":>7s} {"g2":>7s} {"g3":>7s} {"res1":>6s} {"res2":>6s} {"res3":>6s}  platform')
+    for q in DELTA_POSTURES:
+        for mech in ('none', 'pantograph'):
+            r = caller.call(EvaluatePosture, 'evaluate_posture', robot='delta', mechanism=mech,
+                            position=list(q))
+            qs = '(' + ', '.join(f'{x:.1f}' for x in q) + ')'
+            if not r.success:
+                print(f'{qs:<18s} {mech:<11s} FAILED: {r.message}')
+                continue
+            g, res = list(r.gravity_torque), list(r.residual_torque)
+            where = r.message.split('platform at ')[-1].split(' m,')[0]
+            print(f'{qs:<18s} {mech:<11s} {r.acceleration_radius_unbalanced:7.2f} '
+                  f'{r.acceleration_radius:7.2f} {r.maneuverability_ratio:+7.3f} '
+                  + ' '.join(f'{x:7.1f}' for x in g) + ' '
+                  + ' '.join(f'{x:6.1f}' for x in res) + f'  {where}')
+    bad = caller.call(EvaluatePosture, 'evaluate_posture', robot='delta', mechanism='pantograph',
+                      position=[3.14, 0.0, 0.0])
+    print(f'bad request (unassemblable angles): success={bad.success}: {bad.message}')
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='gravbal-demo', description=__doc__.splitlines()[0])
     ap.add_argument('--timeout', type=float, default=60.0, help='seconds to wait for the analyser')
@@ -129,6 +172,7 @@ def main(argv=None) -> int:
         _print_design(caller, DesignBalancer)
         _print_postures(caller, EvaluatePosture, 'ellipsoid')
         _print_postures(caller, EvaluatePosture, 'box')
+        _print_delta(caller)
         bad = caller.call(EvaluatePosture, 'evaluate_posture', robot='puma560',
                           mechanism='counterweight', position=[0.0, float('nan'), 1.0])
         print(f'\nbad request (NaN position): success={bad.success}: {bad.message}')
