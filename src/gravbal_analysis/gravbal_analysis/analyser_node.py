@@ -10,11 +10,14 @@ Parameters (declared with defaults):
   deterioration_method (string, 'exact')  exact | first_order (Cheng eqs. 39-49)
   counterweight_wear_ratio, parallelogram_wear_ratio (double[], [] = model)  wear ratio per
       wearing link (a2, d4) against the unbalanced arm, overriding the joint-force model
+  service_introspection (string, 'contents')  requests and replies on <service>/_service_event
+      (what the recorder and rosbag2 record): contents | metadata | off
 
 Every bad request gets success=false and a message; the node keeps serving.
 """
 from __future__ import annotations
 
+import functools
 import sys
 
 from rclpy.node import Node
@@ -27,8 +30,29 @@ from .analysis import (RequestError, design_parameters, evaluate_posture, evalua
                        make_analyzer, project_life)
 from .workspace import plot_maps, resolve_plot_path
 from .node_runtime import run_node
+from .service_events import enable_service_introspection
 
 __all__ = ['AnalyserNode', 'main']
+
+
+def _answers(name: str):
+    """Service callback wrapper: the wrapped function fills the reply; a RequestError becomes
+    success=false with its message, anything else is logged and answered as an internal error,
+    so that a request never kills the node."""
+    def wrap(fill):
+        @functools.wraps(fill)
+        def callback(self, req, resp):
+            try:
+                fill(self, req, resp)
+            except RequestError as exc:
+                return self._fail(resp, str(exc))
+            except Exception as exc:  # noqa: BLE001
+                self.get_logger().error(f'{name} failed: {exc!r}')
+                return self._fail(resp, f'internal error: {exc}')
+            resp.success = True
+            return resp
+        return callback
+    return wrap
 
 
 class AnalyserNode(Node):
@@ -63,18 +87,14 @@ class AnalyserNode(Node):
         self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer)
         self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace)
         self.create_service(ProjectServiceLife, 'project_service_life', self.on_project_service_life)
+        enable_service_introspection(self)   # parameter service_introspection (recorder, rosbag2)
         self.get_logger().info(f'serving {", ".join(self.analyzers)} (design: {design})')
 
+    @_answers('evaluate_posture')
     def on_evaluate_posture(self, req, resp):
-        try:
-            r = evaluate_posture(self.analyzers, req.robot, req.mechanism, req.position,
-                                 req.velocity, req.service_years, req.torque_bound)
-        except RequestError as exc:
-            return self._fail(resp, str(exc))
-        except Exception as exc:  # noqa: BLE001 - a request never kills the node
-            self.get_logger().error(f'evaluate_posture failed: {exc!r}')
-            return self._fail(resp, f'internal error: {exc}')
-        resp.success, resp.message, resp.design, resp.singular = True, r.message, r.design, r.singular
+        r = evaluate_posture(self.analyzers, req.robot, req.mechanism, req.position,
+                             req.velocity, req.service_years, req.torque_bound)
+        resp.message, resp.design, resp.singular = r.message, r.design, r.singular
         resp.acceleration_radius = r.acceleration_radius
         resp.acceleration_radius_as_built = r.acceleration_radius_as_built
         resp.acceleration_radius_unbalanced = r.acceleration_radius_unbalanced
@@ -85,60 +105,39 @@ class AnalyserNode(Node):
         resp.compensation_torque = r.compensation_torque
         resp.angular_error_deg = r.angular_error_deg
         resp.length_error = r.length_error
-        return resp
 
+    @_answers('design_balancer')
     def on_design_balancer(self, req, resp):
-        try:
-            params = design_parameters(self.analyzers, req.robot, req.mechanism)
-        except RequestError as exc:
-            return self._fail(resp, str(exc))
-        except Exception as exc:  # noqa: BLE001 - a request never kills the node
-            self.get_logger().error(f'design_balancer failed: {exc!r}')
-            return self._fail(resp, f'internal error: {exc}')
-        resp.success = True
+        params = design_parameters(self.analyzers, req.robot, req.mechanism)
         resp.message = (f'{len(params)} parameters; evaluations use the {self.design} design'
                         if params else 'no mechanism, nothing to size')
         resp.parameter_names = [p[0] for p in params]
         resp.parameter_values = [float(p[1]) for p in params]
         resp.parameter_units = [p[2] for p in params]
-        return resp
 
+    @_answers('evaluate_workspace')
     def on_evaluate_workspace(self, req, resp):
-        try:
-            plot = resolve_plot_path(self.output_dir, req.plot_path) if req.plot_path else None
-            region, r = evaluate_workspace(self.analyzers, req.robot, req.mechanism,
-                                           req.service_years, req.torque_bound, req.lower,
-                                           req.upper, req.samples)
-            msg = f'{region.size} postures over {", ".join(region.axes)}'
-            if plot is not None:
-                maps = {'r_o (m/s^2)': r['r_o'], 'r_i (m/s^2)': r['r_i'], 'MR_p': r['mr']}
-                if req.service_years > 0:
-                    maps[f'DR_p after {req.service_years:g} years'] = r['dr']
-                plot_maps(plot, region, maps, f'{req.robot} {req.mechanism}: MR_w = '
-                          f'{r["mr_w"]:+.4f}, DR_w = {100 * r["dr_w"]:.4f} %')
-                msg += f'; map written to {plot}'
-        except RequestError as exc:
-            return self._fail(resp, str(exc))
-        except Exception as exc:  # noqa: BLE001 - a request never kills the node
-            self.get_logger().error(f'evaluate_workspace failed: {exc!r}')
-            return self._fail(resp, f'internal error: {exc}')
-        resp.success, resp.message = True, msg
+        plot = resolve_plot_path(self.output_dir, req.plot_path) if req.plot_path else None
+        region, r = evaluate_workspace(self.analyzers, req.robot, req.mechanism,
+                                       req.service_years, req.torque_bound, req.lower,
+                                       req.upper, req.samples)
+        resp.message = f'{region.size} postures over {", ".join(region.axes)}'
+        if plot is not None:
+            maps = {'r_o (m/s^2)': r['r_o'], 'r_i (m/s^2)': r['r_i'], 'MR_p': r['mr']}
+            if req.service_years > 0:
+                maps[f'DR_p after {req.service_years:g} years'] = r['dr']
+            plot_maps(plot, region, maps, f'{req.robot} {req.mechanism}: MR_w = '
+                      f'{r["mr_w"]:+.4f}, DR_w = {100 * r["dr_w"]:.4f} %')
+            resp.message += f'; map written to {plot}'
         resp.maneuverability_ratio_mean = r['mr_w']
         resp.deterioration_rate_mean = r['dr_w']
         resp.acceleration_radius = r['r_e'].tolist()
         resp.acceleration_radius_unbalanced = r['r_o'].tolist()
         resp.shape = list(region.shape)
-        return resp
 
+    @_answers('project_service_life')
     def on_project_service_life(self, req, resp):
-        try:
-            life = project_life(self.analyzers, req.robot, req.mechanism, req.years)
-        except RequestError as exc:
-            return self._fail(resp, str(exc))
-        except Exception as exc:  # noqa: BLE001 - a request never kills the node
-            self.get_logger().error(f'project_service_life failed: {exc!r}')
-            return self._fail(resp, f'internal error: {exc}')
-        resp.success = True
+        life = project_life(self.analyzers, req.robot, req.mechanism, req.years)
         resp.message = (f'{life.design} design, wear ratios {[round(x, 3) for x in life.wear_ratios]};'
                         f' {life.delivery_verdict}')
         resp.year = life.years
@@ -150,7 +149,6 @@ class AnalyserNode(Node):
         resp.failure_year = float(life.failure_year)
         resp.failure_reason = life.failure_reason
         resp.maintenance_interval_years = life.maintenance_interval_years
-        return resp
 
     @staticmethod
     def _fail(resp, message):
