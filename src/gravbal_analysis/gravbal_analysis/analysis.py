@@ -6,10 +6,13 @@
 * r_o: acceleration radius of the unbalanced arm (Cheng eqs. 12-30),
 * r_i: the same with the mechanism fitted, as built (eqs. 54, 57),
 * MR_p = (r_i - r_o) / r_o (eq. 31),
-* g(q), the residual and compensation torques (N m).
+* g(q), the residual and compensation torques (N m),
 
-``evaluate_posture`` is the checked, single-posture entry point the ROS service wraps: every bad
-input raises ``RequestError`` with a message naming the problem.
+and, after t years of service, r_e and the deterioration rate (eq. 50, :mod:`deterioration`).
+``workspace`` and ``service_life`` give the region means (eqs. 32, 51) and the service-life
+projection (ch. IV). ``evaluate_posture``, ``design_parameters``, ``evaluate_workspace`` and
+``project_life`` are the checked entry points the ROS services wrap: every bad input raises
+``RequestError`` with a message naming the problem.
 """
 from __future__ import annotations
 
@@ -18,22 +21,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import wear
 from .acceleration_radius import BOUNDS
 from .arm_model import ArmModel
 from .balancer import (DESIGNS, MECHANISMS, BalancedArm, RadiusResult, balanced_radius,
                        design_balancer)
-from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             sign_vectors)
 from .error_model import perturbed_arm
 from .errors import RequestError
-from .service_life import project_service_life
-from .workspace import default_region, evaluate_region, make_region
 from .robot_description import load_description
+from .service_life import project_service_life
+from .workspace import default_region, evaluate_region, grid, make_region
 
 __all__ = ['RequestError', 'RadiusResult', 'PostureReport', 'Analyzer', 'balanced_radius',
-           'evaluate_posture',
-           'design_parameters', 'evaluate_workspace', 'project_life', 'check_request',
+           'evaluate_posture', 'design_parameters', 'evaluate_workspace', 'project_life', 'check_request',
            'make_analyzer', 'maneuverability_ratio']
 
 
@@ -152,7 +154,6 @@ class Analyzer:
         """The joint-force model's wear ratios (mean normal force over the default region)."""
         key = (mechanism, design or self.design)
         if key not in self._wear_ratios:
-            from .workspace import default_region, grid
             Q = grid(self.desc, default_region(self.desc))
             links = self.desc.error_model['wear']['links']
             self._wear_ratios[key] = [
