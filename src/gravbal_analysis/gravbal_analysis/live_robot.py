@@ -20,6 +20,7 @@ state at a time:
   - ``force``: a platform balancer's force on the moving platform (base frame, N); zeros for a
     serial arm.
 
+``BalanceStream`` is the balancer node's core: one JointState's arrays in, (q, BalanceSample) out.
 ``make_live_robot(name)`` returns the live robot of a description (serial arms: ``SerialLiveRobot``
 over ``ArmModel``/``BalancedArm``). ``check_joint_state`` turns a JointState's arrays into
 (q, qd, tau) in the robot's joint order or raises ``MalformedState`` naming the problem.
@@ -36,7 +37,12 @@ from .analysis import Analyzer
 from .balancer import DESIGNS, MECHANISMS
 
 __all__ = ['BalanceSample', 'LiveRobot', 'SerialLiveRobot', 'MalformedState', 'make_live_robot',
-           'check_joint_state', 'live_robot_names']
+           'check_joint_state', 'live_robot_names', 'BalanceStream', 'ACCELERATION_SOURCES']
+
+#: where the balancer takes qdd from: 'effort' (forward dynamics of the unbalanced robot from the
+#: JointState's effort, which the simulator fills with its inverse-dynamics torque) or 'none'
+#: (standing residual only)
+ACCELERATION_SOURCES = ('effort', 'none')
 
 
 @dataclass
@@ -158,3 +164,36 @@ def check_joint_state(robot, names, position, velocity=(), effort=()):
         order = [names.index(j) for j in want]
         arrays = [None if a is None else a[order] for a in arrays]
     return tuple(arrays)
+
+
+class BalanceStream:
+    """One robot and mechanism, evaluated state by state (the balancer node's core).
+
+    With ``acceleration='effort'`` and a JointState carrying velocity and effort, qdd is the
+    unbalanced robot's forward dynamics of the effort, and the residual is the balanced robot's
+    full inverse dynamics for that motion; otherwise the standing residual.
+    """
+
+    def __init__(self, robot, mechanism: str, acceleration: str = 'effort'):
+        if acceleration not in ACCELERATION_SOURCES:
+            raise ValueError(f'unknown acceleration source {acceleration!r}: use one of '
+                             f'{", ".join(ACCELERATION_SOURCES)}')
+        if mechanism not in robot.mechanisms:
+            raise ValueError(f'unknown mechanism {mechanism!r} for {robot.name}: '
+                             f'use one of {", ".join(robot.mechanisms)}')
+        self.robot, self.mechanism, self.acceleration = robot, mechanism, acceleration
+
+    def evaluate(self, names, position, velocity=(), effort=()):
+        """(q, BalanceSample) of one state; MalformedState if it cannot be evaluated."""
+        q, qd, tau = check_joint_state(self.robot, names, position, velocity, effort)
+        qdd = None
+        try:
+            if self.acceleration == 'effort' and qd is not None and tau is not None:
+                qdd = self.robot.forward_dynamics(q, qd, tau)
+            s = self.robot.balance(self.mechanism, q, qd if qdd is not None else None, qdd)
+        except (ValueError, np.linalg.LinAlgError) as exc:   # unreachable, singular posture
+            raise MalformedState(f'cannot evaluate position {q.tolist()}: {exc}') from exc
+        if not all(np.all(np.isfinite(x)) for x in (s.gravity, s.compensation, s.residual,
+                                                      s.force)):
+            raise MalformedState('the state gives non-finite torques')
+        return q, s

@@ -125,3 +125,50 @@ def test_make_live_robot_validates():
         make_live_robot('puma560', design='ideal')
     with pytest.raises(ValueError, match='mechanism'):
         make_live_robot('puma560').balance('magnets', [0.0, 0.0, 0.0])
+
+
+# -- the Delta with its pantograph --------------------------------------------------------------
+@pytest.fixture(scope='module')
+def delta():
+    return make_live_robot('delta')
+
+
+DELTA_STATES = [((0.7, 0.7, 0.7), (0.3, -0.2, 0.1), (1.0, -2.0, 0.5)),
+                ((0.6, 0.7, 0.8), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+                ((0.2, 0.9, 0.4), (-0.5, 0.4, 0.2), (0.3, 0.3, -1.0))]
+
+
+def test_delta_pantograph_compensation_is_the_virtual_work_of_a_vertical_force(delta):
+    F = delta.analyzer.platform_force('pantograph')
+    fk = delta.model.forward_kinematics
+    h = 1e-6
+    for q, _, _ in DELTA_STATES:
+        q = np.array(q)
+        # tau_i = F dz/dtheta_i: the force F e_z does work F dz on the platform
+        dz = [(fk((q + h * e)[None])[0, 2] - fk((q - h * e)[None])[0, 2]) / (2 * h)
+              for e in np.eye(3)]
+        s = delta.balance('pantograph', q)
+        assert s.compensation == pytest.approx(F * np.array(dz), rel=1e-7, abs=1e-6)
+        assert s.gravity == pytest.approx(s.compensation + s.residual, abs=1e-9)
+        assert tuple(s.force) == (0.0, 0.0, F)
+        none = delta.balance('none', q)
+        assert np.all(none.compensation == 0.0) and tuple(none.force) == (0.0, 0.0, 0.0)
+
+
+def test_delta_dynamics_round_trip_and_moving_residual(delta):
+    for q, v, a in DELTA_STATES:
+        q, v, a = (np.array(x) for x in (q, v, a))
+        tau = delta.inverse_dynamics(q, v, a)
+        assert delta.forward_dynamics(q, v, tau) == pytest.approx(a, abs=1e-9)
+        s = delta.balance('pantograph', q, v, a)
+        assert s.dynamic
+        assert s.residual == pytest.approx(tau - s.compensation, abs=1e-9)
+
+
+def test_delta_bad_posture_is_a_malformed_state(delta):
+    from gravbal_analysis.live_robot import BalanceStream
+    stream = BalanceStream(delta, 'pantograph')
+    with pytest.raises(MalformedState, match='cannot evaluate'):
+        stream.evaluate(delta.joint_names, [3.14, 0.0, 0.0])
+    with pytest.raises(ValueError, match='mechanism'):
+        BalanceStream(delta, 'parallelogram')

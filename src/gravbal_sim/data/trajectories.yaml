@@ -57,22 +57,24 @@ trajectories:
       return: 1.0
 
   # Delta (Baradat 2008 Fig. 14): "a straight line with respect to Z axis and a circle in the
-  # space". The figure's dimensions are not in the text; ours lie in the data file's workspace
-  # (cylinder r = 0.4 m, z in [-1.3, -0.9]): 0.25 m down the z axis, a horizontal circle of radius
-  # 0.15 m through the line's lower end, and back up. Run at each of Table 2's speed levels.
+  # space". The figure's dimensions are not in the text; the path is the reconstruction in
+  # gravbal_analysis/data/delta.yaml (`trajectory`: line_top, line_bottom, circle_centre; a test
+  # keeps the two equal): 0.7 m down a vertical line above actuator 1, a stop, a full
+  # horizontal circle of radius 0.3 m about the base axis through the line's lower end, and
+  # (for looping) back up the line. Run at each of Table 2's speed levels.
   delta_fig14_line_circle:
     robot: delta
     space: cartesian
     description: "Baradat Fig. 14: line along z, horizontal circle, line back"
     speed_levels: [table2_slow, table2_medium, table2_fast]
     speed_level: table2_medium
-    start: [0.0, 0.0, -0.95]
+    start: [0.3, 0.0, -0.65]
     segments:
-      - {line: [0.0, 0.0, -1.2]}
+      - {line: [0.3, 0.0, -1.35]}
       - {dwell: 0.2}
-      - {arc: {centre: [0.15, 0.0, -1.2], normal: [0.0, 0.0, 1.0], angle_deg: 360.0}}
+      - {arc: {centre: [0.0, 0.0, -1.35], normal: [0.0, 0.0, 1.0], angle_deg: 360.0}}
       - {dwell: 0.2}
-      - {line: [0.0, 0.0, -0.95]}
+      - {line: [0.3, 0.0, -0.65]}
       - {dwell: 0.2}
 
   # Delta (Baradat 2008 Table 8): the 800 mm straight line through the nine measured points,

@@ -122,15 +122,20 @@ def test_table8_points_lie_on_an_800_mm_line():
     assert np.linalg.norm(p1 - p0) == pytest.approx(0.8, abs=0.005)
 
 
-def test_fig14_circle_geometry():
+def test_fig14_path_is_the_delta_data_files_reconstruction():
+    rec = load_description('delta').trajectory      # gravbal_analysis/data/delta.yaml
+    top, bottom, centre = (np.array(rec[k], float) for k in
+                           ('line_top', 'line_bottom', 'circle_centre'))
     traj = SPECS['delta_fig14_line_circle'].build('table2_slow')
-    arc = next(s for s in traj.segments if s.kind == 'arc')
+    line, arc = traj.segments[0], next(s for s in traj.segments if s.kind == 'arc')
+    assert line.start == pytest.approx(top) and line.end == pytest.approx(bottom)
     t = np.linspace(0, arc.duration, 1001)
     p = np.array([arc.sample(x)[0] for x in t])
-    assert np.linalg.norm(p - [0.15, 0.0, -1.2], axis=1) == pytest.approx(0.15, abs=1e-12)
-    assert p[:, 2] == pytest.approx(-1.2, abs=1e-12)
+    rho = np.linalg.norm(bottom - centre)
+    assert np.linalg.norm(p - centre, axis=1) == pytest.approx(rho, abs=1e-12)
+    assert p[:, 2] == pytest.approx(centre[2], abs=1e-12)
     # the full turn: the angle covered is 2 pi
-    ang = np.unwrap(np.arctan2(p[:, 1], p[:, 0] - 0.15))
+    ang = np.unwrap(np.arctan2(p[:, 1] - centre[1], p[:, 0] - centre[0]))
     assert abs(ang[-1] - ang[0]) == pytest.approx(2 * math.pi, abs=1e-9)
 
 
