@@ -157,7 +157,7 @@ class DeltaModel:
         n = np.cross(S[:, 1] - S[:, 0], S[:, 2] - S[:, 0])
         nn = np.einsum('ij,ij->i', n, n)
         sq = np.einsum('nij,nij->ni', S, S)
-        # P0: the point of the line closest to the origin solving 2 (S_j - S_1).P = |S_j|^2 - |S_1|^2
+        # P0: the line's point nearest the origin, solving 2 (S_j - S_1).P = |S_j|^2 - |S_1|^2
         D = 2 * (S[:, 1:] - S[:, :1])                      # (N, 2, 3)
         rhs = sq[:, 1:] - sq[:, :1]
         P0 = np.einsum('nji,nj->ni', D, np.linalg.solve(

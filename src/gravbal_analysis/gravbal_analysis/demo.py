@@ -117,7 +117,8 @@ def _print_delta(caller):
     print(f'  torque reductions: max {100 * p["physical.max_torque_reduction"]:.1f} % (paper '
           f'{100 * p["thesis.max_torque_reduction"]:.0f} %), sum of squares '
           f'{100 * p["physical.sum_of_squares_reduction"]:.2f} % (paper "RMS" '
-          f'{100 * p["thesis.rms_reduction"]:.1f} %), RMS value {100 * p["physical.rms_reduction"]:.1f} %')
+          f'{100 * p["thesis.rms_reduction"]:.1f} %), '
+          f'RMS value {100 * p["physical.rms_reduction"]:.1f} %')
     print('\n== /evaluate_posture (robot delta, position = actuated angles) ==')
     print(f'{"theta (rad)":<18s} {"mechanism":<11s} {"r_o":>7s} {"r_i":>7s} {"MR":>7s} '
           f'{"g1":>7s} {"g2":>7s} {"g3":>7s} {"res1":>6s} {"res2":>6s} {"res3":>6s}  platform')

@@ -35,3 +35,15 @@ def random_postures(rng, n):
     """Postures in the PUMA's joint range, away from the elbow singularity."""
     Q = rng.uniform([-np.pi, -2.6, -0.8], [np.pi, 0.6, 3.9], (n, 3))
     return Q
+
+
+@pytest.fixture(scope='session')
+def delta_desc():
+    """The Delta of Baradat et al. 2008 with the reconstruction documented in data/delta.yaml."""
+    return load_description('delta')
+
+
+@pytest.fixture(scope='session')
+def delta(delta_desc):
+    from gravbal_analysis.delta import DeltaModel
+    return DeltaModel(delta_desc)

@@ -7,19 +7,9 @@ import numpy as np
 import pytest
 
 from gravbal_analysis.analysis import RequestError
-from gravbal_analysis.delta import (DeltaModel, SingularPostureError, UnreachableError)
+from gravbal_analysis.delta import SingularPostureError, UnreachableError
 from gravbal_analysis.pantograph import line_circle_trajectory
 from gravbal_analysis.robot_description import DeltaDescription, load_description
-
-
-@pytest.fixture(scope='module')
-def desc():
-    return load_description('delta')
-
-
-@pytest.fixture(scope='module')
-def delta(desc):
-    return DeltaModel(desc)
 
 
 def workspace_points(rng, n):
@@ -29,9 +19,9 @@ def workspace_points(rng, n):
     return np.stack([r * np.cos(a), r * np.sin(a), rng.uniform(-1.3, -0.7, n)], axis=1)
 
 
-def test_description_is_the_papers_numerical_example(desc):
-    assert isinstance(desc, DeltaDescription) and desc.kind == 'delta'
-    g, m = desc.geometry, desc.masses
+def test_description_is_the_papers_numerical_example(delta_desc):
+    assert isinstance(delta_desc, DeltaDescription) and delta_desc.kind == 'delta'
+    g, m = delta_desc.geometry, delta_desc.masses
     assert (g.arm_length, g.forearm_length) == (0.75, 0.95)
     assert (m.arm, m.forearm, m.elbow, m.platform) == (2.3, 5.2, 3.1, 79.0)
     assert m.arm_centre * g.arm_length == pytest.approx(0.375)       # l_AiP1i
@@ -73,7 +63,8 @@ def test_jacobian_against_finite_differences_of_forward_kinematics(delta, rng):
     theta = delta.inverse_kinematics(workspace_points(rng, 100))
     J = delta.jacobian(theta)
     h = 1e-6
-    fd = np.stack([(delta.forward_kinematics(theta + h * e) - delta.forward_kinematics(theta - h * e))
+    fk = delta.forward_kinematics
+    fd = np.stack([(fk(theta + h * e) - fk(theta - h * e))
                    / (2 * h) for e in np.eye(3)], axis=2)
     assert np.max(np.abs(J - fd)) < 1e-7
 
@@ -148,7 +139,8 @@ def _kinetic_energy(delta, theta, thd, lumping, n_rod=401):
         s = np.linspace(0, 1, n_rod)
         w = np.full(n_rod, 1.0 / (n_rod - 1))
         w[[0, -1]] /= 2                               # trapezoidal rule
-        v = (1 - s)[None, None, :, None] * vB[:, :, None] + s[None, None, :, None] * vP[:, None, None]
+        s4 = s[None, None, :, None]
+        v = (1 - s4) * vB[:, :, None] + s4 * vP[:, None, None]
         T = T + 0.5 * 5.2 * np.einsum('s,nksj,nksj->n', w, v, v)
     return T
 
@@ -163,10 +155,10 @@ def test_mass_matrix_is_the_kinetic_energy(delta, rng, lumping):
 
 
 @pytest.mark.parametrize('lumping', ['half', 'rod'])
-def test_inverse_dynamics_balances_the_energy(delta, desc, lumping):
+def test_inverse_dynamics_balances_the_energy(delta, delta_desc, lumping):
     """Along the fastest Table 2 motion, the actuators' power tau . thd equals d(T + V)/dt
     (central differences in time of the energies computed point by point)."""
-    spec = dict(desc.trajectory, time_step=1e-4)
+    spec = dict(delta_desc.trajectory, time_step=1e-4)
     tr = line_circle_trajectory(spec, 4.13, 1.57)
     k = np.arange(50, len(tr.t) - 50, 97)                 # samples away from the ends
     th, thd, thdd = delta.joint_motion(tr.P, tr.Pd, tr.Pdd)

@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from gravbal_analysis.analysis import RequestError, design_parameters, evaluate_posture, make_analyzer
+from gravbal_analysis.analysis import (RequestError, design_parameters, evaluate_posture,
+                                       make_analyzer)
 from gravbal_analysis.delta_analysis import DeltaAnalyzer
 
 POSTURE = [0.6, 0.7, 0.8]
@@ -48,8 +49,8 @@ def test_report_torques(an, analyzers):
     assert r.compensation_torque == pytest.approx((J[0, 2] * F).tolist())
     assert np.allclose(np.add(r.residual_torque, r.compensation_torque), r.gravity_torque)
     assert max(map(abs, r.residual_torque)) < 0.2 * max(map(abs, r.gravity_torque))
-    assert r.maneuverability_ratio == pytest.approx(
-        (r.acceleration_radius - r.acceleration_radius_unbalanced) / r.acceleration_radius_unbalanced)
+    ro = r.acceleration_radius_unbalanced
+    assert r.maneuverability_ratio == pytest.approx((r.acceleration_radius - ro) / ro)
     assert r.acceleration_radius > r.acceleration_radius_unbalanced > 0
     assert not r.singular and r.message.startswith('ok: platform at')
     none = evaluate_posture(analyzers, 'delta', 'none', POSTURE)

@@ -5,28 +5,16 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from gravbal_analysis import pantograph as pg
-from gravbal_analysis.delta import DeltaModel
-from gravbal_analysis.robot_description import load_description
 
 
 @pytest.fixture(scope='module')
-def desc():
-    return load_description('delta')
+def study(delta, delta_desc):
+    return pg.static_study(delta, pg.Workspace.from_dict(delta_desc.workspace))
 
 
 @pytest.fixture(scope='module')
-def delta(desc):
-    return DeltaModel(desc)
-
-
-@pytest.fixture(scope='module')
-def study(delta, desc):
-    return pg.static_study(delta, pg.Workspace.from_dict(desc.workspace))
-
-
-@pytest.fixture(scope='module')
-def cases(delta, desc):
-    return pg.dynamic_study(delta, desc.trajectory)
+def cases(delta, delta_desc):
+    return pg.dynamic_study(delta, delta_desc.trajectory)
 
 
 def test_force_reproduces_the_paper_within_one_percent(study):
@@ -48,9 +36,9 @@ def test_rms_reduction_readings(study):
     assert abs(c.sum_of_squares - 0.995) < 0.005 < abs(c.rms - 0.995)
 
 
-def test_eq12_is_the_minimum_of_eq10(delta, desc):
+def test_eq12_is_the_minimum_of_eq10(delta, delta_desc):
     """The closed form against a numerical minimisation of the RMS (eq. 10) itself."""
-    ws = pg.Workspace.from_dict(dict(desc.workspace, spacing=0.1))
+    ws = pg.Workspace.from_dict(dict(delta_desc.workspace, spacing=0.1))
     P = ws.points()
     theta = delta.inverse_kinematics(P)
     J3 = delta.jacobian(theta, P)[:, 2, :]
@@ -97,15 +85,15 @@ def test_reductions_both_readings():
     assert r.max_1 == pytest.approx(0.9) and r.rms_unbalanced == pytest.approx(5.0)
 
 
-def test_trajectory_is_timed_to_table2(cases, desc):
+def test_trajectory_is_timed_to_table2(cases, delta_desc):
     """The sampled motion's largest speed and acceleration are Table 2's row."""
-    for c, (a, v) in zip(cases, desc.trajectory['cases']):
+    for c, (a, v) in zip(cases, delta_desc.trajectory['cases']):
         assert c.v_reached == pytest.approx(v, rel=1e-9)
         assert c.a_reached == pytest.approx(a, rel=1e-9)
 
 
-def test_trajectory_path(desc):
-    tr = pg.line_circle_trajectory(desc.trajectory, 1.05, 0.79)
+def test_trajectory_path(delta_desc):
+    tr = pg.line_circle_trajectory(delta_desc.trajectory, 1.05, 0.79)
     line = tr.P[:, 2] > -1.35 + 1e-12
     assert np.allclose(tr.P[line, :2], [0.3, 0.0])                     # vertical line
     circ = ~line
