@@ -108,7 +108,10 @@ def _vec(x, n, what):
 
 
 def load_description(name_or_path: str) -> RobotDescription:
-    """Load a robot description by name (``puma560``) or by path to a YAML file."""
+    """Load a robot description by name (``puma560``, ``delta``) or by path to a YAML file.
+
+    Returns a RobotDescription (serial arm), or a DeltaDescription for a ``kind: delta`` file.
+    """
     p = Path(name_or_path)
     if p.suffix not in ('.yaml', '.yml'):
         p = data_dir() / f'{name_or_path}.yaml'
