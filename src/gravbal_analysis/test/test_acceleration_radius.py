@@ -61,24 +61,16 @@ def _ellipsoid_sets(puma, Q, V=None):
 
 
 @pytest.mark.parametrize('with_velocity', [False, True])
-def test_ellipsoid_radius_matches_brute_force(puma, rng, with_velocity):
+@pytest.mark.parametrize('radius, brute', [(radius_ellipsoid, brute_ellipsoid),
+                                           (radius_box, brute_box)], ids=['ellipsoid', 'box'])
+def test_radius_matches_brute_force(puma, rng, with_velocity, radius, brute):
     Q = random_postures(rng, 6)
     V = rng.uniform(-1.5, 1.5, Q.shape) if with_velocity else None
     W, h, A, b = _ellipsoid_sets(puma, Q, V)
-    r = radius_ellipsoid(W, h)
+    r = radius(W, h)
     for k in range(len(Q)):
         assert np.linalg.norm(h[k]) < 1.0          # the arm can hold itself: origin inside
-        assert r[k] == pytest.approx(brute_ellipsoid(A[k], b[k]), rel=1e-6)
-
-
-@pytest.mark.parametrize('with_velocity', [False, True])
-def test_box_radius_matches_brute_force(puma, rng, with_velocity):
-    Q = random_postures(rng, 6)
-    V = rng.uniform(-1.5, 1.5, Q.shape) if with_velocity else None
-    W, h, A, b = _ellipsoid_sets(puma, Q, V)
-    r = radius_box(W, h)
-    for k in range(len(Q)):
-        assert r[k] == pytest.approx(brute_box(A[k], b[k]), rel=1e-6)
+        assert r[k] == pytest.approx(brute(A[k], b[k]), rel=1e-6)
 
 
 def test_box_radius_is_at_least_the_ellipsoid_radius(puma, rng):
