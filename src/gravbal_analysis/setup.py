@@ -20,7 +20,7 @@ data_files = [
     ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
     ('share/' + package_name, ['package.xml']),
 ]
-for subdir in ('data', 'launch'):
+for subdir in ('data', 'launch', 'config'):
     files = share_files(subdir)
     if files:
         data_files.append((os.path.join('share', package_name, subdir), files))
@@ -42,6 +42,10 @@ setup(
         'console_scripts': [
             'analyser = gravbal_analysis.analyser_node:main',
             'demo = gravbal_analysis.demo:main',
+            'balancer = gravbal_analysis.balancer_node:main',
+            'recorder = gravbal_analysis.recorder_node:main',
+            'player = gravbal_analysis.player_node:main',
+            'gravbal = gravbal_analysis.bringup:main',
         ],
     },
 )

@@ -368,13 +368,13 @@ def read_bag(path, topics=None):
             if isinstance(r, Schema):
                 schemas[r.id] = r
             elif isinstance(r, Channel):
-                channels[r.id] = r
+                if r.id not in channels:
+                    channels[r.id] = (r.topic, schemas[r.schema_id].name, _decode_qos(r.metadata))
             elif isinstance(r, Message):
-                ch = channels[r.channel_id]
-                if topics is not None and ch.topic not in topics:
+                topic, typ, qos = channels[r.channel_id]
+                if topics is not None and topic not in topics:
                     continue
-                yield BagMessage(ch.topic, schemas[ch.schema_id].name, r.data, r.log_time,
-                                 r.publish_time, r.sequence, _decode_qos(ch.metadata))
+                yield BagMessage(topic, typ, r.data, r.log_time, r.publish_time, r.sequence, qos)
 
 
 def bag_summary(path) -> dict:

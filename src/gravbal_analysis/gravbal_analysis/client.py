@@ -63,7 +63,12 @@ def executable(package: str, name: str) -> list:
             return [path]
     except Exception:  # noqa: BLE001 - not installed: run from the source tree
         pass
-    module = {'analyser': 'gravbal_analysis.analyser_node'}[name]
+    module = {'analyser': 'gravbal_analysis.analyser_node',
+              'balancer': 'gravbal_analysis.balancer_node',
+              'recorder': 'gravbal_analysis.recorder_node',
+              'player': 'gravbal_analysis.player_node',
+              'gravbal': 'gravbal_analysis.bringup',
+              'sim': 'gravbal_sim.sim_node'}[name]
     return [sys.executable, '-m', module]
 
 

@@ -1,0 +1,221 @@
+"""The live suite with real processes (issue 5's acceptance).
+
+1. The PUMA simulator at 1 kHz for 10 s into the balancer and the recorder, with the analyser
+   answering a few calls: the bag holds every published message (counts equal the publishers'
+   own counts, publisher sequence numbers without gaps), reads back with the mcap reader (chunk
+   CRCs validated) and with rosbags (every message, service events included, deserializes).
+2. The bag played back into a fresh balancer reproduces the recorded /balance_torque messages
+   to 1e-12.
+3. SIGKILL of a recorder mid-run leaves a bag that reads back up to its last completed chunk and
+   that ``gravbal bag reindex`` turns into a complete one.
+"""
+import json
+import os
+import re
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from mcap.reader import NonSeekingReader, make_reader
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rosbags.highlevel import AnyReader
+from std_srvs.srv import Trigger
+
+from gravbal_analysis.bag import bag_summary, read_bag
+from gravbal_analysis.client import executable, stop_process
+from gravbal_msgs.msg import BalanceTorque
+from gravbal_msgs.srv import EvaluatePosture
+
+JS, BT = '/puma560/joint_states', '/balance_torque'
+EVENTS = '/evaluate_posture/_service_event'
+RUN_S = 10.0
+CALLS = 5
+
+
+def wait_subscribers(node, want, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(node.count_subscribers(t) >= n for t, n in want.items()):
+            return
+        rclpy.spin_once(node, timeout_sec=0.1)
+    raise AssertionError({t: node.count_subscribers(t) for t in want})
+
+
+def published(reply):
+    assert reply.success, reply.message
+    return int(re.search(r'published (\d+) messages', reply.message).group(1))
+
+
+def rosbags_read_all(path):
+    """Every message of the bag deserialized by rosbags, per topic."""
+    out = {}
+    with AnyReader([path]) as r:
+        for conn, _, raw in r.messages():
+            name = conn.msgtype
+            if '/srv/' in name:          # rosbags names service types pkg/srv/msg/Type
+                pkg, _, typ = name.split('/')
+                name = f'{pkg}/srv/msg/{typ}'
+            out.setdefault(conn.topic, []).append(r.typestore.deserialize_cdr(raw, name))
+    return out
+
+
+@pytest.fixture(scope='module')
+def run(processes, caller, ros_node, tmp_path_factory):
+    """Record 10 s of the 1 kHz PUMA stream, its balance torques and some analyser calls."""
+    out = tmp_path_factory.mktemp('bags')
+    stats = {k: out / f'{k}.json' for k in ('sim', 'balancer')}
+    analyser = processes('gravbal_analysis', 'analyser', params={'robots': "['puma560']"})
+    recorder = processes('gravbal_analysis', 'recorder', params={
+        'output_dir': str(out), 'bag_name': 'run', 'topics': f"['{JS}', '{BT}']",
+        'services': "['/evaluate_posture']", 'discover_gravbal': 'false'})
+    balancer = processes('gravbal_analysis', 'balancer', params={
+        'robot': 'puma560', 'mechanism': 'parallelogram', 'stats_path': str(stats['balancer'])})
+    sim = processes('gravbal_sim', 'sim', ns='/puma560', params={
+        'robot': 'puma560', 'rate': 1000.0, 'autostart': 'false',
+        'stats_path': str(stats['sim'])})
+    assert caller.wait(Trigger, '/puma560/sim/start', 60.0)
+    assert caller.wait(EvaluatePosture, '/evaluate_posture', 60.0)
+    wait_subscribers(ros_node, {JS: 2, BT: 1, EVENTS: 1})
+    assert published(caller.call(Trigger, '/puma560/sim/start')) == 0
+    t0 = time.monotonic()
+    for k in range(CALLS):
+        r = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560',
+                        mechanism='parallelogram', position=[0.1 * k, -0.3, 2.4])
+        assert r.success
+        time.sleep(RUN_S / CALLS - 0.05)
+    while time.monotonic() - t0 < RUN_S:
+        time.sleep(0.05)
+    n = published(caller.call(Trigger, '/puma560/sim/stop'))
+    time.sleep(2.0)                       # everything in flight reaches the balancer, the recorder
+    assert stop_process(balancer) == 0
+    time.sleep(1.0)
+    assert stop_process(recorder) == 0
+    assert stop_process(analyser) == 0
+    return dict(path=out / 'run', published=n, sim=sim, stats=stats, out=out)
+
+
+def test_bag_holds_every_message_without_gaps(run):
+    n = run['published']
+    assert n > 1000                       # the stream really ran (about 10^4 at 1 kHz for 10 s)
+    bal = json.loads(run['stats']['balancer'].read_text())
+    assert bal == {**bal, 'received': n, 'published': n, 'skipped': 0}
+    counts = {t: c for t, (_, c) in bag_summary(run['path']).items()}
+    assert counts == {JS: n, BT: n, EVENTS: 2 * CALLS}
+    seq = {}
+    for m in read_bag(run['path']):
+        seq.setdefault(m.topic, []).append(m.sequence)
+    assert seq[JS] == list(range(1, n + 1))       # the publishers' own sequence numbers
+    assert seq[BT] == list(range(1, n + 1))
+
+
+def test_bag_reads_back_with_mcap_crc_validation(run):
+    (fp,) = sorted(run['path'].glob('*.mcap'))
+    with open(fp, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert reader.get_header().profile == 'ros2'
+        topics = {c.id: c.topic for c in summary.channels.values()}
+        per_topic = {}
+        for _, ch, _ in reader.iter_messages():
+            per_topic[ch.topic] = per_topic.get(ch.topic, 0) + 1
+        assert {s.name: s.encoding for s in summary.schemas.values()} == {
+            'sensor_msgs/msg/JointState': 'ros2msg', 'gravbal_msgs/msg/BalanceTorque': 'ros2msg',
+            'gravbal_msgs/srv/EvaluatePosture_Event': 'ros2msg'}
+        assert all(c.message_encoding == 'cdr' and 'offered_qos_profiles' in c.metadata
+                   for c in summary.channels.values())
+        assert {c.compression for c in summary.chunk_indexes} == {'zstd'}
+    with open(fp, 'rb') as f:
+        n = sum(1 for _ in NonSeekingReader(f, validate_crcs=True).iter_messages())
+    assert n == sum(per_topic.values()) == 2 * run['published'] + 2 * CALLS
+    assert set(topics.values()) == {JS, BT, EVENTS}
+
+
+def test_every_message_deserializes_with_rosbags(run):
+    msgs = rosbags_read_all(run['path'])
+    n = run['published']
+    js, bt, ev = msgs[JS], msgs[BT], msgs[EVENTS]
+    assert len(js) == len(bt) == n
+    stamps = [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in js]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    for j, b in zip(js[::997], bt[::997]):       # the balancer answers each state in order
+        assert (b.header.stamp.sec, b.header.stamp.nanosec) == (j.header.stamp.sec,
+                                                                j.header.stamp.nanosec)
+        assert list(b.position) == list(j.position)
+        assert (b.robot, b.mechanism) == ('puma560', 'parallelogram')
+        # the physical parallelogram design supplies all of g(q) (docs/puma560.md)
+        assert np.abs(np.subtract(b.gravity_torque, b.compensation_torque)).max() < 1e-9
+    assert list(js[0].name) == ['joint_1', 'joint_2', 'joint_3']
+    # service introspection: a request and a reply event per call, with their contents
+    requests = [e for e in ev if e.info.event_type == 1]      # REQUEST_RECEIVED
+    replies = [e for e in ev if e.info.event_type == 2]       # RESPONSE_SENT
+    assert len(requests) == len(replies) == CALLS
+    assert [e.request[0].position[0] for e in requests] == pytest.approx(
+        [0.1 * k for k in range(CALLS)])
+    assert all(e.response[0].success for e in replies)
+
+
+def test_playback_into_a_fresh_balancer_reproduces_balance_torque(run, processes, ros_node):
+    recorded = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in (
+        deserialize_message(x.data, BalanceTorque) for x in read_bag(run['path'], {BT}))}
+    got = []
+    qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+    sub = ros_node.create_subscription(BalanceTorque, BT, got.append, qos)
+    try:
+        balancer = processes('gravbal_analysis', 'balancer', params={
+            'robot': 'puma560', 'mechanism': 'parallelogram'})
+        wait_subscribers(ros_node, {JS: 1})
+        player = processes('gravbal_analysis', 'player', params={
+            'bag': str(run['path']), 'topics': f"['{JS}']", 'rate': 1.0,
+            'wait_for_subscribers': 1})
+        deadline = time.monotonic() + 4 * RUN_S + 60
+        while len(got) < len(recorded) and time.monotonic() < deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.1)
+        assert player.wait(60) == 0           # played everything and exited by itself
+        stop_process(balancer)
+    finally:
+        ros_node.destroy_subscription(sub)
+    assert len(got) == len(recorded) == run['published']
+    worst = 0.0
+    for m in got:
+        r = recorded[(m.header.stamp.sec, m.header.stamp.nanosec)]
+        assert (m.robot, m.mechanism, list(m.joint_names)) == (r.robot, r.mechanism,
+                                                                list(r.joint_names))
+        for f in ('position', 'gravity_torque', 'compensation_torque', 'residual_torque'):
+            worst = max(worst, float(np.max(np.abs(np.subtract(getattr(m, f), getattr(r, f))))))
+    print(f'playback: {len(got)} messages, max |difference| {worst:.3g}')
+    assert worst <= 1e-12
+
+
+def test_sigkill_leaves_a_readable_bag_that_reindex_completes(run, processes, caller, ros_node):
+    out = run['out']
+    recorder = processes('gravbal_analysis', 'recorder', params={
+        'output_dir': str(out), 'bag_name': 'killed', 'topics': f"['{JS}']",
+        'services': '[]', 'discover_gravbal': 'false', 'flush_interval': 0.5})
+    wait_subscribers(ros_node, {JS: 1})
+    caller.call(Trigger, '/puma560/sim/start')
+    time.sleep(3.0)
+    recorder.send_signal(signal.SIGKILL)
+    recorder.wait(10)
+    caller.call(Trigger, '/puma560/sim/stop')
+    bag = out / 'killed'
+    assert (bag / 'metadata.yaml').is_file()
+    # as it is: every message of the completed chunks reads back (chunk CRCs checked)
+    seq = [m.sequence for m in read_bag(bag)]
+    assert len(seq) > 0
+    assert seq == list(range(seq[0], seq[0] + len(seq)))
+    # the re-index command makes it a complete, indexed bag with the same messages
+    cmd = executable('gravbal_analysis', 'gravbal') + ['bag', 'reindex', str(bag)]
+    res = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert 'repaired' in res.stdout
+    (fp,) = sorted(bag.glob('*.mcap'))
+    with open(fp, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert reader.get_summary().statistics.message_count == len(seq)
+        assert [m.sequence for _, _, m in reader.iter_messages()] == seq
+    assert len(rosbags_read_all(bag)[JS]) == len(seq)
+    assert bag_summary(bag)[JS][1] == len(seq)
