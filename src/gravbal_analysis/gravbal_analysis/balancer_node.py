@@ -7,7 +7,9 @@ the unbalanced robot's forward dynamics); otherwise the standing residual. The h
 JointState's.
 
 Parameters (declared with defaults; robot, mechanism, design and acceleration can be changed at
-run time through the parameter service, and a change that does not validate is refused):
+run time through the parameter service, and a change that does not validate is refused; a robot
+whose mechanisms differ needs robot and mechanism set together, with set_parameters_atomically,
+or mechanism 'none' first):
   robot (string, 'puma560')          robot description name
   mechanism (string, 'parallelogram') none | counterweight | parallelogram (| pantograph: Delta)
   design (string, 'physical')        physical | thesis
@@ -102,7 +104,11 @@ class BalancerNode(Node):
         try:
             self._pending = self._make_stream(cfg, s.robot)
         except (ValueError, TypeError, FileNotFoundError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+            reason = str(exc)
+            if 'robot' in changes and 'mechanism' not in changes and 'mechanism' in reason:
+                reason += ('; set robot and mechanism together (set_parameters_atomically), or '
+                           'set mechanism none first')
+            return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     def on_parameters_set(self, params):

@@ -1,0 +1,77 @@
+"""``gravbal up`` brings the suite up from a parameter file and stops every node cleanly on SIGINT
+and on SIGTERM, leaving a closed bag with what the nodes published."""
+import os
+import select
+import signal
+import subprocess
+import time
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+
+from gravbal_analysis.bag import bag_summary
+from gravbal_analysis.bringup import default_params_file, load_suite
+from gravbal_analysis.client import executable
+
+SUITE = {
+    '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},
+    '/puma560/balancer': {'ros__parameters': {'robot': 'puma560', 'mechanism': 'counterweight'}},
+    '/recorder': {'ros__parameters': {'output_dir': 'ignored'}},
+}
+
+
+def bring_up(tmp_path, suite, sig):
+    params = tmp_path / 'suite.yaml'
+    params.write_text(yaml.safe_dump(suite))
+    cmd = executable('gravbal_analysis', 'gravbal') + [
+        'up', '--params', str(params), '--output-dir', str(tmp_path / 'out'),
+        '--log-dir', str(tmp_path / 'logs')]
+    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not any(l.startswith('running:') for l in lines):
+            if select.select([proc.stdout], [], [], 1.0)[0]:
+                line = proc.stdout.readline()
+                if not line:
+                    break
+                lines.append(line)
+        assert any(l.startswith('running:') for l in lines), ''.join(lines)
+        time.sleep(2.0)
+        proc.send_signal(sig)
+        rest, _ = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, ''.join(lines) + rest
+
+
+@pytest.mark.parametrize('sig, with_analyser', [(signal.SIGTERM, False), (signal.SIGINT, True)])
+def test_up_runs_until_a_signal_and_stops_every_node(tmp_path, sig, with_analyser):
+    suite = dict(SUITE)
+    if with_analyser:
+        suite['/analyser'] = {'ros__parameters': {'robots': ['puma560']}}
+    rc, out = bring_up(tmp_path, suite, sig)
+    assert rc == 0, out
+    stopped = next(l for l in out.splitlines() if l.startswith('stopped: '))
+    assert stopped.count('(0)') == len(suite), stopped
+    (bag,) = (tmp_path / 'out').glob('gravbal_*')
+    counts = {t: n for t, (_, n) in bag_summary(bag).items()}
+    js, bt = counts['/puma560/joint_states'], counts['/balance_torque']
+    assert js > 0 and js == bt          # the sim started after its subscribers, stopped first
+    (fp,) = bag.glob('*.mcap')
+    with open(fp, 'rb') as f:
+        assert make_reader(f, validate_crcs=True).get_summary() is not None   # closed
+
+
+def test_default_suite_and_bad_files(tmp_path):
+    kinds = [s.name for s in load_suite(default_params_file())]
+    assert kinds[0] == 'analyser' and kinds[-1] == 'sim'       # consumers start first
+    assert sorted(kinds) == ['analyser', 'balancer', 'balancer', 'recorder', 'sim', 'sim']
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(yaml.safe_dump({'/puma560/teleporter': {'ros__parameters': {}}}))
+    with pytest.raises(ValueError, match='teleporter'):
+        load_suite(bad)
