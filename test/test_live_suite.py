@@ -75,7 +75,7 @@ def run(processes, caller, ros_node, tmp_path_factory):
     balancer = processes('gravbal_analysis', 'balancer', params={
         'robot': 'puma560', 'mechanism': 'parallelogram', 'stats_path': str(stats['balancer'])})
     sim = processes('gravbal_sim', 'sim', ns='/puma560', params={
-        'robot': 'puma560', 'rate': 1000.0, 'autostart': 'false',
+        'robot': 'puma560', 'rate': 1000.0, 'autostart': 'false', 'wait_for_subscribers': 2,
         'stats_path': str(stats['sim'])})
     assert caller.wait(Trigger, '/puma560/sim/start', 60.0)
     assert caller.wait(EvaluatePosture, '/evaluate_posture', 60.0)

@@ -109,6 +109,7 @@ class Suite:
         p = {}
         if spec.name == 'sim':
             p['autostart'] = 'false'
+            p['wait_for_subscribers'] = self.expected_subscribers(spec)
         if spec.name == 'recorder':
             p['bag_name'] = self.bag_name
             if self.output_dir:
@@ -135,25 +136,29 @@ class Suite:
     def sims(self):
         return [s for s in self.specs if s.name == 'sim']
 
+    def expected_subscribers(self, sim) -> int:
+        """Balancers of the sim's robot, plus the recorder."""
+        robot = sim.params.get('robot', 'puma560')
+        return sum(s.name == 'balancer' and s.params.get('robot', 'puma560') == robot
+                   for s in self.specs) + any(s.name == 'recorder' for s in self.specs)
+
     def wait_ready(self, node, timeout: float = 60.0) -> list:
         """Wait until every sim's topic has its balancers and the recorder subscribed, and the
-        balancers' output the recorder; then start the sims. Returns warnings."""
+        balancers' output the recorder; then start the sims (which also hold their trajectory
+        until their publisher has matched those subscribers). Returns warnings."""
         import rclpy
         from std_srvs.srv import Trigger
 
         from .client import ServiceCaller
         recorder = any(s.name == 'recorder' for s in self.specs)
-        balancers = [s for s in self.specs if s.name == 'balancer']
         want = {}
         for sim in self.sims():
             robot = sim.params.get('robot', 'puma560')
-            topic = sim.params.get('topic') or f'/{robot}/joint_states'
-            want[topic] = sum(b.params.get('robot', 'puma560') == robot for b in balancers) \
-                + recorder
+            want[sim.params.get('topic') or f'/{robot}/joint_states'] = \
+                self.expected_subscribers(sim)
         if recorder:
-            for b in balancers:
-                t = b.params.get('output_topic', '/balance_torque')
-                want[t] = 1
+            for b in (s for s in self.specs if s.name == 'balancer'):
+                want[b.params.get('output_topic', '/balance_torque')] = 1
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not all(
                 node.count_subscribers(t) >= n for t, n in want.items()):

@@ -10,6 +10,8 @@ Parameters (declared with defaults):
   rate (double, 1000.0)            Hz, 0 < rate <= 1000
   loop (bool, true)                repeat the trajectory; false: one shot, then stop publishing
   autostart (bool, true)           start publishing at once; otherwise on ~/start
+  wait_for_subscribers (int, 0)    once started, hold the trajectory's start until the publisher
+                                   has this many subscribers
   topic (string, '')               '' = /<robot>/joint_states
   qos_depth (int, 1000)            reliable, keep-last depth of the publisher
   trajectories_file (string, '')   '' = the package's data/trajectories.yaml
@@ -42,7 +44,8 @@ class SimNode(Node):
         super().__init__('sim', **kwargs)
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ('robot', 'puma560'), ('trajectory', ''), ('speed_level', ''), ('rate', 1000.0),
-            ('loop', True), ('autostart', True), ('topic', ''), ('qos_depth', 1000),
+            ('loop', True), ('autostart', True), ('wait_for_subscribers', 0), ('topic', ''),
+            ('qos_depth', 1000),
             ('trajectories_file', ''), ('stats_path', ''))}
         rate = float(p['rate'])
         if not 0.0 < rate <= MAX_RATE:
@@ -58,6 +61,8 @@ class SimNode(Node):
         self.names = self.source.joint_names
         self.published = 0
         self.t0 = None
+        self.waiting = False
+        self.min_subscribers = int(p['wait_for_subscribers'])
         self.create_service(Trigger, '~/start', self.on_start)
         self.create_service(Trigger, '~/stop', self.on_stop)
         self.timer = self.create_timer(1.0 / rate, self.on_timer)
@@ -68,12 +73,17 @@ class SimNode(Node):
             f'{"loop" if self.source.loop else "one shot"}) on {self.topic} at {rate:g} Hz')
 
     def start(self):
-        self.t0 = self.get_clock().now()
+        self.waiting = True
+        self.t0 = None
 
     def on_timer(self):
+        now = self.get_clock().now()
+        if self.waiting:
+            if self.pub.get_subscription_count() < self.min_subscribers:
+                return
+            self.waiting, self.t0 = False, now
         if self.t0 is None:
             return
-        now = self.get_clock().now()
         t = (now - self.t0).nanoseconds * 1e-9
         if self.source.finished(t):
             self.t0 = None
@@ -95,8 +105,8 @@ class SimNode(Node):
         return resp
 
     def on_stop(self, req, resp):
-        was = self.t0 is not None
-        self.t0 = None
+        was = self.t0 is not None or self.waiting
+        self.t0, self.waiting = None, False
         resp.success = True
         resp.message = f'{"stopped" if was else "not running"}; published {self.published} messages'
         return resp
