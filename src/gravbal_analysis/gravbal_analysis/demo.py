@@ -1,9 +1,12 @@
-"""gravbal demo: bring up the analyser, ask it what a user would ask, print the answers.
+"""gravbal demo: bring up the suite, ask it what a user would ask, print the answers.
 
-Starts the analyser in its own process, calls /design_balancer and /evaluate_posture from this
-process for the three PUMA 560 mechanisms at a few postures, prints a table of r_o, r_i, MR and
-torques, and stops the analyser. Uses ROS_DOMAIN_ID from the environment, or picks one from the
-process id, and keeps discovery on localhost unless told otherwise.
+Brings up the whole suite (``gravbal up``'s nodes: simulators, balancers, the analyser, the
+recorder) plus a second analyser with the thesis design, starts the simulated trajectories, calls
+/design_balancer, /evaluate_posture, /project_service_life and /evaluate_workspace from this
+process while they run (at least ``--run-time`` s), prints the tables, stops every node, and
+prints what was recorded, the torque reductions along the trajectories and where the bag and the
+plots are. Uses ROS_DOMAIN_ID from the environment, or picks one from the process id, and keeps
+discovery on localhost unless told otherwise.
 """
 from __future__ import annotations
 
@@ -144,12 +147,17 @@ def _print_delta(caller):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='gravbal-demo', description=__doc__.splitlines()[0])
     ap.add_argument('--timeout', type=float, default=60.0, help='seconds to wait for the analyser')
-    ap.add_argument('--output-dir', default='output', help='where the plots go (default ./output)')
+    ap.add_argument('--output-dir', default='output', help='where the plots, the bag and the '
+                    'node logs go (default ./output)')
+    ap.add_argument('--params', help='suite parameter YAML (default: config/gravbal.yaml)')
+    ap.add_argument('--run-time', type=float, default=5.0,
+                    help='seconds the simulated trajectories run at least (default 5)')
     args = ap.parse_args(argv)
     env = _env()
     import rclpy
     from gravbal_msgs.srv import DesignBalancer, EvaluatePosture
 
+    from .bringup import Suite, print_live_summary
     from .client import ServiceCaller, executable, start_node, stop_process
 
     print(f'gravbal demo: ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}, '
@@ -157,10 +165,13 @@ def main(argv=None) -> int:
     cmd = executable('gravbal_analysis', 'analyser')
     out_dir = Path(args.output_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
-    print(f'starting the analysers (physical and thesis designs): {" ".join(cmd)}')
-    proc = start_node(cmd, env=env, params={'output_dir': str(out_dir)})
-    thesis = start_node(cmd, env=env, params={'output_dir': str(out_dir), 'design': 'thesis'},
-                        ns='/thesis')
+    suite = Suite(args.params, out_dir, env, log_dir=out_dir / 'logs')
+    print(f'bringing up the suite ({", ".join(s.fqn for s in suite.specs)}; node output in '
+          f'{suite.log_dir}) and a second analyser (/thesis, thesis design): {" ".join(cmd)}')
+    suite.start()
+    with open(suite.log_dir / 'thesis_analyser.log', 'w') as log:
+        thesis = start_node(cmd, env=env, params={'output_dir': str(out_dir), 'design': 'thesis'},
+                            ns='/thesis', stdout=log, stderr=log)
     rclpy.init()
     node = rclpy.create_node('gravbal_demo')
     caller = ServiceCaller(node)
@@ -170,6 +181,12 @@ def main(argv=None) -> int:
             print('the analyser did not come up', file=sys.stderr)
             return 1
         print(f'analyser up after {time.monotonic() - t0:.1f} s')
+        for w in suite.wait_ready(node, args.timeout):
+            print(f'warning: {w}')
+        t_run = time.monotonic()
+        print(f'simulators running after {t_run - t0:.1f} s: '
+              + ', '.join(f'{s.namespace}: {s.params.get("trajectory", "default")}'
+                          for s in suite.sims()))
         _print_design(caller, DesignBalancer)
         _print_postures(caller, EvaluatePosture, 'ellipsoid')
         _print_postures(caller, EvaluatePosture, 'box')
@@ -182,11 +199,15 @@ def main(argv=None) -> int:
         print(f'\nplots are in {out_dir}')
         print('\nr_o: unbalanced, r_i: with the mechanism (Cheng eqs. 12-30); '
               'MR = (r_i - r_o)/r_o (eq. 31); res: torque still needed with the mechanism.')
+        time.sleep(max(0.0, args.run_time - (time.monotonic() - t_run)))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        rc = max(stop_process(proc), stop_process(thesis))
-        print(f'analysers stopped (exit code {rc})')
+        codes = suite.stop()
+        codes['/thesis/analyser'] = stop_process(thesis)
+        print('\nnodes stopped (exit codes): ' + ', '.join(f'{k} {v}' for k, v in codes.items()))
+    if suite.bag_path and (suite.bag_path / 'metadata.yaml').is_file():
+        print_live_summary(suite.bag_path, out_dir)
     return 0
 
 
