@@ -193,7 +193,7 @@ class BalanceStream:
             s = self.robot.balance(self.mechanism, q, qd if qdd is not None else None, qdd)
         except (ValueError, np.linalg.LinAlgError) as exc:   # unreachable, singular posture
             raise MalformedState(f'cannot evaluate position {q.tolist()}: {exc}') from exc
-        if not all(np.all(np.isfinite(x)) for x in (s.gravity, s.compensation, s.residual,
-                                                      s.force)):
+        if not np.isfinite(np.concatenate((s.gravity, s.compensation, s.residual,
+                                           s.force))).all():
             raise MalformedState('the state gives non-finite torques')
         return q, s

@@ -57,8 +57,10 @@ def spring_torque(arm: ArmModel, springs, Q) -> np.ndarray:
     Q = np.atleast_2d(np.asarray(Q, float))
     out = np.zeros((len(Q), arm.nq))
     for s, w, axes in attachment_directions(arm, springs, Q):
-        # z . (a_j x w) = a_j . (w x z)
-        wxz = np.cross(w, arm.up)
+        # z . (a_j x w) = a_j . (w x z); as rows, w x z = w [z]_x (much faster than np.cross
+        # for the single states of the live balancer)
+        z = arm.up
+        wxz = w @ np.array([[0.0, -z[2], z[1]], [z[2], 0.0, -z[0]], [-z[1], z[0], 0.0]])
         out[:, :axes.shape[1]] += s.stiffness * s.lc * s.lp * np.einsum('kjc,kc->kj', axes, wxz)
     return out
 
