@@ -195,12 +195,15 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_completes(run, processes, ca
     recorder = processes('gravbal_analysis', 'recorder', params={
         'output_dir': str(out), 'bag_name': 'killed', 'topics': f"['{JS}']",
         'services': '[]', 'discover_gravbal': 'false', 'flush_interval': 0.5})
-    wait_subscribers(ros_node, {JS: 1})
+    # the sim holds its start for two subscribers (wait_for_subscribers): a balancer again
+    balancer = processes('gravbal_analysis', 'balancer', params={'robot': 'puma560'})
+    wait_subscribers(ros_node, {JS: 2})
     caller.call(Trigger, '/puma560/sim/start')
     time.sleep(3.0)
     recorder.send_signal(signal.SIGKILL)
     recorder.wait(10)
     caller.call(Trigger, '/puma560/sim/stop')
+    stop_process(balancer)
     bag = out / 'killed'
     assert (bag / 'metadata.yaml').is_file()
     # as it is: every message of the completed chunks reads back (chunk CRCs checked)

@@ -37,15 +37,8 @@ STOP_ORDER = ('sim', 'player', 'balancer', 'recorder', 'analyser')
 
 
 def default_params_file() -> Path:
-    here = Path(__file__).resolve().parent
-    candidates = [here.parent / 'config' / 'gravbal.yaml']
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.insert(0, Path(get_package_share_directory('gravbal_analysis')) / 'config'
-                          / 'gravbal.yaml')
-    except Exception:  # noqa: BLE001 - not installed: the source tree
-        pass
-    return next((c for c in candidates if c.is_file()), candidates[-1])
+    from .share import package_file
+    return package_file('gravbal_analysis', 'config/gravbal.yaml', Path(__file__).parents[1])
 
 
 @dataclass

@@ -34,22 +34,13 @@ __all__ = ['Segment', 'Trajectory', 'TrajectorySpec', 'load_trajectories', 'traj
 
 
 def trajectories_file() -> Path:
-    """The package's trajectory data (installed share dir, else the source tree)."""
+    """The package's trajectory data (installed share dir, else the source tree);
+    ``GRAVBAL_TRAJECTORIES`` overrides."""
     env = os.environ.get('GRAVBAL_TRAJECTORIES')
     if env:
         return Path(env)
-    here = Path(__file__).resolve().parent
-    candidates = [here.parent / 'data' / 'trajectories.yaml']
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.insert(0, Path(get_package_share_directory('gravbal_sim')) / 'data'
-                          / 'trajectories.yaml')
-    except Exception:  # noqa: BLE001 - not installed: the source tree
-        pass
-    for c in candidates:
-        if c.is_file():
-            return c
-    return candidates[-1]
+    from gravbal_analysis.share import package_file
+    return package_file('gravbal_sim', 'data/trajectories.yaml', Path(__file__).parents[1])
 
 
 # -- 1-D profiles: (position, velocity, acceleration) of a normalised or metric coordinate ------
