@@ -29,7 +29,7 @@ from .balancer import (DESIGNS, MECHANISMS, BalancedArm, RadiusResult, balanced_
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             sign_vectors)
 from .error_model import perturbed_arm
-from .errors import RequestError
+from .errors import RequestError, check_mechanism, check_values
 from .robot_description import load_description
 from .service_life import project_service_life
 from .workspace import default_region, evaluate_region, grid, make_region
@@ -163,9 +163,7 @@ class Analyzer:
 
     def design_parameters(self, mechanism: str) -> list:
         """(name, value, unit) of both designs of ``mechanism`` (physical first)."""
-        if mechanism not in MECHANISMS:
-            raise RequestError(f'unknown mechanism {mechanism!r} for {self.robot}: '
-                               f'use one of {", ".join(MECHANISMS)}')
+        check_mechanism(mechanism, MECHANISMS, self.robot)
         return [p for d in DESIGNS for p in self.balanced(mechanism, d).design.parameters]
 
     def report(self, mechanism: str, position, velocity=(), service_years: float = 0.0,
@@ -215,16 +213,7 @@ class Analyzer:
                                     'ellipsoid', self.error_signs, self.deterioration_method)
 
     def check_posture(self, values, what: str, allow_empty: bool = False) -> np.ndarray:
-        v = np.asarray(list(values), float)
-        n = self.base.nq
-        if allow_empty and v.size == 0:
-            return None
-        if v.shape != (n,):
-            raise RequestError(f'{what}: {self.robot} needs {n} values '
-                               f'({", ".join(self.desc.joint_names)}), got {v.size}')
-        if not np.all(np.isfinite(v)):
-            raise RequestError(f'{what} must be finite numbers, got {v.tolist()}')
-        return v
+        return check_values(values, self.desc.joint_names, what, self.robot, allow_empty)
 
 
 def make_analyzer(robot: str, design: str = 'physical', counterweight_distances=None,
@@ -284,9 +273,7 @@ def _analyzer(analyzers, robot):
 def check_request(mechanism: str, mechanisms, service_years: float, torque_bound: str,
                   robot: str) -> str:
     """Common checks of a posture request; returns the torque bound to use."""
-    if mechanism not in mechanisms:
-        raise RequestError(f'unknown mechanism {mechanism!r} for {robot}: '
-                           f'use one of {", ".join(mechanisms)}')
+    check_mechanism(mechanism, mechanisms, robot)
     bound = torque_bound or 'ellipsoid'
     if bound not in BOUNDS:
         raise RequestError(f'unknown torque_bound {torque_bound!r}: use one of {", ".join(BOUNDS)}')

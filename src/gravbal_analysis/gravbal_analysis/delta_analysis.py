@@ -22,6 +22,7 @@ from .acceleration_radius import acceleration_radius, torque_map
 from .analysis import PostureReport, RequestError, check_request, maneuverability_ratio
 from .balancer import DESIGNS
 from .delta import DeltaModel
+from .errors import check_mechanism, check_values
 from .pantograph import Workspace, static_study
 from .robot_description import load_description
 
@@ -92,8 +93,9 @@ class DeltaAnalyzer:
         if service_years > 0:
             raise RequestError('service_years > 0: gravbal has no error and wear model for the '
                                'Delta; use service_years = 0 (as built)')
-        q = self._check(position, 'position')
-        v = self._check(velocity, 'velocity', allow_empty=True)
+        names = self.desc.joint_names
+        q = check_values(position, names, 'position', self.robot)
+        v = check_values(velocity, names, 'velocity', self.robot, allow_empty=True)
         ro, ri, mr, tau, res, P = self.evaluate(mechanism, q[None],
                                                 None if v is None else v[None], bound)
         F = self.platform_force(mechanism)
@@ -111,9 +113,7 @@ class DeltaAnalyzer:
 
     def design_parameters(self, mechanism: str) -> list:
         """(name, value, unit): the force of both designs and the workspace it was sized over."""
-        if mechanism not in MECHANISMS:
-            raise RequestError(f'unknown mechanism {mechanism!r} for {self.robot}: '
-                               f'use one of {", ".join(MECHANISMS)}')
+        check_mechanism(mechanism, MECHANISMS, self.robot)
         if mechanism == 'none':
             return []
         s, ws = self.study, self.force_workspace
@@ -132,14 +132,3 @@ class DeltaAnalyzer:
             if key in paper:
                 out.append((f'thesis.{key}', float(paper[key]), '1'))
         return out
-
-    def _check(self, values, what: str, allow_empty: bool = False):
-        v = np.asarray(list(values), float)
-        if allow_empty and v.size == 0:
-            return None
-        if v.shape != (3,):
-            raise RequestError(f'{what}: {self.robot} needs 3 values '
-                               f'({", ".join(self.desc.joint_names)}), got {v.size}')
-        if not np.all(np.isfinite(v)):
-            raise RequestError(f'{what} must be finite numbers, got {v.tolist()}')
-        return v

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .delta_analysis import MECHANISMS, DeltaAnalyzer
+from .errors import check_mechanism
 from .live_robot import BalanceSample
 
 __all__ = ['DeltaLiveRobot']
@@ -57,9 +58,7 @@ class DeltaLiveRobot:
         return th[0], thd[0], thdd[0]
 
     def balance(self, mechanism: str, q, qd=None, qdd=None) -> BalanceSample:
-        if mechanism not in self.mechanisms:
-            raise ValueError(f'unknown mechanism {mechanism!r} for {self.name}: '
-                             f'use one of {", ".join(self.mechanisms)}')
+        check_mechanism(mechanism, self.mechanisms, self.name)
         m = self.model
         q2 = np.atleast_2d(np.asarray(q, float))
         P = m.forward_kinematics(q2)            # raises for an unassemblable posture

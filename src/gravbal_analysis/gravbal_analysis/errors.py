@@ -1,7 +1,31 @@
-"""The error a request gets when it cannot be answered."""
+"""The error a request gets when it cannot be answered, and the checks every request shares."""
 
-__all__ = ['RequestError']
+import numpy as np
+
+__all__ = ['RequestError', 'check_mechanism', 'check_values']
 
 
 class RequestError(ValueError):
     """A request the analysis cannot answer; the message says why."""
+
+
+def check_mechanism(mechanism: str, mechanisms, robot: str) -> str:
+    """``mechanism`` if it is one of ``mechanisms``, else RequestError naming the choices."""
+    if mechanism not in mechanisms:
+        raise RequestError(f'unknown mechanism {mechanism!r} for {robot}: '
+                           f'use one of {", ".join(mechanisms)}')
+    return mechanism
+
+
+def check_values(values, joint_names, what: str, robot: str, allow_empty: bool = False):
+    """One finite value per joint as an array (None if empty and ``allow_empty``)."""
+    v = np.asarray(list(values), float)
+    n = len(joint_names)
+    if allow_empty and v.size == 0:
+        return None
+    if v.shape != (n,):
+        raise RequestError(f'{what}: {robot} needs {n} values ({", ".join(joint_names)}), '
+                           f'got {v.size}')
+    if not np.all(np.isfinite(v)):
+        raise RequestError(f'{what} must be finite numbers, got {v.tolist()}')
+    return v
