@@ -16,6 +16,7 @@ from . import counterweight as cw
 from . import parallelogram as pg
 from .acceleration_radius import acceleration_radius, torque_map
 from .arm_model import ArmModel
+from .errors import check_mechanism
 
 __all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'RadiusResult',
            'balanced_radius', 'design_balancer', 'thesis_sizing']
@@ -46,23 +47,21 @@ class BalancedArm:
         """Torque the mechanism supplies at each joint, (N, n): g_unbalanced - residual."""
         return self.base.gravity(Q) - self.residual_torque(Q)
 
+    def spring_torque(self, Q) -> np.ndarray:
+        """Generalised force the springs supply at every joint, (N, n); zero without springs."""
+        if not self.design.springs:
+            return np.zeros((len(np.atleast_2d(Q)), self.arm.nq))
+        return pg.spring_torque(self.arm, self.design.springs, Q)
+
     def residual_torque(self, Q, gravity=None) -> np.ndarray:
         """Actuator torque that holds the balanced arm standing still, (N, n), N m.
 
         ``gravity``: g(q) of the balanced arm's model if already computed. This is what the
-        fitted mechanism really leaves, also for the thesis design (whose idealisation only
-        enters the acceleration radius: see ``static_torque_for_radius``).
+        fitted mechanism really leaves, also for the thesis design, whose idealisation (gravity
+        taken as zero) only enters the acceleration radius (``balanced_radius``).
         """
         tau = self.arm.gravity(Q) if gravity is None else np.array(gravity, float)
-        if self.design.springs:
-            tau = tau - pg.spring_torque(self.arm, self.design.springs, Q)
-        return tau
-
-    def static_torque_for_radius(self, Q, gravity=None) -> np.ndarray:
-        """Standing torque used in the acceleration radius: zero for the idealised thesis design."""
-        if self.design.idealised:
-            return np.zeros((len(np.atleast_2d(Q)), self.arm.nq))
-        return self.residual_torque(Q, gravity)
+        return tau - self.spring_torque(Q) if self.design.springs else tau
 
     def potential_energy(self, Q) -> np.ndarray:
         """Gravity plus spring energy (J) of the balanced arm."""
@@ -121,9 +120,7 @@ def _spring_parameters(prefix, springs):
 def design_balancer(arm: ArmModel, mechanism: str, design: str = 'physical') -> BalancerDesign:
     """Size ``mechanism`` for ``arm``. Parameters are named ``<design>.<name>_<i>``, with i the
     thesis's link numbering (1 = the first balanced joint)."""
-    if mechanism not in MECHANISMS:
-        raise ValueError(f'unknown mechanism {mechanism!r} for {arm.desc.name}: '
-                         f'use one of {", ".join(MECHANISMS)}')
+    check_mechanism(mechanism, MECHANISMS, arm.desc.name)
     if design not in DESIGNS:
         raise ValueError(f'unknown design {design!r}: use one of {", ".join(DESIGNS)}')
     if mechanism == 'none':

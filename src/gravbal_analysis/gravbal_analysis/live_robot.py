@@ -32,9 +32,9 @@ from typing import Protocol
 
 import numpy as np
 
-from . import parallelogram as pg
 from .analysis import Analyzer
 from .balancer import DESIGNS, MECHANISMS
+from .errors import check_mechanism
 
 __all__ = ['BalanceSample', 'LiveRobot', 'SerialLiveRobot', 'MalformedState', 'make_live_robot',
            'check_joint_state', 'live_robot_names', 'BalanceStream', 'ACCELERATION_SOURCES']
@@ -94,10 +94,7 @@ class SerialLiveRobot:
         return self.base.forward_dynamics(q, qd, tau)[0]
 
     def check_mechanism(self, mechanism: str) -> str:
-        if mechanism not in self.mechanisms:
-            raise ValueError(f'unknown mechanism {mechanism!r} for {self.name}: '
-                             f'use one of {", ".join(self.mechanisms)}')
-        return mechanism
+        return check_mechanism(mechanism, self.mechanisms, self.name)
 
     def balance(self, mechanism: str, q, qd=None, qdd=None) -> BalanceSample:
         self.check_mechanism(mechanism)
@@ -108,8 +105,7 @@ class SerialLiveRobot:
             residual = self.base.inverse_dynamics(q, qd, qdd)[0] if dynamic else gravity.copy()
             return BalanceSample(gravity, np.zeros_like(gravity), residual, dynamic=dynamic)
         bal = self.analyzer.balanced(mechanism)
-        spring = (pg.spring_torque(bal.arm, bal.design.springs, q)[0] if bal.design.springs
-                  else 0.0)
+        spring = bal.spring_torque(q)[0]
         standing = bal.arm.gravity(q)[0] - spring
         residual = (bal.arm.inverse_dynamics(q, qd, qdd)[0] - spring) if dynamic else standing
         return BalanceSample(gravity, gravity - standing, residual, dynamic=dynamic)
@@ -178,9 +174,7 @@ class BalanceStream:
         if acceleration not in ACCELERATION_SOURCES:
             raise ValueError(f'unknown acceleration source {acceleration!r}: use one of '
                              f'{", ".join(ACCELERATION_SOURCES)}')
-        if mechanism not in robot.mechanisms:
-            raise ValueError(f'unknown mechanism {mechanism!r} for {robot.name}: '
-                             f'use one of {", ".join(robot.mechanisms)}')
+        check_mechanism(mechanism, robot.mechanisms, robot.name)
         self.robot, self.mechanism, self.acceleration = robot, mechanism, acceleration
 
     def evaluate(self, names, position, velocity=(), effort=()):
