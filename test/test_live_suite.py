@@ -8,6 +8,11 @@
    to 1e-12.
 3. SIGKILL of a recorder mid-run leaves a bag that reads back up to its last completed chunk and
    that ``gravbal bag reindex`` turns into a complete one.
+
+Nothing here depends on the machine keeping up with 1 kHz (that is the benchmark's question,
+bench/bench_balancer.py). Every node of the stream is reliable with a keep-last depth of QUEUE,
+more than the run's messages, so a node that falls behind builds a backlog instead of losing
+messages; after the sim stops, the fixture waits until the backlog has reached the bag.
 """
 import json
 import os
@@ -34,6 +39,7 @@ JS, BT = '/puma560/joint_states', '/balance_torque'
 EVENTS = '/evaluate_posture/_service_event'
 RUN_S = 10.0
 CALLS = 5
+QUEUE = 30000          # keep-last depth of every end of the stream: > 1 kHz x RUN_S x 2 topics
 
 
 def wait_subscribers(node, want, timeout=60.0):
@@ -48,6 +54,17 @@ def wait_subscribers(node, want, timeout=60.0):
 def published(reply):
     assert reply.success, reply.message
     return int(re.search(r'published (\d+) messages', reply.message).group(1))
+
+
+def wait_for_bag(path, count, timeout=300.0):
+    """Wait until the recorder's completed chunks hold ``count`` messages (it completes a chunk
+    every flush_interval, 1 s); returns the count reached."""
+    deadline = time.monotonic() + timeout
+    while True:
+        n = sum(1 for _ in read_bag(path)) if any(path.glob('*.mcap')) else 0
+        if n >= count or time.monotonic() > deadline:
+            return n
+        time.sleep(1.0)
 
 
 def rosbags_read_all(path):
@@ -71,12 +88,13 @@ def run(processes, caller, ros_node, tmp_path_factory):
     analyser = processes('gravbal_analysis', 'analyser', params={'robots': "['puma560']"})
     recorder = processes('gravbal_analysis', 'recorder', params={
         'output_dir': str(out), 'bag_name': 'run', 'topics': f"['{JS}', '{BT}']",
-        'services': "['/evaluate_posture']", 'discover_gravbal': 'false'})
+        'services': "['/evaluate_posture']", 'discover_gravbal': 'false', 'qos_depth': QUEUE})
     balancer = processes('gravbal_analysis', 'balancer', params={
-        'robot': 'puma560', 'mechanism': 'parallelogram', 'stats_path': str(stats['balancer'])})
+        'robot': 'puma560', 'mechanism': 'parallelogram', 'stats_path': str(stats['balancer']),
+        'qos_depth': QUEUE})
     sim = processes('gravbal_sim', 'sim', ns='/puma560', params={
         'robot': 'puma560', 'rate': 1000.0, 'autostart': 'false', 'wait_for_subscribers': 2,
-        'stats_path': str(stats['sim'])})
+        'stats_path': str(stats['sim']), 'qos_depth': QUEUE})
     assert caller.wait(Trigger, '/puma560/sim/start', 60.0)
     assert caller.wait(EvaluatePosture, '/evaluate_posture', 60.0)
     wait_subscribers(ros_node, {JS: 2, BT: 1, EVENTS: 1})
@@ -90,7 +108,11 @@ def run(processes, caller, ros_node, tmp_path_factory):
     while time.monotonic() - t0 < RUN_S:
         time.sleep(0.05)
     n = published(caller.call(Trigger, '/puma560/sim/stop'))
-    time.sleep(2.0)                       # everything in flight reaches the balancer, the recorder
+    # the backlog drains: every state balanced, and both streams and the calls in the bag
+    t_stop = time.monotonic()
+    wait_for_bag(out / 'run', 2 * n + 2 * CALLS)
+    print(f'{n} states in {RUN_S:g} s; the bag held them all {time.monotonic() - t_stop:.1f} s '
+          'after the stop')
     assert stop_process(balancer) == 0
     time.sleep(1.0)
     assert stop_process(recorder) == 0
@@ -162,15 +184,15 @@ def test_playback_into_a_fresh_balancer_reproduces_balance_torque(run, processes
     recorded = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in (
         deserialize_message(x.data, BalanceTorque) for x in read_bag(run['path'], {BT}))}
     got = []
-    qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(depth=QUEUE, reliability=ReliabilityPolicy.RELIABLE)
     sub = ros_node.create_subscription(BalanceTorque, BT, got.append, qos)
     try:
         balancer = processes('gravbal_analysis', 'balancer', params={
-            'robot': 'puma560', 'mechanism': 'parallelogram'})
+            'robot': 'puma560', 'mechanism': 'parallelogram', 'qos_depth': QUEUE})
         wait_subscribers(ros_node, {JS: 1})
         player = processes('gravbal_analysis', 'player', params={
             'bag': str(run['path']), 'topics': f"['{JS}']", 'rate': 1.0,
-            'wait_for_subscribers': 1})
+            'wait_for_subscribers': 1, 'qos_depth': QUEUE})
         deadline = time.monotonic() + 4 * RUN_S + 60
         while len(got) < len(recorded) and time.monotonic() < deadline:
             rclpy.spin_once(ros_node, timeout_sec=0.1)
@@ -194,7 +216,8 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_completes(run, processes, ca
     out = run['out']
     recorder = processes('gravbal_analysis', 'recorder', params={
         'output_dir': str(out), 'bag_name': 'killed', 'topics': f"['{JS}']",
-        'services': '[]', 'discover_gravbal': 'false', 'flush_interval': 0.5})
+        'services': '[]', 'discover_gravbal': 'false', 'flush_interval': 0.5,
+        'qos_depth': QUEUE})
     # the sim holds its start for two subscribers (wait_for_subscribers): a balancer again
     balancer = processes('gravbal_analysis', 'balancer', params={'robot': 'puma560'})
     wait_subscribers(ros_node, {JS: 2})
