@@ -11,23 +11,20 @@ machine.
 """
 import time
 
-import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_srvs.srv import Trigger
 
 
 def test_node_waits_for_an_unmatched_response_reader(processes, caller, ros_node):
-    processes('gravbal_sim', 'sim', ns='/profile', params={'autostart': 'false'})
-    assert caller.wait(Trigger, '/profile/sim/stop', 60.0)
-    assert caller.call(Trigger, '/profile/sim/stop').success        # B's path works
+    # A is created before B: our participant announces A's endpoints before B's, on the in-order
+    # reliable discovery streams, so once B's call has gone through the node knows A's request
+    # writer too and A's request will arrive (A itself is never "ready": its reader never matches)
     a = ros_node.create_client(Trigger, '/profile/sim/stop', qos_profile=QoSProfile(
         depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     try:
-        # A is never "ready" (its response reader never matches); give the node 2 s to
-        # discover A's request writer, else A's request itself would be dropped
-        end = time.monotonic() + 2.0
-        while time.monotonic() < end:
-            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        processes('gravbal_sim', 'sim', ns='/profile', params={'autostart': 'false'})
+        assert caller.wait(Trigger, '/profile/sim/stop', 60.0)
+        assert caller.call(Trigger, '/profile/sim/stop').success        # B's path works
         start = time.monotonic()
         fa = a.call_async(Trigger.Request())
         reply = caller.call(Trigger, '/profile/sim/stop')
