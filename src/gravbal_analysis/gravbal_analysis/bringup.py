@@ -207,9 +207,11 @@ def print_recorded(bag_path):
 def torque_reductions(bag_path) -> dict:
     """Actuator torques along the recorded motions, without and with the mechanism.
 
-    {(robot, mechanism): dict(joints, unbalanced, balanced, gravity, states)} with, per joint,
-    (max |tau|, rms tau) of: the unbalanced robot (the JointState effort, its inverse dynamics),
-    the balanced robot (BalanceTorque residual, same motion), and g(q).
+    {(robot, mechanism): dict(joints, unbalanced, balanced, gravity, states, recorded)} with,
+    per joint, (max |tau|, rms tau) of: the unbalanced robot (the JointState effort, its inverse
+    dynamics), the balanced robot (BalanceTorque residual, same motion), and g(q); ``states`` is
+    the number of BalanceTorques, ``recorded`` that of the robot's JointStates in the bag (fewer
+    states than recorded: the balancer fell behind the stream).
     """
     import numpy as np
     from rclpy.serialization import deserialize_message
@@ -218,7 +220,7 @@ def torque_reductions(bag_path) -> dict:
     from gravbal_msgs.msg import BalanceTorque
 
     from .bag import read_bag
-    effort, bal = {}, {}
+    effort, bal, recorded = {}, {}, {}
     for m in read_bag(bag_path):
         if m.topic == '/balance_torque':
             b = deserialize_message(m.data, BalanceTorque)
@@ -226,9 +228,11 @@ def torque_reductions(bag_path) -> dict:
             g.append(list(b.gravity_torque))
             r.append(list(b.residual_torque))
         elif m.topic.endswith('/joint_states'):
+            robot = m.topic.strip('/').split('/')[0]
+            recorded[robot] = recorded.get(robot, 0) + 1
             js = deserialize_message(m.data, JointState)
             if len(js.effort) == len(js.name):
-                effort.setdefault(m.topic.strip('/').split('/')[0], []).append(list(js.effort))
+                effort.setdefault(robot, []).append(list(js.effort))
 
     def stats(x):
         x = np.array(x)
@@ -237,7 +241,7 @@ def torque_reductions(bag_path) -> dict:
     for (robot, mech), (names, g, r) in bal.items():
         out[(robot, mech)] = dict(joints=names, balanced=stats(r), gravity=stats(g),
                                   unbalanced=stats(effort[robot]) if robot in effort else None,
-                                  states=len(r))
+                                  states=len(r), recorded=recorded.get(robot, 0))
     return out
 
 
@@ -262,7 +266,11 @@ def print_live_summary(bag_path, plots_dir=None):
             print(f'{robot:<8s} {mech:<14s} {name:<8s} {um[k]:9.2f} {bm[k]:8.2f} '
                   f'{red(um[k], bm[k])}  {ur[k]:9.2f} {br[k]:8.2f} {red(ur[k], br[k])}  '
                   f'{gm[k]:8.2f}')
-        print(f'{"":<23s} ({d["states"]} states)')
+        if d['states'] == d['recorded']:
+            print(f'{"":<23s} ({d["states"]} states)')
+        else:
+            print(f'{"":<23s} ({d["states"]} states balanced of {d["recorded"]} recorded: the '
+                  'balancer fell behind the stream and dropped the rest)')
     print(f'\nbag: {bag_path}\n  (gravbal bag info {bag_path}; on a full ROS 2 install: '
           f'ros2 bag play {bag_path})')
     if plots_dir:
