@@ -266,7 +266,7 @@ def print_live_summary(bag_path, plots_dir=None):
             print(f'{robot:<8s} {mech:<14s} {name:<8s} {um[k]:9.2f} {bm[k]:8.2f} '
                   f'{red(um[k], bm[k])}  {ur[k]:9.2f} {br[k]:8.2f} {red(ur[k], br[k])}  '
                   f'{gm[k]:8.2f}')
-        if d['states'] == d['recorded']:
+        if d['states'] >= d['recorded']:      # also: no JointStates recorded
             print(f'{"":<23s} ({d["states"]} states)')
         else:
             print(f'{"":<23s} ({d["states"]} states balanced of {d["recorded"]} recorded: the '
