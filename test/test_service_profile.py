@@ -1,13 +1,13 @@
 """gravbal's nodes wait for a client's response reader to be matched before they give an answer up
 (config/fastdds_services.xml, loaded by node_runtime.run_node).
 
-Client A's response reader asks for transient-local durability, which a service's volatile response
-writer can never serve: A's request arrives, its answer cannot be delivered, and the single-threaded
-node sits in send_response for the profile's max_blocking_time before it drops it. Client B asks
-right after A, so B's answer comes after that wait: at least the profile's 1 s (Fast DDS's default
-would release it after 0.1 s). This is the wait that saves an answer to a client whose response
-reader is matched late, as happens when a client calls a node that has just started on a busy
-machine.
+Client A's response reader asks for transient-local durability, which a service's volatile
+response writer can never serve: A's request arrives, its answer cannot be delivered, and the
+single-threaded node sits in send_response for the profile's max_blocking_time before it drops
+it. Client B asks right after A, so B's answer comes after that wait: at least the profile's 1 s
+(Fast DDS's default would release it after 0.1 s). This is the wait that saves an answer to a
+client whose response reader is matched late, as happens when a client calls a node that has just
+started on a busy machine.
 """
 import time
 

@@ -1,4 +1,5 @@
-"""The Fast DDS service profile the nodes load before rclpy.init (node_runtime.use_service_profile)."""
+"""The Fast DDS service profile the nodes load before rclpy.init
+(node_runtime.use_service_profile)."""
 import xml.etree.ElementTree as ET
 
 from gravbal_analysis.node_runtime import use_service_profile
@@ -14,7 +15,8 @@ def test_profile_is_set_and_raises_the_response_wait_to_one_second():
     (pub,) = root.findall('d:profiles/d:publisher', NS)
     assert pub.get('profile_name') == 'service'     # rmw_fastrtps's response-writer profile
     wait = pub.find('d:qos/d:reliability/d:max_blocking_time', NS)
-    assert float(wait.find('d:sec', NS).text) + 1e-9 * float(wait.find('d:nanosec', NS).text) == 1.0
+    sec, nanosec = (float(wait.find(f'd:{k}', NS).text) for k in ('sec', 'nanosec'))
+    assert sec + 1e-9 * nanosec == 1.0
 
 
 def test_users_profile_file_and_other_middlewares_are_left_alone():
