@@ -110,9 +110,9 @@ def run(processes, caller, ros_node, tmp_path_factory):
     n = published(caller.call(Trigger, '/puma560/sim/stop'))
     # the backlog drains: every state balanced, and both streams and the calls in the bag
     t_stop = time.monotonic()
-    wait_for_bag(out / 'run', 2 * n + 2 * CALLS)
-    print(f'{n} states in {RUN_S:g} s; the bag held them all {time.monotonic() - t_stop:.1f} s '
-          'after the stop')
+    held = wait_for_bag(out / 'run', 2 * n + 2 * CALLS)
+    print(f'{n} states in {RUN_S:g} s; the bag held {held} of {2 * n + 2 * CALLS} messages '
+          f'{time.monotonic() - t_stop:.1f} s after the stop')
     assert stop_process(balancer) == 0
     time.sleep(1.0)
     assert stop_process(recorder) == 0
