@@ -41,7 +41,7 @@ def echo_node(stats_path: str) -> int:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from gravbal_analysis.node_runtime import run_node
+    from gravbal_analysis.nodes.runtime import run_node
     from gravbal_msgs.msg import BalanceTorque
 
     class Echo(Node):
@@ -72,7 +72,7 @@ def pct(x, p):
 
 def core_times(mechanism, n):
     """Baseline 2: the balancer's core on n states of the same trajectory at 1 kHz."""
-    from gravbal_analysis.live_robot import BalanceStream, make_live_robot
+    from gravbal_analysis.live.stream import BalanceStream, make_live_robot
     from gravbal_sim.source import make_source
     robot = make_live_robot('puma560')
     stream = BalanceStream(robot, mechanism)
@@ -102,7 +102,7 @@ def main(argv=None) -> int:
     import rclpy
     from std_srvs.srv import Trigger
 
-    from gravbal_analysis.client import ServiceCaller, executable, start_node, stop_process
+    from gravbal_analysis.nodes.client import ServiceCaller, executable, start_node, stop_process
     tmp = Path(tempfile.mkdtemp(prefix='bench_balancer_'))
     env = dict(os.environ)
     sim = start_node(executable('gravbal_sim', 'sim'), env=env, ns='/puma560', params={

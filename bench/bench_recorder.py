@@ -67,7 +67,7 @@ def counter(out: str) -> int:
     from rclpy.node import Node
     from std_msgs.msg import UInt8MultiArray
 
-    from gravbal_analysis.node_runtime import run_node
+    from gravbal_analysis.nodes.runtime import run_node
 
     class Counter(Node):
         def __init__(self):
@@ -90,7 +90,7 @@ def counter(out: str) -> int:
 
 
 def writer_alone(size: int, n: int, tmp: Path):
-    from gravbal_analysis.bag import BagWriter
+    from gravbal_analysis.bag.writer import BagWriter
     from rclpy.serialization import serialize_message
     from std_msgs.msg import UInt8MultiArray
     m = UInt8MultiArray()
@@ -107,8 +107,8 @@ def writer_alone(size: int, n: int, tmp: Path):
 
 
 def run_phase(kind, size, seconds, tmp, env):
-    from gravbal_analysis.bag import bag_summary, read_bag
-    from gravbal_analysis.client import executable, start_node, stop_process
+    from gravbal_analysis.bag.reader import bag_summary, read_bag
+    from gravbal_analysis.nodes.client import executable, start_node, stop_process
     here = [sys.executable, __file__]
     if kind == 'count':
         sub = subprocess.Popen(here + ['--counter', str(tmp / f'count_{size}.json')], env=env)

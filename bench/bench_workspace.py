@@ -22,9 +22,9 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src', 'gravbal_analysis'))
 
-from gravbal_analysis import deterioration as de  # noqa: E402
-from gravbal_analysis.analysis import Analyzer  # noqa: E402
-from gravbal_analysis.workspace import grid, make_region  # noqa: E402
+from gravbal_analysis.analysis import deterioration as de  # noqa: E402
+from gravbal_analysis.analysis.analyzer import Analyzer  # noqa: E402
+from gravbal_analysis.analysis.workspace import grid, make_region  # noqa: E402
 
 MECHANISMS = ('none', 'counterweight', 'parallelogram')
 

@@ -12,7 +12,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import rclpy  # noqa: E402
 
-from gravbal_analysis.client import ServiceCaller, executable, start_node, stop_process  # noqa: E402
+from gravbal_analysis.nodes.client import ServiceCaller, executable, start_node, stop_process  # noqa: E402
 
 
 @pytest.fixture(scope='session')

@@ -103,7 +103,7 @@ def test_velocity_and_box_bound(analyser, caller):
 
 
 def test_sigterm_stops_the_analyser(analyser):
-    from gravbal_analysis.client import stop_process
+    from gravbal_analysis.nodes.client import stop_process
     # last test of the module: stop both and check they exit cleanly
     for p in analyser:
         assert stop_process(p) == 0

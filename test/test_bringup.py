@@ -10,9 +10,9 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 
-from gravbal_analysis.bag import bag_summary
-from gravbal_analysis.bringup import default_params_file, load_suite
-from gravbal_analysis.client import executable
+from gravbal_analysis.bag.reader import bag_summary
+from gravbal_analysis.cli.suite import default_params_file, load_suite
+from gravbal_analysis.nodes.client import executable
 
 SUITE = {
     '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},

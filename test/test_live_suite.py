@@ -30,8 +30,8 @@ from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from std_srvs.srv import Trigger
 
-from gravbal_analysis.bag import bag_summary, read_bag
-from gravbal_analysis.client import executable, stop_process
+from gravbal_analysis.bag.reader import bag_summary, read_bag
+from gravbal_analysis.nodes.client import executable, stop_process
 from gravbal_msgs.msg import BalanceTorque
 from gravbal_msgs.srv import EvaluatePosture
 

@@ -11,7 +11,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from gravbal_analysis.client import executable
+from gravbal_analysis.nodes.client import executable
 
 TRAJ = """speed_levels: {}
 trajectories:

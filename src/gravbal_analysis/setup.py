@@ -40,12 +40,12 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'analyser = gravbal_analysis.analyser_node:main',
-            'demo = gravbal_analysis.demo:main',
-            'balancer = gravbal_analysis.balancer_node:main',
-            'recorder = gravbal_analysis.recorder_node:main',
-            'player = gravbal_analysis.player_node:main',
-            'gravbal = gravbal_analysis.bringup:main',
+            'analyser = gravbal_analysis.nodes.analyser_node:main',
+            'demo = gravbal_analysis.cli.demo:main',
+            'balancer = gravbal_analysis.nodes.balancer_node:main',
+            'recorder = gravbal_analysis.nodes.recorder_node:main',
+            'player = gravbal_analysis.nodes.player_node:main',
+            'gravbal = gravbal_analysis.cli.main:main',
         ],
     },
 )

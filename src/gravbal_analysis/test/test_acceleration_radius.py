@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from gravbal_analysis.acceleration_radius import (acceleration_radius, radius_box,
+from gravbal_analysis.core.acceleration_radius import (acceleration_radius, radius_box,
                                                   radius_ellipsoid, torque_map)
 
 from conftest import random_postures

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from gravbal_analysis import deterioration as de
-from gravbal_analysis import wear
-from gravbal_analysis.ageing import angular_error_deg
+from gravbal_analysis.analysis import deterioration as de
+from gravbal_analysis.analysis import wear
+from gravbal_analysis.analysis.ageing import angular_error_deg
 
 YEARS = np.arange(1, 13)
 # Table 1 as printed

@@ -4,14 +4,16 @@ import math
 import numpy as np
 import pytest
 
-from gravbal_analysis.analysis import RequestError, evaluate_posture, maneuverability_ratio
+from gravbal_analysis.analysis.report import maneuverability_ratio
+from gravbal_analysis.analysis.requests import evaluate_posture
+from gravbal_analysis.core.errors import RequestError
 
 from conftest import random_postures
 
 
 @pytest.fixture(scope='module')
 def analyzers():
-    from gravbal_analysis.analysis import Analyzer
+    from gravbal_analysis.analysis.analyzer import Analyzer
     return {'puma560': Analyzer('puma560')}
 
 

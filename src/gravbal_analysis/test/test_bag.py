@@ -17,8 +17,10 @@ from mcap.reader import NonSeekingReader, make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from gravbal_analysis.bag import (BagWriter, bag_name, message_definition, read_bag, reindex,
-                                  type_hash)
+from gravbal_analysis.bag.reader import read_bag
+from gravbal_analysis.bag.reindex import reindex
+from gravbal_analysis.bag.schema import message_definition, type_hash
+from gravbal_analysis.bag.writer import BagWriter, bag_name
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 QOS = [{'history': 'unknown', 'depth': 0, 'reliability': 'reliable', 'durability': 'volatile',

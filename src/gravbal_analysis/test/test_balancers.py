@@ -3,8 +3,8 @@ Table 6): the thesis's printed sizing and the physical designs' balance."""
 import numpy as np
 import pytest
 
-from gravbal_analysis import parallelogram as pg
-from gravbal_analysis.balancer import thesis_sizing
+from gravbal_analysis.mechanisms import parallelogram as pg
+from gravbal_analysis.mechanisms.balancer import thesis_sizing
 
 from conftest import random_postures
 

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from gravbal_analysis.analysis import (RequestError, design_parameters, evaluate_posture,
-                                       make_analyzer)
-from gravbal_analysis.delta_analysis import DeltaAnalyzer
+from gravbal_analysis.analysis.requests import design_parameters, evaluate_posture, make_analyzer
+from gravbal_analysis.core.errors import RequestError
+from gravbal_analysis.analysis.delta_analyzer import DeltaAnalyzer
 
 POSTURE = [0.6, 0.7, 0.8]
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from gravbal_analysis import pantograph as pg
+from gravbal_analysis.mechanisms import pantograph as pg
 
 
 @pytest.fixture(scope='module')

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from gravbal_analysis import deterioration as de
-from gravbal_analysis import error_model as em
+from gravbal_analysis.analysis import deterioration as de
+from gravbal_analysis.analysis import error_model as em
 
 from conftest import random_postures
 

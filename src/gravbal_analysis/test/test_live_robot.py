@@ -9,8 +9,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gravbal_analysis.live_robot import (MalformedState, SerialLiveRobot, check_joint_state,
-                                         make_live_robot)
+from gravbal_analysis.live.interface import MalformedState, check_joint_state
+from gravbal_analysis.live.serial import SerialLiveRobot
+from gravbal_analysis.live.stream import make_live_robot
 
 
 def kinetic(arm):
@@ -166,7 +167,7 @@ def test_delta_dynamics_round_trip_and_moving_residual(delta):
 
 
 def test_delta_bad_posture_is_a_malformed_state(delta):
-    from gravbal_analysis.live_robot import BalanceStream
+    from gravbal_analysis.live.stream import BalanceStream
     stream = BalanceStream(delta, 'pantograph')
     with pytest.raises(MalformedState, match='cannot evaluate'):
         stream.evaluate(delta.joint_names, [3.14, 0.0, 0.0])

@@ -1,4 +1,4 @@
-"""The demo's summary of a recorded run (bringup.torque_reductions): per robot and mechanism the
+"""The demo's summary of a recorded run (cli.summary.torque_reductions): per robot and mechanism the
 max and rms actuator torques without and with the mechanism, checked against numpy on the
 messages written, and the count of states the balancer answered against the JointStates recorded.
 """
@@ -6,8 +6,8 @@ import numpy as np
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from gravbal_analysis.bag import BagWriter
-from gravbal_analysis.bringup import print_live_summary, torque_reductions
+from gravbal_analysis.bag.writer import BagWriter
+from gravbal_analysis.cli.summary import print_live_summary, torque_reductions
 from gravbal_msgs.msg import BalanceTorque
 
 JS, BT = '/puma560/joint_states', '/balance_torque'

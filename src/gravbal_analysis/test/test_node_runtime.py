@@ -1,8 +1,8 @@
 """The Fast DDS service profile the nodes load before rclpy.init
-(node_runtime.use_service_profile)."""
+(nodes.runtime.use_service_profile)."""
 import xml.etree.ElementTree as ET
 
-from gravbal_analysis.node_runtime import use_service_profile
+from gravbal_analysis.nodes.runtime import use_service_profile
 
 NS = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
 

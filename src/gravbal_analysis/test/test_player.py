@@ -1,7 +1,7 @@
 """The player's schedule: recorded reception times scaled by the rate factor, or none at all."""
 import pytest
 
-from gravbal_analysis.player_node import playback_schedule
+from gravbal_analysis.nodes.player_node import playback_schedule
 
 T0 = 1_800_000_000 * 10 ** 9
 

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from gravbal_analysis.analysis import RequestError
-from gravbal_analysis.workspace import (MAX_POINTS, default_region, grid, make_region,
+from gravbal_analysis.core.errors import RequestError
+from gravbal_analysis.analysis.workspace import (MAX_POINTS, default_region, grid, make_region,
                                         resolve_plot_path)
 
 
@@ -88,7 +88,7 @@ def test_bad_service_life_years(analyzer, years):
 def test_wear_ratio_override_moves_the_failure_year():
     """Table 1's parallelogram ratios (18.13, 9.30) given to the physical design fail it in
     year 1 (18.13 * 0.4318 mm / 12 = 0.65 mm > 0.43 mm)."""
-    from gravbal_analysis.analysis import Analyzer
+    from gravbal_analysis.analysis.analyzer import Analyzer
     an = Analyzer('puma560', 'physical', wear_ratio_override={'parallelogram': [18.13, 9.30]})
     assert an.wear_ratios('parallelogram') == [18.13, 9.30]
     assert an.service_life('parallelogram', 3).failure_year == 1.0
@@ -97,7 +97,7 @@ def test_wear_ratio_override_moves_the_failure_year():
 
 
 def test_first_order_option_is_close_to_exact():
-    from gravbal_analysis.analysis import Analyzer
+    from gravbal_analysis.analysis.analyzer import Analyzer
     q = [0.0, -0.4, 2.3]
     exact = Analyzer('puma560').report('none', q, service_years=12.0)
     first = Analyzer('puma560', deterioration_method='first_order').report('none', q,

@@ -30,8 +30,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from gravbal_analysis.live_robot import make_live_robot
-from gravbal_analysis.node_runtime import run_node
+from gravbal_analysis.live.stream import make_live_robot
+from gravbal_analysis.nodes.runtime import run_node
 
 from .source import MAX_RATE, default_trajectory, make_source
 

@@ -39,7 +39,7 @@ def trajectories_file() -> Path:
     env = os.environ.get('GRAVBAL_TRAJECTORIES')
     if env:
         return Path(env)
-    from gravbal_analysis.share import package_file
+    from gravbal_analysis.core.share import package_file
     return package_file('gravbal_sim', 'data/trajectories.yaml', Path(__file__).parents[1])
 
 

@@ -4,7 +4,7 @@ effort is the unbalanced robot's inverse-dynamics torque."""
 import numpy as np
 import pytest
 
-from gravbal_analysis.live_robot import make_live_robot
+from gravbal_analysis.live.stream import make_live_robot
 from gravbal_sim.source import default_trajectory, make_source
 from gravbal_sim.trajectory import load_trajectories
 

@@ -1,0 +1,58 @@
+"""What a posture evaluation returns, and the checks every posture request shares.
+
+``PostureReport`` is the core's answer to one /evaluate_posture request (every robot's analyser
+fills it); ``maneuverability_ratio`` is Cheng 2011 eq. (31); ``check_request`` validates the
+mechanism, torque bound and service years of a request.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.acceleration_radius import BOUNDS
+from ..core.errors import RequestError, check_mechanism
+
+__all__ = ['PostureReport', 'maneuverability_ratio', 'check_request']
+
+
+@dataclass
+class PostureReport:
+    robot: str
+    mechanism: str
+    design: str
+    bound: str
+    acceleration_radius: float
+    acceleration_radius_as_built: float
+    acceleration_radius_unbalanced: float
+    maneuverability_ratio: float
+    deterioration_rate: float
+    gravity_torque: list
+    residual_torque: list
+    compensation_torque: list
+    singular: bool
+    message: str
+    angular_error_deg: float = 0.0
+    length_error: list = field(default_factory=list)
+
+
+def maneuverability_ratio(r_balanced, r_unbalanced):
+    """Eq. 31: (r_g - r_o) / r_o; 0 where r_o = 0 (singular posture)."""
+    r_balanced = np.asarray(r_balanced, float)
+    r_unbalanced = np.asarray(r_unbalanced, float)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        mr = (r_balanced - r_unbalanced) / r_unbalanced
+    return np.where(r_unbalanced > 0.0, mr, 0.0)
+
+
+def check_request(mechanism: str, mechanisms, service_years: float, torque_bound: str,
+                  robot: str) -> str:
+    """Common checks of a posture request; returns the torque bound to use."""
+    check_mechanism(mechanism, mechanisms, robot)
+    bound = torque_bound or 'ellipsoid'
+    if bound not in BOUNDS:
+        raise RequestError(f'unknown torque_bound {torque_bound!r}: use one of {", ".join(BOUNDS)}')
+    if not math.isfinite(service_years) or service_years < 0:
+        raise RequestError(f'service_years must be a finite number >= 0, got {service_years}')
+    return bound

@@ -1,0 +1,1 @@
+"""The ``gravbal`` command: bring-up of the suite, the demo, bag inspection and repair."""

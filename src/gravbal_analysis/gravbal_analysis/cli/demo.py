@@ -1,0 +1,216 @@
+"""gravbal demo: bring up the suite, ask it what a user would ask, print the answers.
+
+Brings up the whole suite (``gravbal up``'s nodes: simulators, balancers, the analyser, the
+recorder) plus a second analyser with the thesis design, starts the simulated trajectories, calls
+/design_balancer, /evaluate_posture, /project_service_life and /evaluate_workspace from this
+process while they run (at least ``--run-time`` s), prints the tables, stops every node, and
+prints what was recorded, the torque reductions along the trajectories and where the bag and the
+plots are. Uses ROS_DOMAIN_ID from the environment, or picks one from the process id, and keeps
+discovery on localhost unless told otherwise.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+__all__ = ['main']
+
+POSTURES = [(0.0, -0.5, 3.0), (0.0, -1.0, 2.5), (0.0, -1.4, 2.0), (0.0, 0.0, 0.0)]
+MECHANISMS = ('none', 'counterweight', 'parallelogram')
+
+
+def _env():
+    env = dict(os.environ)
+    env.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
+    return env
+
+
+def _print_design(caller, srv):
+    print('\n== /design_balancer (robot puma560) ==')
+    for mech in ('counterweight', 'parallelogram'):
+        r = caller.call(srv, 'design_balancer', robot='puma560', mechanism=mech)
+        if not r.success:
+            print(f'  {mech}: FAILED: {r.message}')
+            continue
+        print(f'  {mech}: {r.message}')
+        for n, v, u in zip(r.parameter_names, r.parameter_values, r.parameter_units):
+            if 'direction' in n or n.endswith(('_x_1', '_x_2', '_y_1', '_y_2')):
+                continue
+            print(f'    {n:<40s} {v:12.4f} {u}')
+
+
+def _print_postures(caller, srv, bound):
+    print(f'\n== /evaluate_posture (robot puma560, physical design, torque_bound {bound}) ==')
+    head = (f'{"q (rad)":<20s} {"mechanism":<14s} {"r_o":>8s} {"r_i":>8s} {"MR":>8s} '
+            f'{"g2":>8s} {"g3":>8s} {"res2":>8s} {"res3":>8s}')
+    print(head)
+    print(f'{"":<20s} {"":<14s} {"m/s^2":>8s} {"m/s^2":>8s} {"":>8s} {"N m":>8s} {"N m":>8s} '
+          f'{"N m":>8s} {"N m":>8s}')
+    print('-' * len(head))
+    for q in POSTURES:
+        for mech in MECHANISMS:
+            r = caller.call(srv, 'evaluate_posture', robot='puma560', mechanism=mech,
+                            position=list(q), torque_bound=bound)
+            qs = '(' + ', '.join(f'{x:.1f}' for x in q) + ')'
+            if not r.success:
+                print(f'{qs:<20s} {mech:<14s} FAILED: {r.message}')
+                continue
+            g, res = list(r.gravity_torque), list(r.residual_torque)
+            print(f'{qs:<20s} {mech:<14s} {r.acceleration_radius_unbalanced:8.3f} '
+                  f'{r.acceleration_radius:8.3f} {r.maneuverability_ratio:+8.3f} '
+                  f'{g[1]:8.2f} {g[2]:8.2f} {res[1]:8.2f} {res[2]:8.2f}'
+                  + ('  singular' if r.singular else ''))
+
+
+def _print_service_life(caller, ns, out_dir):
+    """Service-life table of the three designs (Cheng sec. 5.4) and the Fig. 31 run chart."""
+    from gravbal_msgs.srv import EvaluateWorkspace, ProjectServiceLife
+
+    from ..analysis.workspace import plot_run_chart
+    series = {}
+    design = 'thesis' if ns.endswith('thesis') else 'physical'
+    print(f'\n== {ns}/project_service_life (robot puma560, {design} design, 12 years) ==')
+    print(f'{"mechanism":<14s} {"wear ratio a2, d4":>18s} {"fails":>6s} {"service every":>14s} '
+          f'{"max DR_w":>9s}  reason / delivery verdict')
+    for mech in MECHANISMS:
+        r = caller.call(ProjectServiceLife, f'{ns}/project_service_life', robot='puma560',
+                        mechanism=mech, years=12.0)
+        if not r.success:
+            print(f'{mech:<14s} FAILED: {r.message}')
+            continue
+        ratios = r.message.split('wear ratios ')[1].split(';')[0]
+        fails = f'{r.failure_year:.0f}' if r.failure_year > 0 else 'never'
+        print(f'{mech:<14s} {ratios:>18s} {fails:>6s} {r.maintenance_interval_years:10.2f} yr '
+              f'{100 * max(r.deterioration_rate_mean):8.4f}%  '
+              f'{r.failure_reason or "-"} / {r.message.split("; ", 1)[1]}')
+        series[mech] = (list(r.year), list(r.deterioration_rate_mean))
+    chart = plot_run_chart(out_dir / f'service_life_{design}.png', series,
+                           f'PUMA 560, {design} design: DR_w per year (Cheng Fig. 31)')
+    print(f'run chart: {chart}')
+    for mech in ('counterweight', 'parallelogram'):
+        r = caller.call(EvaluateWorkspace, f'{ns}/evaluate_workspace', robot='puma560',
+                        mechanism=mech, service_years=12.0,
+                        plot_path=f'workspace_{design}_{mech}.png')
+        print(f'{mech} over the default region: MR_w = {r.maneuverability_ratio_mean:+.4f}, '
+              f'DR_w(12 years) = {100 * r.deterioration_rate_mean:.4f} %; {r.message}')
+
+
+DELTA_POSTURES = [(0.7, 0.7, 0.7), (0.6, 0.7, 0.8), (0.2, 0.9, 0.4)]
+
+
+def _print_delta(caller):
+    """The Delta of Baradat et al. 2008: the pantograph's force (eq. 12), its torque reductions
+    over the workspace, and the torques and acceleration radius at a few postures."""
+    from gravbal_msgs.srv import DesignBalancer, EvaluatePosture
+    print('\n== /design_balancer (robot delta, mechanism pantograph) ==')
+    r = caller.call(DesignBalancer, 'design_balancer', robot='delta', mechanism='pantograph')
+    if not r.success:
+        print(f'  FAILED: {r.message}')
+        return
+    p = dict(zip(r.parameter_names, r.parameter_values))
+    print(f'  balancing force F = {p["physical.platform_force"]:.1f} N (eq. 12; paper '
+          f'{p["thesis.platform_force"]:.0f} N), over the cylinder r <= '
+          f'{p["physical.workspace_radius"]} m, {p["physical.workspace_z_min"]} <= z <= '
+          f'{p["physical.workspace_z_max"]} m ({p["physical.workspace_points"]:.0f} points)')
+    print(f'  torque reductions: max {100 * p["physical.max_torque_reduction"]:.1f} % (paper '
+          f'{100 * p["thesis.max_torque_reduction"]:.0f} %), sum of squares '
+          f'{100 * p["physical.sum_of_squares_reduction"]:.2f} % (paper "RMS" '
+          f'{100 * p["thesis.rms_reduction"]:.1f} %), '
+          f'RMS value {100 * p["physical.rms_reduction"]:.1f} %')
+    print('\n== /evaluate_posture (robot delta, position = actuated angles) ==')
+    print(f'{"theta (rad)":<18s} {"mechanism":<11s} {"r_o":>7s} {"r_i":>7s} {"MR":>7s} '
+          f'{"g1":>7s} {"g2":>7s} {"g3":>7s} {"res1":>6s} {"res2":>6s} {"res3":>6s}  platform')
+    for q in DELTA_POSTURES:
+        for mech in ('none', 'pantograph'):
+            r = caller.call(EvaluatePosture, 'evaluate_posture', robot='delta', mechanism=mech,
+                            position=list(q))
+            qs = '(' + ', '.join(f'{x:.1f}' for x in q) + ')'
+            if not r.success:
+                print(f'{qs:<18s} {mech:<11s} FAILED: {r.message}')
+                continue
+            g, res = list(r.gravity_torque), list(r.residual_torque)
+            where = r.message.split('platform at ')[-1].split(' m,')[0]
+            print(f'{qs:<18s} {mech:<11s} {r.acceleration_radius_unbalanced:7.2f} '
+                  f'{r.acceleration_radius:7.2f} {r.maneuverability_ratio:+7.3f} '
+                  + ' '.join(f'{x:7.1f}' for x in g) + ' '
+                  + ' '.join(f'{x:6.1f}' for x in res) + f'  {where}')
+    bad = caller.call(EvaluatePosture, 'evaluate_posture', robot='delta', mechanism='pantograph',
+                      position=[3.14, 0.0, 0.0])
+    print(f'bad request (unassemblable angles): success={bad.success}: {bad.message}')
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='gravbal-demo', description=__doc__.splitlines()[0])
+    ap.add_argument('--timeout', type=float, default=60.0, help='seconds to wait for the analyser')
+    ap.add_argument('--output-dir', default='output', help='where the plots, the bag and the '
+                    'node logs go (default ./output)')
+    ap.add_argument('--params', help='suite parameter YAML (default: config/gravbal.yaml)')
+    ap.add_argument('--run-time', type=float, default=5.0,
+                    help='seconds the simulated trajectories run at least (default 5)')
+    args = ap.parse_args(argv)
+    env = _env()
+    import rclpy
+    from gravbal_msgs.srv import DesignBalancer, EvaluatePosture
+
+    from .suite import Suite
+    from .summary import print_live_summary
+    from ..nodes.client import ServiceCaller, executable, start_node, stop_process
+
+    print(f'gravbal demo: ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}, '
+          f'discovery {env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}')
+    cmd = executable('gravbal_analysis', 'analyser')
+    out_dir = Path(args.output_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    suite = Suite(args.params, out_dir, env, log_dir=out_dir / 'logs')
+    print(f'bringing up the suite ({", ".join(s.fqn for s in suite.specs)}; node output in '
+          f'{suite.log_dir}) and a second analyser (/thesis, thesis design): {" ".join(cmd)}')
+    suite.start()
+    with open(suite.log_dir / 'thesis_analyser.log', 'w') as log:
+        thesis = start_node(cmd, env=env, params={'output_dir': str(out_dir), 'design': 'thesis'},
+                            ns='/thesis', stdout=log, stderr=log)
+    rclpy.init()
+    node = rclpy.create_node('gravbal_demo')
+    caller = ServiceCaller(node)
+    t0 = time.monotonic()
+    try:
+        if not caller.wait(EvaluatePosture, 'evaluate_posture', args.timeout):
+            print('the analyser did not come up', file=sys.stderr)
+            return 1
+        print(f'analyser up after {time.monotonic() - t0:.1f} s')
+        for w in suite.wait_ready(node, args.timeout):
+            print(f'warning: {w}')
+        t_run = time.monotonic()
+        print(f'simulators running after {t_run - t0:.1f} s: '
+              + ', '.join(f'{s.namespace}: {s.params.get("trajectory", "default")}'
+                          for s in suite.sims()))
+        _print_design(caller, DesignBalancer)
+        _print_postures(caller, EvaluatePosture, 'ellipsoid')
+        _print_postures(caller, EvaluatePosture, 'box')
+        _print_delta(caller)
+        bad = caller.call(EvaluatePosture, 'evaluate_posture', robot='puma560',
+                          mechanism='counterweight', position=[0.0, float('nan'), 1.0])
+        print(f'\nbad request (NaN position): success={bad.success}: {bad.message}')
+        for ns in ('', '/thesis'):
+            _print_service_life(caller, ns, out_dir)
+        print(f'\nplots are in {out_dir}')
+        print('\nr_o: unbalanced, r_i: with the mechanism (Cheng eqs. 12-30); '
+              'MR = (r_i - r_o)/r_o (eq. 31); res: torque still needed with the mechanism.')
+        time.sleep(max(0.0, args.run_time - (time.monotonic() - t_run)))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        codes = suite.stop()
+        codes['/thesis/analyser'] = stop_process(thesis)
+        print('\nnodes stopped (exit codes): ' + ', '.join(f'{k} {v}' for k, v in codes.items()))
+    if suite.bag_path and (suite.bag_path / 'metadata.yaml').is_file():
+        print_live_summary(suite.bag_path, out_dir)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,111 @@
+"""``gravbal``: bring the suite up without ros2 launch, run the demo, inspect and repair bags.
+
+    gravbal up [--params FILE] [--output-dir DIR] [--duration S] [--log-dir DIR]
+    gravbal demo [demo options]
+    gravbal bag info BAG
+    gravbal bag reindex BAG
+
+``up`` starts one process per node of the parameter file (default: the package's
+config/gravbal.yaml; see its header), consumers first (analyser, recorder, balancers), waits
+until the balancers and the recorder subscribe to the simulators' topics, starts the
+simulators (their ~/start service), and runs until SIGINT or SIGTERM (or ``--duration``). It then
+stops the nodes producers first, each with SIGTERM, so the bag is closed with everything
+published, and prints what was recorded. ``--output-dir DIR`` puts the recorder's bag and the
+analyser's plots in DIR.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+from .suite import Suite
+from .summary import print_recorded
+
+__all__ = ['main']
+
+
+def cmd_up(args) -> int:
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = {'now': False}
+
+    def on_signal(signum, frame):
+        stop['now'] = True
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    suite = Suite(args.params, args.output_dir, None, args.log_dir)
+    print(f'gravbal up: {len(suite.specs)} nodes from {suite.params_file} '
+          f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})', flush=True)
+    suite.start()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('gravbal_up')
+    rc = 0
+    try:
+        for w in suite.wait_ready(node, args.timeout):
+            print(f'warning: {w}', flush=True)
+        print('running: ' + ', '.join(suite.procs) + (f'; recording to {suite.bag_path}'
+                                                       if suite.bag_path else ''), flush=True)
+        t_end = time.monotonic() + args.duration if args.duration > 0 else float('inf')
+        while not stop['now'] and time.monotonic() < t_end:
+            time.sleep(0.1)
+            suite.check_alive()
+    except (RuntimeError, TimeoutError) as exc:
+        print(f'gravbal up: {exc}', file=sys.stderr, flush=True)
+        rc = 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        codes = suite.stop()
+        print('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()), flush=True)
+        rc = rc or int(any(v not in (0, -signal.SIGTERM) for v in codes.values()))
+    if suite.bag_path and (suite.bag_path / 'metadata.yaml').is_file():
+        print_recorded(suite.bag_path)
+    return rc
+
+
+def cmd_bag(args) -> int:
+    from ..bag.reindex import reindex
+    from ..bag.schema import BagError
+    if args.action == 'reindex':
+        try:
+            report = reindex(args.bag)
+        except BagError as exc:
+            print(f'gravbal bag reindex: {exc}', file=sys.stderr)
+            return 1
+        for name, (n, state) in report.items():
+            print(f'{name}: {n} messages ({state})')
+    print_recorded(Path(args.bag))
+    return 0
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ['demo']:
+        from .demo import main as demo_main
+        return demo_main(argv[1:])
+    ap = argparse.ArgumentParser(prog='gravbal', description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest='command', required=True)
+    up = sub.add_parser('up', help='bring up the whole suite until SIGINT/SIGTERM')
+    up.add_argument('--params', help='parameter YAML (default: config/gravbal.yaml)')
+    up.add_argument('--output-dir', help='where the bag and the plots go')
+    up.add_argument('--duration', type=float, default=0.0, help='stop after S seconds (0: run '
+                    'until SIGINT/SIGTERM)')
+    up.add_argument('--log-dir', help='write each node\'s output to DIR/<node>.log')
+    up.add_argument('--timeout', type=float, default=60.0, help='s to wait for the nodes')
+    sub.add_parser('demo', help='the demo (gravbal demo --help)')
+    bag = sub.add_parser('bag', help='inspect or repair a bag')
+    bag.add_argument('action', choices=('info', 'reindex'))
+    bag.add_argument('bag', help='bag directory')
+    args = ap.parse_args(argv)
+    if args.command == 'up':
+        return cmd_up(args)
+    return cmd_bag(args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

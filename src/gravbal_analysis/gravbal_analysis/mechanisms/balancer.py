@@ -1,0 +1,178 @@
+"""Balancer designs and the balanced arm they make (Cheng 2011 ch. II-III).
+
+``design_balancer(arm, mechanism, design)`` sizes a mechanism ('none', 'counterweight',
+'parallelogram') in one of two designs ('physical', the default, or 'thesis'), and
+``BalancedArm`` evaluates the balanced robot: its inertia (with counterweights: eqs. 52-54),
+the torque it still needs to stand (residual), and the torque the mechanism supplies
+(compensation = gravity of the unbalanced arm - residual).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import counterweight as cw
+from . import parallelogram as pg
+from ..core.acceleration_radius import acceleration_radius, torque_map
+from ..robots.serial_arm import ArmModel
+from ..core.errors import check_mechanism
+
+__all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'RadiusResult',
+           'balanced_radius', 'design_balancer', 'thesis_sizing']
+
+MECHANISMS = ('none', 'counterweight', 'parallelogram')
+DESIGNS = ('physical', 'thesis')
+
+
+@dataclass(frozen=True)
+class BalancerDesign:
+    mechanism: str
+    design: str
+    counterweights: tuple = ()          # ExtraMass
+    springs: tuple = ()                 # parallelogram.Spring
+    idealised: bool = False             # thesis: the balanced arm's gravity is taken as zero
+    parameters: tuple = field(default_factory=tuple)   # (name, value, unit)
+
+
+class BalancedArm:
+    """The arm with a balancer fitted."""
+
+    def __init__(self, base: ArmModel, design: BalancerDesign):
+        self.base = base
+        self.design = design
+        self.arm = base.with_masses(design.counterweights) if design.counterweights else base
+
+    def compensation_torque(self, Q) -> np.ndarray:
+        """Torque the mechanism supplies at each joint, (N, n): g_unbalanced - residual."""
+        return self.base.gravity(Q) - self.residual_torque(Q)
+
+    def spring_torque(self, Q) -> np.ndarray:
+        """Generalised force the springs supply at every joint, (N, n); zero without springs."""
+        if not self.design.springs:
+            return np.zeros((len(np.atleast_2d(Q)), self.arm.nq))
+        return pg.spring_torque(self.arm, self.design.springs, Q)
+
+    def residual_torque(self, Q, gravity=None) -> np.ndarray:
+        """Actuator torque that holds the balanced arm standing still, (N, n), N m.
+
+        ``gravity``: g(q) of the balanced arm's model if already computed. This is what the
+        fitted mechanism really leaves, also for the thesis design, whose idealisation (gravity
+        taken as zero) only enters the acceleration radius (``balanced_radius``).
+        """
+        tau = self.arm.gravity(Q) if gravity is None else np.array(gravity, float)
+        return tau - self.spring_torque(Q) if self.design.springs else tau
+
+    def potential_energy(self, Q) -> np.ndarray:
+        """Gravity plus spring energy (J) of the balanced arm."""
+        e = self.arm.potential_energy(Q)
+        if self.design.springs:
+            e = e + pg.spring_energy(self.arm, self.design.springs, Q)
+        return e
+
+
+def thesis_sizing(arm: ArmModel) -> dict:
+    """Eqs. 3, 9, 10 evaluated with the thesis's own reading of Tables 3-4 (data file's
+    ``thesis_reading``): c_i = |r_z|, l_1 = a_2, l_2 = d_4, the wrist lumped into the forearm at
+    d_4 (eq. 3) or at its r_z (eq. 10). Returns {'eq3': [cm_1, cm_2], 'eq9_10': [k_1, k_2]}.
+    """
+    desc = arm.desc
+    tr, bal = desc.thesis_reading, desc.balancing
+    idx = [desc.joint_index(j) for j in bal['joints']]
+    m = [desc.joints[i].mass for i in idx]
+    wrist = sum(p.mass for p in desc.point_masses)
+    c = tr['com_distance']
+    lengths = tr['link_length']
+    masses = [m[0], m[1] + wrist]
+    eq3 = cw.eq3_counterweight_masses(
+        masses, [m[0] * c[0], m[1] * c[1] + wrist * tr['wrist_distance_eq3']], lengths,
+        bal['counterweight']['distance'])
+    g = float(np.linalg.norm(desc.gravity))
+    par = bal['parallelogram']
+    k = pg.eq9_eq10_stiffness(
+        masses, [m[0] * c[0], m[1] * c[1] + wrist * tr['wrist_distance_eq10']], lengths,
+        par['lp'], par['lc'], g)
+    return {'eq3': eq3, 'eq9_10': k}
+
+
+def _cw_parameters(prefix, masses):
+    out = []
+    for i, m in enumerate(masses, 1):
+        p = np.asarray(m.position)
+        out += [(f'{prefix}.counterweight_mass_{i}', m.mass, 'kg'),
+                (f'{prefix}.counterweight_distance_{i}', float(np.linalg.norm(p[:2])), 'm'),
+                (f'{prefix}.counterweight_x_{i}', float(p[0]), 'm'),
+                (f'{prefix}.counterweight_y_{i}', float(p[1]), 'm')]
+    return out
+
+
+def _spring_parameters(prefix, springs):
+    out = []
+    for i, s in enumerate(springs, 1):
+        out += [(f'{prefix}.spring_stiffness_{i}', s.stiffness, 'N/m'),
+                (f'{prefix}.spring_lp_{i}', s.lp, 'm'),
+                (f'{prefix}.spring_lc_{i}', s.lc, 'm'),
+                (f'{prefix}.spring_direction_x_{i}', float(s.direction[0]), '1'),
+                (f'{prefix}.spring_direction_y_{i}', float(s.direction[1]), '1')]
+    return out
+
+
+def design_balancer(arm: ArmModel, mechanism: str, design: str = 'physical') -> BalancerDesign:
+    """Size ``mechanism`` for ``arm``. Parameters are named ``<design>.<name>_<i>``, with i the
+    thesis's link numbering (1 = the first balanced joint)."""
+    check_mechanism(mechanism, MECHANISMS, arm.desc.name)
+    if design not in DESIGNS:
+        raise ValueError(f'unknown design {design!r}: use one of {", ".join(DESIGNS)}')
+    if mechanism == 'none':
+        return BalancerDesign('none', design)
+    bal = arm.desc.balancing
+    joints = bal['joints']
+    if mechanism == 'counterweight':
+        par = bal['counterweight']
+        if design == 'physical':
+            masses = cw.physical_counterweights(arm, joints, par['distance'])
+            return BalancerDesign(mechanism, design, counterweights=tuple(masses),
+                                  parameters=tuple(_cw_parameters('physical', masses)))
+        masses = cw.thesis_counterweights(arm, joints, par['distance'], par['thesis_mass'])
+        eq3 = thesis_sizing(arm)['eq3']
+        params = _cw_parameters('thesis', masses) + [
+            (f'thesis.eq3_counterweight_mass_{i}', v, 'kg') for i, v in enumerate(eq3, 1)]
+        return BalancerDesign(mechanism, design, counterweights=tuple(masses), idealised=True,
+                              parameters=tuple(params))
+    par = bal['parallelogram']
+    if design == 'physical':
+        springs = pg.physical_springs(arm, joints, par['lp'], par['lc'])
+        return BalancerDesign(mechanism, design, springs=tuple(springs),
+                              parameters=tuple(_spring_parameters('physical', springs)))
+    springs = pg.thesis_springs(arm, joints, par['lp'], par['lc'], par['thesis_stiffness'])
+    k = thesis_sizing(arm)['eq9_10']
+    params = _spring_parameters('thesis', springs) + [
+        (f'thesis.eq9_10_spring_stiffness_{i}', v, 'N/m') for i, v in enumerate(k, 1)]
+    return BalancerDesign(mechanism, design, springs=tuple(springs), idealised=True,
+                          parameters=tuple(params))
+
+
+@dataclass
+class RadiusResult:
+    radius: np.ndarray          # (N,) m/s^2
+    singular: np.ndarray        # (N,) bool
+    gravity: np.ndarray         # (N, n) g(q) of the unbalanced arm
+    residual: np.ndarray        # (N, n) torque still needed with the mechanism
+
+
+def balanced_radius(bal: BalancedArm, Q, V=None, bound: str = 'ellipsoid', J=None,
+                    gravity=None) -> RadiusResult:
+    """Acceleration radius of a balanced arm (eqs. 27-30, 54, 57) for every posture.
+
+    ``J`` replaces the model's end-point Jacobian (the first-order corrected one of eqs. 39-47);
+    ``gravity`` is g(q) of the unbalanced arm, if already known.
+    """
+    Q = np.atleast_2d(np.asarray(Q, float))
+    t = bal.arm.terms(Q, V)
+    residual = bal.residual_torque(Q, t.g)
+    static = np.zeros_like(residual) if bal.design.idealised else residual
+    W, h, singular = torque_map(t.M, t.J if J is None else J, static,
+                                velocity_terms=t.nle - t.g, jdqd=t.jdqd, limits=bal.arm.limits)
+    if gravity is None:
+        gravity = t.g if not bal.design.counterweights else bal.base.gravity(Q)
+    return RadiusResult(acceleration_radius(W, h, bound), singular, gravity, residual)

@@ -1,0 +1,137 @@
+"""The player node: republishes a bag's messages (raw CDR) with their original timing.
+
+Messages go out in the order they were recorded, spaced by their recorded reception times
+divided by ``rate`` (or back to back with ``rate`` = 0: as fast as possible), from a thread of
+their own so that timing does not depend on the executor.
+
+Parameters (declared with defaults):
+  bag (string, '')                   bag directory (or .mcap file); required
+  topics (string[], unset)           topics to play; unset = every topic except service events
+  rate (double, 1.0)                 time factor: 2.0 plays twice as fast; 0 = as fast as possible
+  wait_for_subscribers (int, 0)      wait until every played topic has this many subscribers
+  wait_timeout (double, 30.0)        s to wait for them before playing anyway
+  qos_depth (int, 1000)              keep-last depth of the publishers (reliable unless the bag
+                                     says every recorded publisher was best effort)
+  exit_when_done (bool, true)        shut the node down once everything is played and
+                                     acknowledged
+
+The node logs how many messages it played per topic.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.parameter import Parameter
+
+from ..bag.reader import bag_summary, read_bag
+from ..bag.schema import BagError
+from .runtime import run_node
+from .recorder_node import message_class
+
+__all__ = ['PlayerNode', 'main', 'playback_schedule']
+
+
+def playback_schedule(log_times, rate: float):
+    """Seconds after the start at which each message is due (all 0 for rate 0)."""
+    if rate < 0:
+        raise ValueError(f'rate must be >= 0, got {rate}')
+    if not log_times:
+        return []
+    t0 = log_times[0]
+    return [0.0 if rate == 0 else (t - t0) * 1e-9 / rate for t in log_times]
+
+
+class PlayerNode(Node):
+
+    def __init__(self, **kwargs):
+        super().__init__('player', **kwargs)
+        # declared by type: an empty list default would make it a byte array
+        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='topics to play; unset or empty = every topic except service events'))
+        p = {name: self.declare_parameter(name, default).value for name, default in (
+            ('bag', ''), ('rate', 1.0), ('wait_for_subscribers', 0), ('wait_timeout', 30.0),
+            ('qos_depth', 1000), ('exit_when_done', True))}
+        try:
+            p['topics'] = list(self.get_parameter('topics').value or [])
+        except ParameterUninitializedException:
+            p['topics'] = []
+        if not p['bag']:
+            raise ValueError('parameter bag is required (a bag directory or .mcap file)')
+        rate = float(p['rate'])
+        if not rate >= 0:
+            raise ValueError(f'rate must be >= 0, got {rate}')
+        topics = [t for t in p['topics'] if t]
+        try:
+            summary = bag_summary(p['bag'])
+        except (OSError, KeyError, BagError) as exc:
+            raise ValueError(f'cannot read bag {p["bag"]}: {exc}') from exc
+        missing = set(topics) - set(summary)
+        if missing:
+            raise ValueError(f'topics not in the bag: {", ".join(sorted(missing))}')
+        play = set(topics) or {t for t in summary if not t.endswith('/_service_event')}
+        # in order of reception, as recorded (stable: a topic keeps its own order)
+        self.messages = sorted(read_bag(p['bag'], play), key=lambda m: m.log_time)
+        self.schedule = playback_schedule([m.log_time for m in self.messages], rate)
+        self.pubs = {}
+        for m in self.messages:
+            if m.topic not in self.pubs:
+                best_effort = m.qos and all(q.get('reliability') == 'best_effort' for q in m.qos)
+                latched = m.qos and all(q.get('durability') == 'transient_local' for q in m.qos)
+                qos = QoSProfile(
+                    depth=int(p['qos_depth']),
+                    reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
+                                 else ReliabilityPolicy.RELIABLE),
+                    durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                else DurabilityPolicy.VOLATILE))
+                self.pubs[m.topic] = self.create_publisher(message_class(m.type), m.topic, qos)
+        self.played = {t: 0 for t in self.pubs}
+        self.opts = p
+        self.get_logger().info(f'playing {len(self.messages)} messages of {p["bag"]} '
+                               f'at rate {rate:g}' + (' (as fast as possible)' if rate == 0 else ''))
+        self.thread = threading.Thread(target=self._play, daemon=True)
+        self.thread.start()
+
+    def _wait_for_subscribers(self):
+        n, deadline = int(self.opts['wait_for_subscribers']), time.monotonic() + float(
+            self.opts['wait_timeout'])
+        while n > 0 and time.monotonic() < deadline and rclpy.ok():
+            if all(p.get_subscription_count() >= n for p in self.pubs.values()):
+                return
+            time.sleep(0.05)
+
+    def _play(self):
+        try:
+            self._wait_for_subscribers()
+            start = time.monotonic()
+            for m, due in zip(self.messages, self.schedule):
+                delay = start + due - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                if not rclpy.ok():
+                    return
+                self.pubs[m.topic].publish(m.data)
+                self.played[m.topic] += 1
+            for pub in self.pubs.values():
+                pub.wait_for_all_acked(Duration(seconds=10))
+            self.get_logger().info(f'done: {self.played}')
+        except Exception as exc:  # noqa: BLE001 - shutdown while playing
+            if rclpy.ok():
+                self.get_logger().error(f'playback failed: {exc!r}')
+        if self.opts['exit_when_done'] and rclpy.ok():
+            rclpy.try_shutdown()
+
+
+def main(args=None):
+    return run_node(PlayerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

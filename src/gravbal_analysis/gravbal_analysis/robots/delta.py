@@ -1,0 +1,385 @@
+"""The Delta robot of Baradat et al. 2008 (sec. 3): closed-form kinematics, statics, dynamics.
+
+Pure numpy (no Pinocchio: the Delta is a closed chain with a closed-form model). Every function
+takes arrays of postures: theta (N, 3) actuated angles, P (N, 3) platform positions.
+
+Geometry (base frame, z up, REP 103). Leg i has its actuator at A_i = R u_i, u_i = (cos phi_i,
+sin phi_i, 0), its arm A_i B_i of length l_A turning about the horizontal axis e_z x u_i, and its
+parallelogram ("forearm") B_i C_i of length l_B ending at C_i = P + r u_i on the platform.
+
+    B_i = A_i + l_A (cos theta_i u_i - sin theta_i e_z)      theta_i > 0: arm below horizontal
+
+Only R - r enters the kinematics, statics and dynamics (the parallelograms keep the platform
+parallel to the base, so C_i moves with P).
+
+Sign of torques: ``tau`` is the torque the actuator applies, conjugate to theta_i, so the torque
+that holds the robot still is tau = dV/dtheta (V the potential energy). The paper's M^st
+(eqs. 5-7) is the torque of the gravity forces, sum J^T G, which is -tau; its eq. 9
+"M + J^T (0, 0, F)" is then the same as tau - J^T (0, 0, F) here, F > 0 pushing up.
+
+Dynamics (eqs. 13-14) with lumped masses (Codourey's simplification of Miller & Clavel's
+Lagrange model, the paper's ref. [43]):
+
+* arm i: uniform rod about the actuator axis (inertia I_arm), its centre P_1i at l_A/2;
+* elbow B_i: the joint mass m_3 plus half the parallelogram, m_3 + m_2/2;
+* platform P: the platform with its device, m, plus the other halves, m + 3 m_2/2.
+
+The split of the parallelogram's mass m_2 between its ends is exact for the potential energy
+(its centre is the midpoint, eq. 5's M_2), so statics are exact. For the kinetic energy a slender
+uniform rod with end velocities v_B, v_C has m_2/6 (v_B^2 + v_B.v_C + v_C^2) while the lumped
+pair has m_2/4 (v_B^2 + v_C^2): lumping adds m_2/12 |v_B - v_C|^2, i.e. it gives the rod a
+rotary inertia m_2 l_B^2/4 about its centre instead of m_2 l_B^2/12 (three times too much).
+``lumping='rod'`` removes that excess (exact for slender rods): M_rod = M - m_2/6 sum D_i^T D_i,
+D_i = J_Bi - J, and the inverse dynamics use the exact rod inertia forces.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.errors import RequestError
+
+__all__ = ['DeltaPostureError', 'UnreachableError', 'SingularPostureError', 'DeltaModel',
+           'LUMPINGS', 'SINGULAR_TOL']
+
+#: a posture is singular when a normalised determinant (see ``singularity_measures``) is below
+SINGULAR_TOL = 1e-6
+LUMPINGS = ('half', 'rod')
+_EZ = np.array([0.0, 0.0, 1.0])
+
+
+class DeltaPostureError(RequestError):
+    """A Delta posture the model cannot evaluate (a ValueError; the message says why)."""
+
+
+class UnreachableError(DeltaPostureError):
+    """No assembly of the legs reaches this platform position / these actuated angles."""
+
+
+class SingularPostureError(DeltaPostureError):
+    """A singular posture: J (serial singularity) or the forearm matrix (parallel) is singular."""
+
+
+def _rows(x, what):
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise DeltaPostureError(f'{what}: expected rows of 3 values, got shape {x.shape}')
+    if not np.all(np.isfinite(x)):
+        raise DeltaPostureError(f'{what} must be finite numbers')
+    return x
+
+
+def _fmt(v):
+    return '(' + ', '.join(f'{e:.4g}' for e in v) + ')'
+
+
+class DeltaModel:
+    """Kinematics, statics (eqs. 5-8) and lumped-mass dynamics (eqs. 13-14) of a Delta.
+
+    ``desc`` is a :class:`description.DeltaDescription`.
+    """
+
+    def __init__(self, desc):
+        self.desc = desc
+        g = desc.geometry
+        self.R, self.r = g.base_radius, g.platform_radius
+        self.la, self.lb = g.arm_length, g.forearm_length
+        phi = np.radians(np.asarray(g.actuator_angles_deg, float))
+        self.u = np.stack([np.cos(phi), np.sin(phi), np.zeros(3)], axis=1)     # (3 legs, 3)
+        self.v = np.cross(_EZ, self.u)                                          # arm axes
+        self.A = self.R * self.u
+        m = desc.masses
+        self.g = float(np.linalg.norm(desc.gravity))
+        self.up = -np.asarray(desc.gravity, float) / self.g
+        self.m_arm, self.c_arm = m.arm, m.arm_centre * self.la
+        self.m_fore, self.m_elbow, self.m_plat = m.forearm, m.elbow, m.platform
+        self.fore_centre = m.forearm_centre
+        self.I_arm = m.arm_inertia
+        # lumped masses (module docstring)
+        self.m_B = self.m_elbow + (1.0 - self.fore_centre) * self.m_fore
+        self.m_P = self.m_plat + 3 * self.fore_centre * self.m_fore
+        self.I_leg = self.I_arm + self.m_B * self.la ** 2
+        self.limits = np.asarray(desc.torque_limits, float)
+        self.nq = 3
+
+    # -- kinematics ---------------------------------------------------------------------------
+    def elbows(self, theta):
+        """B_i for every posture, (N, 3 legs, 3), and dB_i/dtheta_i, d2B_i/dtheta_i^2."""
+        th = np.asarray(theta, float)
+        c, s = np.cos(th)[..., None], np.sin(th)[..., None]
+        u = self.u[None]
+        B = self.A[None] + self.la * (c * u - s * _EZ)
+        dB = self.la * (-s * u - c * _EZ)
+        d2B = -self.la * (c * u - s * _EZ)
+        return B, dB, d2B
+
+    def inverse_kinematics(self, P, check: bool = True):
+        """Actuated angles (N, 3) of platform positions P (N, 3), elbows out (closed form).
+
+        Leg i in its own plane: with p = P + (r - R) u_i, rho = p.u_i, t = p.v_i, z = p_z the
+        constraint |C_i - B_i| = l_B reads rho cos(theta) - z sin(theta) = K,
+        K = (|p|^2 + l_A^2 - l_B^2) / (2 l_A), so theta = psi - acos(K / s), s = hypot(rho, z),
+        psi = atan2(-z, rho) (the other root, psi + acos, folds the elbow in under the arm).
+        ``check``: raise UnreachableError / SingularPostureError; otherwise NaN rows where
+        unreachable.
+        """
+        P = _rows(P, 'platform position')
+        p = P[:, None, :] + (self.r - self.R) * self.u[None]
+        rho = np.einsum('nij,ij->ni', p, self.u)
+        z = p[..., 2]
+        K = (np.einsum('nij,nij->ni', p, p) + self.la ** 2 - self.lb ** 2) / (2 * self.la)
+        s = np.hypot(rho, z)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            ratio = K / s
+        bad = ~(np.abs(ratio) <= 1.0)
+        theta = np.arctan2(-z, rho) - np.arccos(np.clip(ratio, -1.0, 1.0))
+        theta = np.where(bad, np.nan, theta)
+        if check:
+            rows = np.flatnonzero(bad.any(axis=1))
+            if rows.size:
+                k = rows[0]
+                raise UnreachableError(
+                    f'platform position {_fmt(P[k])} m is outside the Delta\'s workspace '
+                    f'(leg {int(np.flatnonzero(bad[k])[0]) + 1} cannot reach it)')
+            self.check_singular(theta, P)
+        return theta
+
+    def forward_kinematics(self, theta, check: bool = True):
+        """Platform position (N, 3) of actuated angles theta (N, 3) (closed form).
+
+        C_i lies on the sphere of radius l_B about B_i, so P lies on the three spheres of radius
+        l_B about S_i = B_i - r u_i. Their differences give a line P = P0 + t n,
+        n = (S_2 - S_1) x (S_3 - S_1); |P - S_1| = l_B then is a quadratic in t. The platform is
+        taken below the spheres' centres (the lower root): the Delta's working assembly.
+        """
+        th = _rows(theta, 'actuated angles')
+        B, _, _ = self.elbows(th)
+        S = B - self.r * self.u[None]
+        n = np.cross(S[:, 1] - S[:, 0], S[:, 2] - S[:, 0])
+        nn = np.einsum('ij,ij->i', n, n)
+        sq = np.einsum('nij,nij->ni', S, S)
+        # P0: the line's point nearest the origin, solving 2 (S_j - S_1).P = |S_j|^2 - |S_1|^2
+        D = 2 * (S[:, 1:] - S[:, :1])                      # (N, 2, 3)
+        rhs = sq[:, 1:] - sq[:, :1]
+        P0 = np.einsum('nji,nj->ni', D, np.linalg.solve(
+            D @ np.transpose(D, (0, 2, 1)) + np.where(nn > 0, 0.0, 1.0)[:, None, None] * np.eye(2),
+            rhs[..., None])[..., 0])
+        w = P0 - S[:, 0]
+        a = np.where(nn > 0, nn, 1.0)
+        b = 2 * np.einsum('ij,ij->i', n, w)
+        c = np.einsum('ij,ij->i', w, w) - self.lb ** 2
+        disc = b * b - 4 * a * c
+        # |n| ~ 0: the centres S_i are (nearly) collinear or coincide, P is not determined
+        degenerate = ~(np.sqrt(nn) > SINGULAR_TOL * self.lb ** 2)
+        bad = ~(disc >= 0.0) | degenerate
+        root = np.sqrt(np.where(bad, 0.0, disc))
+        t1, t2 = (-b - root) / (2 * a), (-b + root) / (2 * a)
+        z1, z2 = P0[:, 2] + t1 * n[:, 2], P0[:, 2] + t2 * n[:, 2]
+        t = np.where(z1 <= z2, t1, t2)
+        P = P0 + t[:, None] * n
+        if check:
+            rows = np.flatnonzero(degenerate)
+            if rows.size:
+                raise SingularPostureError(
+                    f'singular posture at actuated angles {_fmt(th[rows[0]])} rad: parallel '
+                    f'singularity (the spheres of the three parallelograms have collinear '
+                    f'centres, the platform position is not determined)')
+            rows = np.flatnonzero(bad)
+            if rows.size:
+                raise UnreachableError(
+                    f'actuated angles {_fmt(th[rows[0]])} rad: the parallelograms cannot be '
+                    f'assembled (no platform position)')
+            self.check_singular(th, P)
+        return np.where(bad[:, None], np.nan, P)
+
+    def forearms(self, theta, P):
+        """e_i = C_i - B_i, (N, 3 legs, 3), with B and its derivatives."""
+        B, dB, d2B = self.elbows(theta)
+        C = np.asarray(P, float)[:, None, :] + self.r * self.u[None]
+        return C - B, B, dB, d2B
+
+    def singularity_measures(self, theta, P):
+        """(serial (N, 3), parallel (N,)) normalised determinants, both in [0, 1].
+
+        serial_i = |e_i . dB_i/dtheta_i| / (l_A l_B): zero when arm and parallelogram are aligned
+        (J loses rank: boundary of the workspace); parallel = |det E| / l_B^3, E the rows e_i:
+        zero when the parallelograms are coplanar (J unbounded).
+        """
+        e, _, dB, _ = self.forearms(theta, P)
+        serial = np.abs(np.einsum('nij,nij->ni', e, dB)) / (self.la * self.lb)
+        parallel = np.abs(np.linalg.det(e)) / self.lb ** 3
+        return serial, parallel
+
+    def check_singular(self, theta, P, tol: float = SINGULAR_TOL):
+        serial, parallel = self.singularity_measures(theta, P)
+        bad = (serial.min(axis=1) < tol) | (parallel < tol)
+        rows = np.flatnonzero(bad)
+        if rows.size:
+            k = rows[0]
+            kind = ('parallel singularity (the parallelograms are coplanar)'
+                    if parallel[k] < tol else
+                    f'serial singularity (arm and parallelogram of leg '
+                    f'{int(np.argmin(serial[k])) + 1} are aligned)')
+            raise SingularPostureError(
+                f'singular posture at actuated angles {_fmt(np.asarray(theta)[k])} rad, '
+                f'platform {_fmt(np.asarray(P)[k])} m: {kind}')
+
+    def jacobian(self, theta, P=None):
+        """J = dP/dtheta (N, 3, 3) (eq. 8, last): from e_i.(Pdot - dB_i theta_i dot) = 0,
+        E Pdot = diag(e_i.dB_i) theta dot, J = E^-1 diag(e_i.dB_i)."""
+        theta = np.atleast_2d(np.asarray(theta, float))
+        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
+        e, _, dB, _ = self.forearms(theta, P)
+        b = np.einsum('nij,nij->ni', e, dB)
+        return np.linalg.solve(e, b[:, :, None] * np.eye(3)[None])
+
+    def jdqd(self, theta, thetad, P=None, J=None):
+        """Jd theta dot: the platform acceleration at zero theta ddot, (N, 3).
+
+        Differentiating e_i.e_i = l_B^2 twice: E Pdd = diag(e_i.dB_i) thdd + w,
+        w_i = e_i.d2B_i thd_i^2 - |Pd - dB_i thd_i|^2.
+        """
+        theta = np.atleast_2d(np.asarray(theta, float))
+        thetad = np.atleast_2d(np.asarray(thetad, float))
+        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
+        J = self.jacobian(theta, P) if J is None else J
+        e, _, dB, d2B = self.forearms(theta, P)
+        Pd = np.einsum('nij,nj->ni', J, thetad)
+        ed = Pd[:, None, :] - dB * thetad[..., None]
+        w = np.einsum('nij,nij->ni', e, d2B) * thetad ** 2 - np.einsum('nij,nij->ni', ed, ed)
+        return np.linalg.solve(e, w[..., None])[..., 0]
+
+    def constraint_matrices(self, theta, P=None):
+        """Miller & Clavel's constraint Jacobian (ref. [43], eqs. 13-14) and B.
+
+        Constraints Gamma_i = |C_i - B_i|^2 - l_B^2 = 0 in the coordinates (x, y, z, theta_1..3):
+        A (N, 3, 6) = dGamma/d(P, theta), B = (first three columns of A)^-1. Then
+        J = -B diag(A_{i,i+3}), i.e. the torque of the vertical force in eq. 14 is
+        B_{3i} A_{i,i+3} F = -J_{3i} F (the paper prints B_{i3}).
+        """
+        theta = np.atleast_2d(np.asarray(theta, float))
+        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
+        e, _, dB, _ = self.forearms(theta, P)
+        A = np.zeros((len(theta), 3, 6))
+        A[:, :, :3] = 2 * e
+        idx = np.arange(3)
+        A[:, idx, idx + 3] = -2 * np.einsum('nij,nij->ni', e, dB)
+        return A, np.linalg.inv(A[:, :, :3])
+
+    def centre_jacobians(self, theta, P=None):
+        """Jacobians of eq. 8, each (N, 3 legs, 3, 3) (J is (N, 3, 3)):
+        J1 of the arm centres P_1i, J2 of the parallelogram centres P_2i, J3 of the elbows B_i.
+        Column n of J_ji is d(OP_ji)/dtheta_n; P_1i and B_i depend on theta_i only."""
+        theta = np.atleast_2d(np.asarray(theta, float))
+        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
+        J = self.jacobian(theta, P)
+        _, _, dB, _ = self.forearms(theta, P)
+        J3 = np.zeros((len(theta), 3, 3, 3))
+        for i in range(3):
+            J3[:, i, :, i] = dB[:, i]
+        J1 = (self.c_arm / self.la) * J3
+        f = self.fore_centre
+        J2 = (1.0 - f) * J3 + f * J[:, None]
+        return {'J1': J1, 'J2': J2, 'J3': J3, 'J': J}
+
+    # -- statics ------------------------------------------------------------------------------
+    def potential_energy(self, theta):
+        """V (J) relative to the base plane: arms, parallelograms, elbows, platform."""
+        theta = np.atleast_2d(np.asarray(theta, float))
+        P = self.forward_kinematics(theta)
+        B, _, _ = self.elbows(theta)
+        up = self.up
+        hA = self.A @ up
+        hB = B @ up
+        hP = P @ up
+        f = self.fore_centre
+        h1 = hA + (self.c_arm / self.la) * (hB - hA)
+        h2 = (1 - f) * hB + f * hP[:, None]
+        return self.g * (self.m_arm * h1.sum(1) + self.m_fore * h2.sum(1)
+                         + self.m_elbow * hB.sum(1) + self.m_plat * hP)
+
+    def static_torque_terms(self, theta, P=None):
+        """The four terms of eq. 5 as holding torques (N, 4, 3): arms, parallelograms, elbow
+        joints, platform (eqs. 6-7 with the sign of this module: tau = -sum J^T G)."""
+        jac = self.centre_jacobians(theta, P)
+        G = -self.g * self.up                                     # unit-mass weight
+        masses = (self.m_arm, self.m_fore, self.m_elbow)
+        terms = [-m * np.einsum('nkji,j->ni', jac[key], G)        # sum over legs k of J^T G
+                 for m, key in zip(masses, ('J1', 'J2', 'J3'))]
+        terms.append(-self.m_plat * np.einsum('nji,j->ni', jac['J'], G))
+        return np.stack(terms, axis=1)
+
+    def static_torque(self, theta, P=None):
+        """Holding torque (N, 3), N m: eq. 5, M^st = sum of the four terms (sign: see module)."""
+        return self.static_torque_terms(theta, P).sum(axis=1)
+
+    # -- dynamics -----------------------------------------------------------------------------
+    def mass_matrix(self, theta, P=None, lumping: str = 'half', J=None):
+        """Joint-space inertia (N, 3, 3) of the lumped model: diag(I_arm + m_B l_A^2) + m_P J^T J;
+        ``lumping='rod'`` subtracts the excess m_2/6 sum D_i^T D_i (module docstring)."""
+        theta = np.atleast_2d(np.asarray(theta, float))
+        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
+        J = self.jacobian(theta, P) if J is None else J
+        M = self.I_leg * np.eye(3)[None] + self.m_P * np.transpose(J, (0, 2, 1)) @ J
+        if lumping == 'rod':
+            self._check_rod()
+            D = self._rod_D(theta, P, J)
+            M = M - self.m_fore / 6.0 * np.einsum('nkji,nkjl->nil', D, D)
+        elif lumping != 'half':
+            raise ValueError(f'unknown lumping {lumping!r}: use one of {", ".join(LUMPINGS)}')
+        return M
+
+    def _check_rod(self):
+        if self.fore_centre != 0.5:
+            raise ValueError("lumping='rod' models a uniform parallelogram: its centre must be "
+                             f'mid-forearm (forearm_centre 0.5), not {self.fore_centre}')
+
+    def _rod_D(self, theta, P, J):
+        """D_i = J_Bi - J (N, 3 legs, 3, 3): v_B_i - v_C_i = D_i theta dot."""
+        _, _, dB, _ = self.forearms(theta, P)
+        D = -np.repeat(J[:, None], 3, axis=1)
+        for i in range(3):
+            D[:, i, :, i] += dB[:, i]
+        return D
+
+    def inverse_dynamics(self, theta, thetad, thetadd, lumping: str = 'half', P=None):
+        """Actuator torques (N, 3) along a motion (eq. 13 with the lumped masses):
+
+        tau = I_leg thdd + g_arm + J^T m_P (Pdd - g_vec)   (virtual work of the lumped masses),
+        where g_arm is the elbow/arm part of the static torque, Pdd = J thdd + Jd thd.
+        ``lumping='rod'`` adds the exact slender-rod correction -m_2/6 sum D_i^T (a_B_i - a_P).
+        """
+        theta = np.atleast_2d(np.asarray(theta, float))
+        thetad = np.atleast_2d(np.asarray(thetad, float))
+        thetadd = np.atleast_2d(np.asarray(thetadd, float))
+        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
+        J = self.jacobian(theta, P)
+        Pdd = np.einsum('nij,nj->ni', J, thetadd) + self.jdqd(theta, thetad, P, J)
+        tau = self.I_leg * thetadd + self.static_torque(theta, P)
+        tau = tau + self.m_P * np.einsum('nji,nj->ni', J, Pdd)
+        if lumping == 'rod':
+            self._check_rod()
+            _, _, dB, d2B = self.forearms(theta, P)
+            aB = dB * thetadd[..., None] + d2B * (thetad ** 2)[..., None]
+            D = self._rod_D(theta, P, J)
+            tau = tau - self.m_fore / 6.0 * np.einsum('nkji,nkj->ni', D, aB - Pdd[:, None, :])
+        elif lumping != 'half':
+            raise ValueError(f'unknown lumping {lumping!r}: use one of {", ".join(LUMPINGS)}')
+        return tau
+
+    def velocity_torque(self, theta, thetad, P=None, J=None, jdqd=None):
+        """c(theta, thetad) of the lumped model: m_P J^T Jd thd, (N, 3)."""
+        theta = np.atleast_2d(np.asarray(theta, float))
+        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
+        J = self.jacobian(theta, P) if J is None else J
+        jdqd = self.jdqd(theta, thetad, P, J) if jdqd is None else jdqd
+        return self.m_P * np.einsum('nji,nj->ni', J, jdqd)
+
+    def joint_motion(self, P, Pd, Pdd):
+        """theta, theta dot, theta ddot (each (N, 3)) of a platform motion (closed form IK,
+        thd = J^-1 Pd, thdd = J^-1 (Pdd - Jd thd))."""
+        P = _rows(P, 'platform position')
+        theta = self.inverse_kinematics(P)
+        J = self.jacobian(theta, P)
+        thd = np.linalg.solve(J, np.asarray(Pd, float)[..., None])[..., 0]
+        thdd = np.linalg.solve(J, (np.asarray(Pdd, float) - self.jdqd(theta, thd, P, J))[..., None])
+        return theta, thd, thdd[..., 0]

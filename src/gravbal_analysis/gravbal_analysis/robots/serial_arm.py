@@ -1,0 +1,211 @@
+"""Serial arm as a Pinocchio model, evaluated over many postures at once.
+
+Everything dynamic comes from Pinocchio: the joint-space inertia M(q) (CRBA), the nonlinear
+effects c(q, qd) + g(q) (RNEA), g(q), the end point's linear Jacobian J(q) and its
+velocity-product acceleration Jd(q, qd) qd (Cheng eqs. 18-20). Arrays in, arrays out: postures
+are rows of an (N, n) array.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .description import RobotDescription
+
+__all__ = ['ExtraMass', 'ArmModel', 'DynamicTerms', 'dh_placement']
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def dh_placement(alpha_prev: float, a_prev: float, d: float) -> pin.SE3:
+    """Craig's modified D-H fixed part: Rx(alpha_{i-1}) Tx(a_{i-1}) Tz(d_i)."""
+    c, s = np.cos(alpha_prev), np.sin(alpha_prev)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    return pin.SE3(rx, np.array([a_prev, 0.0, 0.0])) * pin.SE3(np.eye(3), np.array([0.0, 0.0, d]))
+
+
+@dataclass(frozen=True)
+class ExtraMass:
+    """A point mass rigidly fixed to a joint's frame (a counterweight, a payload)."""
+
+    joint: str
+    mass: float
+    position: tuple            # m, in the joint's frame
+
+
+@dataclass
+class DynamicTerms:
+    """Per-posture terms of Cheng eq. (20)/(22), stacked over N postures."""
+
+    M: np.ndarray              # (N, n, n) joint-space inertia
+    nle: np.ndarray            # (N, n) c(q, qd) + g(q)
+    g: np.ndarray              # (N, n) g(q)
+    J: np.ndarray              # (N, 3, n) end-point linear Jacobian, base frame
+    jdqd: np.ndarray           # (N, 3) Jd qd, end-point acceleration at zero qdd
+
+
+class ArmModel:
+    """Pinocchio model of a description, optionally with extra point masses.
+
+    ``placements`` (joint placements, end placement) replaces the description's nominal D-H
+    geometry: :mod:`gravbal_analysis.error_model` builds it for an arm whose kinematic
+    parameters carry errors (Cheng eqs. 33-38). Links and masses stay fixed to their joints.
+    """
+
+    def __init__(self, desc: RobotDescription, extra_masses=(), placements=None):
+        self.desc = desc
+        self.extra_masses = tuple(extra_masses)
+        self.placements = placements
+        model = pin.Model()
+        model.name = desc.name
+        model.gravity = pin.Motion(np.array(desc.gravity), np.zeros(3))
+        parent = 0
+        self.joint_ids = {}
+        for k, j in enumerate(desc.joints):
+            placement = (placements[0][k] if placements is not None
+                         else dh_placement(j.alpha_prev, j.a_prev, j.d))
+            jid = model.addJoint(parent, pin.JointModelRZ(), placement, j.name)
+            com = np.array(j.r) - np.array([0.0, 0.0, j.d])   # r_z is read from the common normal
+            model.appendBodyToJoint(jid, pin.Inertia(j.mass, com, np.diag(j.inertia)),
+                                    pin.SE3.Identity())
+            self.joint_ids[j.name] = jid
+            parent = jid
+        e = desc.end_point
+        self.end_parent = self.joint_ids[e.parent]
+        self.end_placement = (placements[1] if placements is not None
+                              else dh_placement(e.alpha_prev, e.a_prev, e.d))
+        self.end_frame = model.addFrame(pin.Frame('end_point', self.end_parent, 0,
+                                                  self.end_placement, pin.FrameType.OP_FRAME))
+        for m in desc.point_masses:
+            if m.frame == 'end_point':
+                jid = self.end_parent
+                p = self.end_placement.act(np.array(m.r) - np.array([0.0, 0.0, e.d]))
+            else:
+                jid = self.joint_ids[m.frame]
+                p = np.array(m.r) - np.array([0.0, 0.0, desc.joints[jid - 1].d])
+            model.appendBodyToJoint(jid, pin.Inertia(m.mass, p, np.zeros((3, 3))),
+                                    pin.SE3.Identity())
+        for m in self.extra_masses:
+            model.appendBodyToJoint(self.joint_ids[m.joint],
+                                    pin.Inertia(m.mass, np.array(m.position, float),
+                                                np.zeros((3, 3))),
+                                    pin.SE3.Identity())
+        self.model = model
+        self.data = model.createData()
+        self.nq = model.nq
+        self.limits = np.array(desc.torque_limits, dtype=float)
+        self.up = -np.array(desc.gravity) / np.linalg.norm(desc.gravity)
+
+    def with_masses(self, extra_masses) -> 'ArmModel':
+        """The same arm with more point masses fixed to it."""
+        return ArmModel(self.desc, self.extra_masses + tuple(extra_masses), self.placements)
+
+    def with_placements(self, placements) -> 'ArmModel':
+        """The same arm and masses with another geometry (see ``placements``)."""
+        return ArmModel(self.desc, self.extra_masses, placements)
+
+    # -- batched evaluation -------------------------------------------------------------------
+    def _postures(self, Q):
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        if Q.shape[1] != self.nq:
+            raise ValueError(f'{self.desc.name}: expected {self.nq} joint positions per posture, '
+                             f'got {Q.shape[1]}')
+        return Q
+
+    def gravity(self, Q) -> np.ndarray:
+        """g(q) for every posture, (N, n), N m."""
+        Q = self._postures(Q)
+        m, d = self.model, self.data
+        return np.array([pin.computeGeneralizedGravity(m, d, q) for q in Q])
+
+    def potential_energy(self, Q) -> np.ndarray:
+        """Gravitational potential energy (J), relative to the base frame origin."""
+        Q = self._postures(Q)
+        m, d = self.model, self.data
+        return np.array([pin.computePotentialEnergy(m, d, q) for q in Q])
+
+    def terms(self, Q, V=None) -> DynamicTerms:
+        """M, c + g, g, J and Jd qd for every posture (rows of Q, and of V when given)."""
+        Q = self._postures(Q)
+        N, n = Q.shape
+        m, d, fid = self.model, self.data, self.end_frame
+        M = np.empty((N, n, n))
+        g = np.empty((N, n))
+        J = np.empty((N, 3, n))
+        jdqd = np.zeros((N, 3))
+        crba, grav, jac = pin.crba, pin.computeGeneralizedGravity, pin.computeFrameJacobian
+        for k in range(N):
+            q = Q[k]
+            M[k] = crba(m, d, q)
+            g[k] = grav(m, d, q)
+            J[k] = jac(m, d, q, fid, _LWA)[:3]
+        # CRBA fills the upper triangle only
+        il = np.tril_indices(n, -1)
+        M[:, il[0], il[1]] = M[:, il[1], il[0]]
+        nle = g.copy()
+        if V is not None:
+            V = np.atleast_2d(np.asarray(V, dtype=float))
+            if V.shape != Q.shape:
+                raise ValueError(f'velocity shape {V.shape} does not match positions {Q.shape}')
+            zero = np.zeros(n)
+            for k in np.flatnonzero(np.any(V != 0.0, axis=1)):
+                nle[k] = pin.nonLinearEffects(m, d, Q[k], V[k])
+                pin.forwardKinematics(m, d, Q[k], V[k], zero)
+                jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
+        return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
+
+    def _rows_like(self, Q, X, what):
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if X.shape != Q.shape:
+            raise ValueError(f'{what} shape {X.shape} does not match positions {Q.shape}')
+        return X
+
+    def inverse_dynamics(self, Q, V, A) -> np.ndarray:
+        """tau = M(q) qdd + c(q, qd) + g(q) for every row (Pinocchio RNEA), (N, n), N m."""
+        Q = self._postures(Q)
+        V, A = self._rows_like(Q, V, 'velocity'), self._rows_like(Q, A, 'acceleration')
+        m, d = self.model, self.data
+        return np.array([pin.rnea(m, d, q, v, a) for q, v, a in zip(Q, V, A)])
+
+    def forward_dynamics(self, Q, V, Tau) -> np.ndarray:
+        """qdd with M(q) qdd + c(q, qd) + g(q) = tau for every row (Pinocchio ABA), (N, n)."""
+        Q = self._postures(Q)
+        V, T = self._rows_like(Q, V, 'velocity'), self._rows_like(Q, Tau, 'torque')
+        m, d = self.model, self.data
+        return np.array([pin.aba(m, d, q, v, t) for q, v, t in zip(Q, V, T)])
+
+    def end_position(self, Q) -> np.ndarray:
+        """End-point position in the base frame, (N, 3), m."""
+        Q = self._postures(Q)
+        m, d = self.model, self.data
+        out = np.empty((len(Q), 3))
+        for k, q in enumerate(Q):
+            pin.framesForwardKinematics(m, d, q)
+            out[k] = d.oMf[self.end_frame].translation
+        return out
+
+    def joint_rotations(self, Q) -> np.ndarray:
+        """World rotation of every joint's frame, (N, n, 3, 3); column 2 is the joint's axis."""
+        Q = self._postures(Q)
+        m, d = self.model, self.data
+        R = np.empty((len(Q), self.nq, 3, 3))
+        fk = pin.forwardKinematics
+        for k, q in enumerate(Q):
+            fk(m, d, q)
+            for j in range(self.nq):
+                R[k, j] = d.oMi[j + 1].rotation
+        return R
+
+    def subtree_first_moment(self, joint: str) -> tuple:
+        """Mass and first moment of the links from ``joint`` on, in the joint's frame, at q = 0.
+
+        Returns (mass kg, S m*kg) where S = sum m_k (p_k - o_joint); with parallel joint axes
+        its in-plane part (x, y) is what gravity acts on (Cheng eq. 3's numerator, generalised).
+        """
+        jid = self.joint_ids[joint]
+        m, d = self.model, self.data
+        q = np.zeros(self.nq)
+        pin.centerOfMass(m, d, q, True)   # data.com[i]: subtree centre, joint i's frame
+        return float(d.mass[jid]), d.mass[jid] * np.array(d.com[jid])
