@@ -24,8 +24,8 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src', 'gravbal_analysis'))
 
 from gravbal_analysis.core.acceleration_radius import acceleration_radius, torque_map  # noqa: E402
-from gravbal_analysis.robots.serial_arm import ArmModel  # noqa: E402
-from gravbal_analysis.robots.description import load_description  # noqa: E402
+from gravbal_analysis.models.serial_arm import ArmModel  # noqa: E402
+from gravbal_analysis.models.description import load_description  # noqa: E402
 
 
 def rtb_robot(desc):

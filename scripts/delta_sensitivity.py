@@ -16,8 +16,8 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src', 'gravbal_analysis'))
 
 from gravbal_analysis.mechanisms import pantograph as pg  # noqa: E402
-from gravbal_analysis.robots.delta import DeltaModel  # noqa: E402
-from gravbal_analysis.robots.description import load_description  # noqa: E402
+from gravbal_analysis.models.delta import DeltaModel  # noqa: E402
+from gravbal_analysis.models.description import load_description  # noqa: E402
 
 
 def _with_offset(desc, offset):

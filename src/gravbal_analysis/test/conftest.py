@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from gravbal_analysis.analysis.analyzer import Analyzer
-from gravbal_analysis.robots.serial_arm import ArmModel
-from gravbal_analysis.robots.description import load_description
+from gravbal_analysis.models.serial_arm import ArmModel
+from gravbal_analysis.models.description import load_description
 
 
 @pytest.fixture(scope='session')
@@ -45,5 +45,5 @@ def delta_desc():
 
 @pytest.fixture(scope='session')
 def delta(delta_desc):
-    from gravbal_analysis.robots.delta import DeltaModel
+    from gravbal_analysis.models.delta import DeltaModel
     return DeltaModel(delta_desc)

@@ -10,7 +10,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / 'gravbal_analysis'
 NAME = 'gravbal_analysis'
 #: sub-packages from the bottom up; each may import only from those before it (and itself)
-LAYERS = ('core', 'robots', 'mechanisms', 'analysis', 'live', 'bag', 'nodes', 'cli')
+LAYERS = ('core', 'models', 'mechanisms', 'robots', 'analysis', 'live', 'bag', 'nodes', 'cli')
 #: the sub-packages that may import rclpy (the ROS 2 nodes and the command line)
 ROS = ('nodes', 'cli')
 

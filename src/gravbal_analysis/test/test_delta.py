@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from gravbal_analysis.core.errors import RequestError
-from gravbal_analysis.robots.delta import SingularPostureError, UnreachableError
+from gravbal_analysis.models.delta import SingularPostureError, UnreachableError
 from gravbal_analysis.mechanisms.pantograph import line_circle_trajectory
-from gravbal_analysis.robots.description import DeltaDescription, load_description
+from gravbal_analysis.models.description import DeltaDescription, load_description
 
 
 def workspace_points(rng, n):

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from gravbal_analysis.robots.description import load_description
+from gravbal_analysis.models.description import load_description
 
 from conftest import random_postures
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from gravbal_analysis.robots.description import load_description
+from gravbal_analysis.models.description import load_description
 from gravbal_sim.trajectory import load_trajectories, quintic, smooth_profile
 
 SPECS = load_trajectories()

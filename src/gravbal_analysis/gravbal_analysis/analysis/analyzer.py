@@ -22,8 +22,8 @@ from ..core.acceleration_radius import BOUNDS
 from ..core.errors import RequestError, check_mechanism, check_values
 from ..mechanisms.balancer import (DESIGNS, MECHANISMS, BalancedArm, RadiusResult,
                                    balanced_radius, design_balancer)
-from ..robots.description import load_description
-from ..robots.serial_arm import ArmModel
+from ..models.description import load_description
+from ..models.serial_arm import ArmModel
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             sign_vectors)

@@ -22,8 +22,8 @@ from ..core.acceleration_radius import acceleration_radius, torque_map
 from ..core.errors import RequestError, check_mechanism, check_values
 from ..mechanisms.balancer import DESIGNS
 from ..mechanisms.pantograph import Workspace, static_study
-from ..robots.delta import DeltaModel
-from ..robots.description import load_description
+from ..models.delta import DeltaModel
+from ..models.description import load_description
 from .report import PostureReport, check_request, maneuverability_ratio
 
 __all__ = ['MECHANISMS', 'DeltaAnalyzer']

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..robots.serial_arm import ArmModel
+from ..models.serial_arm import ArmModel
 
 __all__ = ['PARAMETERS', 'nominal_rows', 'dh_transform', 'generators', 'std_chain',
            'perturbed_placements', 'perturbed_arm', 'dh_jacobian', 'first_order_jacobian']

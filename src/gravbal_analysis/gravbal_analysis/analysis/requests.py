@@ -8,7 +8,7 @@ message naming the problem.
 from __future__ import annotations
 
 from ..core.errors import RequestError
-from ..robots.description import load_description
+from ..models.description import load_description
 from .analyzer import Analyzer
 from .delta_analyzer import DeltaAnalyzer
 from .report import PostureReport

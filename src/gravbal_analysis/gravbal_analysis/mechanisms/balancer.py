@@ -15,7 +15,7 @@ import numpy as np
 from . import counterweight as cw
 from . import parallelogram as pg
 from ..core.acceleration_radius import acceleration_radius, torque_map
-from ..robots.serial_arm import ArmModel
+from ..models.serial_arm import ArmModel
 from ..core.errors import check_mechanism
 
 __all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'RadiusResult',

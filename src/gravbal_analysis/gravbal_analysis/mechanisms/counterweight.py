@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robots.serial_arm import ArmModel, ExtraMass, dh_placement
+from ..models.serial_arm import ArmModel, ExtraMass, dh_placement
 
 __all__ = ['physical_counterweights', 'thesis_counterweights', 'eq3_counterweight_masses',
            'link_direction']

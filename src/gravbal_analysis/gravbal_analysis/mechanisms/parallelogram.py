@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robots.serial_arm import ArmModel, dh_placement
+from ..models.serial_arm import ArmModel, dh_placement
 from .counterweight import link_direction
 
 __all__ = ['Spring', 'spring_torque', 'spring_energy', 'physical_springs', 'thesis_springs',

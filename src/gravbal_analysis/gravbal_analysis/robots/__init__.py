@@ -1,2 +1,2 @@
-"""Robots: the one loader of robot data files and the models built from them (serial arms over
-Pinocchio, the Delta in closed form)."""
+"""Every robot behind one interface: its model, the mechanisms it supports and how they are
+sized, as the analyser, the balancer and the simulator use it."""

@@ -1,6 +1,6 @@
 """Robot descriptions: the one loader of gravbal's robot data files (YAML under ``data/``).
 
-A description is plain data (dataclasses of floats); :mod:`gravbal_analysis.robots.serial_arm` turns it
+A description is plain data (dataclasses of floats); :mod:`gravbal_analysis.models.serial_arm` turns it
 into a Pinocchio model. The file ``data/puma560.yaml`` documents how Cheng 2011 Tables 2-6 are
 read.
 """
