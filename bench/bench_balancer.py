@@ -72,9 +72,10 @@ def pct(x, p):
 
 def core_times(mechanism, n):
     """Baseline 2: the balancer's core on n states of the same trajectory at 1 kHz."""
-    from gravbal_analysis.live.stream import BalanceStream, make_live_robot
+    from gravbal_analysis.live.stream import BalanceStream
+    from gravbal_analysis.robots.loader import load_robot
     from gravbal_sim.source import make_source
-    robot = make_live_robot('puma560')
+    robot = load_robot('puma560')
     stream = BalanceStream(robot, mechanism)
     src = make_source(robot, 'puma560_pick_and_place')
     states = [src.sample(k * 1e-3) for k in range(n)]

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src', 'gravbal_analysis'))
 
 from gravbal_analysis.analysis import deterioration as de  # noqa: E402
-from gravbal_analysis.analysis.analyzer import Analyzer  # noqa: E402
+from gravbal_analysis.analysis.requests import make_analyzer  # noqa: E402
 from gravbal_analysis.analysis.workspace import grid, make_region  # noqa: E402
 
 MECHANISMS = ('none', 'counterweight', 'parallelogram')
@@ -46,7 +46,7 @@ def main():
     ap.add_argument('--n', type=int, default=100, help='grid points per axis')
     ap.add_argument('--json')
     a = ap.parse_args()
-    an = Analyzer('puma560', 'physical')
+    an = make_analyzer('puma560', 'physical')
     an.wear_ratios('counterweight'), an.wear_ratios('parallelogram')   # size once, not timed
     Q = grid(an.desc, make_region(an.desc, samples=[a.n, a.n]))
     t0 = time.perf_counter()

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gravbal_analysis.analysis.analyzer import Analyzer
+from gravbal_analysis.analysis.requests import make_analyzer
 from gravbal_analysis.models.serial_arm import ArmModel
 from gravbal_analysis.models.description import load_description
 
@@ -18,12 +18,12 @@ def puma(puma_desc):
 
 @pytest.fixture(scope='session')
 def analyzer():
-    return Analyzer('puma560', 'physical')
+    return make_analyzer('puma560', 'physical')
 
 
 @pytest.fixture(scope='session')
 def thesis_analyzer():
-    return Analyzer('puma560', 'thesis')
+    return make_analyzer('puma560', 'thesis')
 
 
 @pytest.fixture

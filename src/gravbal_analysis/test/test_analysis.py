@@ -13,8 +13,8 @@ from conftest import random_postures
 
 @pytest.fixture(scope='module')
 def analyzers():
-    from gravbal_analysis.analysis.analyzer import Analyzer
-    return {'puma560': Analyzer('puma560')}
+    from gravbal_analysis.analysis.requests import make_analyzer
+    return {'puma560': make_analyzer('puma560')}
 
 
 def test_mr_definition():
@@ -27,10 +27,10 @@ def test_balanced_radius_equals_ball_in_zero_gravity_ellipsoid(analyzers, rng):
     an = analyzers['puma560']
     Q = random_postures(rng, 40)
     for mech in ('counterweight', 'parallelogram'):
-        _, ri, _, _ = an.evaluate(mech, Q)
+        _, ri, *_ = an.evaluate(mech, Q)
         t = an.balanced(mech).arm.terms(Q)
         W = np.linalg.solve(np.transpose(t.J, (0, 2, 1)), np.transpose(t.M, (0, 2, 1)))
-        W = np.transpose(W, (0, 2, 1)) / an.base.limits[None, :, None]   # L^-1 M J^-1
+        W = np.transpose(W, (0, 2, 1)) / an.robot.model.limits[None, :, None]   # L^-1 M J^-1
         lam = np.linalg.eigvalsh(np.transpose(W, (0, 2, 1)) @ W)[:, -1]
         assert np.allclose(ri, 1 / np.sqrt(lam), rtol=1e-10)
 
@@ -50,7 +50,9 @@ def test_report_fields(analyzers):
         (r.acceleration_radius - r.acceleration_radius_unbalanced) / r.acceleration_radius_unbalanced)
     assert r.acceleration_radius == r.acceleration_radius_as_built
     assert np.allclose(np.add(r.residual_torque, r.compensation_torque), r.gravity_torque)
-    assert not r.singular and r.message == 'ok'
+    assert not r.singular and r.message.startswith('ok: end point at (')
+    assert r.end_point_position == pytest.approx(
+        analyzers['puma560'].robot.model.end_position([[0.0, -0.5, 3.0]])[0].tolist())
 
 
 @pytest.mark.parametrize('kwargs, match', [

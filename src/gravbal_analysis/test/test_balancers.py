@@ -26,7 +26,7 @@ def test_physical_counterweights_cancel_gravity_everywhere(analyzer, rng):
     bal = analyzer.balanced('counterweight')
     Q = random_postures(rng, 500)
     assert np.max(np.abs(bal.residual_torque(Q))) < 1e-10
-    assert np.max(np.abs(bal.compensation_torque(Q) - analyzer.base.gravity(Q))) < 1e-10
+    assert np.max(np.abs(bal.compensation_torque(Q) - analyzer.robot.model.gravity(Q))) < 1e-10
     # the centre of mass of the whole arm sits on the shoulder axis: potential energy constant
     assert np.ptp(bal.potential_energy(Q)) < 1e-10
 
@@ -49,7 +49,7 @@ def test_counterweight_inertia_follows_eq52(analyzer):
     bal = analyzer.balanced('counterweight')
     q = np.array([[0.1, -0.7, 1.9]])
     m33_cw = bal.arm.terms(q).M[0, 2, 2]
-    m33 = analyzer.base.terms(q).M[0, 2, 2]
+    m33 = analyzer.robot.model.terms(q).M[0, 2, 2]
     mc = np.hypot(1.25 * -0.0203, 4.8 * -0.070 + 1.25 * -0.4141)
     cm = mc / 0.05
     assert m33_cw - m33 == pytest.approx(mc ** 2 / cm, rel=1e-12)
@@ -69,7 +69,7 @@ def test_physical_parallelogram_keeps_total_energy_constant(analyzer, rng):
     assert np.ptp(e) < 1e-9 * np.max(np.abs(e))
     assert np.max(np.abs(bal.residual_torque(Q))) < 1e-10
     # massless auxiliary links: the inertia is the unbalanced arm's (eq. 56 with m_p = m_h = 0)
-    assert np.allclose(bal.arm.terms(Q[:5]).M, analyzer.base.terms(Q[:5]).M, atol=1e-14)
+    assert np.allclose(bal.arm.terms(Q[:5]).M, analyzer.robot.model.terms(Q[:5]).M, atol=1e-14)
 
 
 def test_spring_torque_is_minus_the_gradient_of_spring_energy(thesis_analyzer, rng):

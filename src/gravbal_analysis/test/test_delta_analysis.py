@@ -1,4 +1,4 @@
-"""DeltaAnalyzer: the Delta through the analyser's interface (report, design_parameters)."""
+"""The Delta through the one analyser and robot interface (report, design_parameters)."""
 import math
 
 import numpy as np
@@ -6,7 +6,8 @@ import pytest
 
 from gravbal_analysis.analysis.requests import design_parameters, evaluate_posture, make_analyzer
 from gravbal_analysis.core.errors import RequestError
-from gravbal_analysis.analysis.delta_analyzer import DeltaAnalyzer
+from gravbal_analysis.robots.delta import DeltaRobot
+from gravbal_analysis.robots.serial import SerialRobot
 
 POSTURE = [0.6, 0.7, 0.8]
 
@@ -21,10 +22,10 @@ def an(analyzers):
     return analyzers['delta']
 
 
-def test_make_analyzer_dispatches_on_the_description_kind(analyzers):
-    assert isinstance(analyzers['delta'], DeltaAnalyzer)
-    assert not isinstance(analyzers['puma560'], DeltaAnalyzer)
-    assert analyzers['delta'].robot == 'delta'
+def test_the_loader_picks_the_robot_of_the_description_kind(analyzers):
+    assert isinstance(analyzers['delta'].robot, DeltaRobot)
+    assert isinstance(analyzers['puma560'].robot, SerialRobot)
+    assert analyzers['delta'].name == 'delta'
 
 
 def test_design_parameters(analyzers):
@@ -43,16 +44,19 @@ def test_design_parameters(analyzers):
 def test_report_torques(an, analyzers):
     r = evaluate_posture(analyzers, 'delta', 'pantograph', POSTURE)
     theta = np.array([POSTURE])
-    J = an.model.jacobian(theta)
-    F = an.study.force
-    assert r.gravity_torque == pytest.approx(an.model.static_torque(theta)[0].tolist())
+    model = an.robot.model
+    J = model.jacobian(theta)
+    F = an.robot.study.force
+    assert r.gravity_torque == pytest.approx(model.static_torque(theta)[0].tolist())
     assert r.compensation_torque == pytest.approx((J[0, 2] * F).tolist())
     assert np.allclose(np.add(r.residual_torque, r.compensation_torque), r.gravity_torque)
     assert max(map(abs, r.residual_torque)) < 0.2 * max(map(abs, r.gravity_torque))
     ro = r.acceleration_radius_unbalanced
     assert r.maneuverability_ratio == pytest.approx((r.acceleration_radius - ro) / ro)
     assert r.acceleration_radius > r.acceleration_radius_unbalanced > 0
-    assert not r.singular and r.message.startswith('ok: platform at')
+    assert not r.singular and r.message.startswith('ok: end point at')
+    assert r.end_point_position == pytest.approx(model.forward_kinematics(theta)[0].tolist())
+    assert r.force == [0.0, 0.0, F] and f'platform force {F:.1f} N' in r.message
     none = evaluate_posture(analyzers, 'delta', 'none', POSTURE)
     assert none.residual_torque == none.gravity_torque and none.maneuverability_ratio == 0.0
 
@@ -75,9 +79,9 @@ def test_radius_against_brute_force(an, mechanism):
     for q in ([0.6, 0.7, 0.8], [0.2, 0.9, 0.4], [1.0, 0.3, 0.5]):
         r = an.report(mechanism, q)
         theta = np.array([q])
-        J = an.model.jacobian(theta)[0]
-        M = an.model.mass_matrix(theta)[0]
-        ref = _brute_force_radius(M, J, np.array(r.residual_torque), an.model.limits)
+        J = an.robot.model.jacobian(theta)[0]
+        M = an.robot.model.mass_matrix(theta)[0]
+        ref = _brute_force_radius(M, J, np.array(r.residual_torque), an.robot.model.limits)
         assert r.acceleration_radius == pytest.approx(ref, rel=2e-3)
         assert r.acceleration_radius <= ref * (1 + 1e-9)
 
@@ -91,9 +95,9 @@ def test_velocity_and_box_bound(an):
 
 
 def test_thesis_design_uses_the_printed_force():
-    th = DeltaAnalyzer('delta', 'thesis')
+    th = make_analyzer('delta', 'thesis')
     r = th.report('pantograph', POSTURE)
-    J = th.model.jacobian(np.array([POSTURE]))[0]
+    J = th.robot.model.jacobian(np.array([POSTURE]))[0]
     assert r.design == 'thesis'
     assert r.compensation_torque == pytest.approx((J[2] * 931.0).tolist())
 
@@ -120,4 +124,4 @@ def test_bad_requests(analyzers, kwargs, match):
 
 def test_unknown_design():
     with pytest.raises(RequestError, match='unknown design'):
-        DeltaAnalyzer('delta', 'magic')
+        make_analyzer('delta', 'magic')

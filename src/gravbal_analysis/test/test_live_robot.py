@@ -9,9 +9,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gravbal_analysis.live.interface import MalformedState, check_joint_state
-from gravbal_analysis.live.serial import SerialLiveRobot
-from gravbal_analysis.live.stream import make_live_robot
+from gravbal_analysis.core.errors import RequestError
+from gravbal_analysis.live.joint_state import MalformedState, balance, check_joint_state
+from gravbal_analysis.live.stream import BalanceStream
+from gravbal_analysis.robots.loader import load_robot
 
 
 def kinetic(arm):
@@ -38,7 +39,7 @@ def lagrange_torque(T, V, q0, v0, a0, jerk):
 
 @pytest.fixture(scope='module')
 def robot():
-    return SerialLiveRobot('puma560')
+    return load_robot('puma560')
 
 
 @pytest.fixture
@@ -68,19 +69,19 @@ def test_inverse_dynamics_batched_and_checked(puma, states):
 
 @pytest.mark.parametrize('mechanism', ['none', 'counterweight', 'parallelogram'])
 def test_dynamic_residual_is_euler_lagrange_of_the_balanced_robot(robot, states, mechanism):
-    bal = robot.analyzer.balanced(mechanism)
+    bal = robot.balanced(mechanism)
     for q, v, a, j in states:
         ref = lagrange_torque(kinetic(bal.arm), lambda x: bal.potential_energy(x)[0], q, v, a, j)
-        s = robot.balance(mechanism, q, v, a)
+        s = balance(robot, mechanism, 'physical', q, v, a)
         assert s.dynamic
         assert s.residual == pytest.approx(ref, abs=2e-5)
-        assert s.gravity == pytest.approx(robot.base.gravity(q)[0], abs=1e-12)
+        assert s.gravity == pytest.approx(robot.model.gravity(q)[0], abs=1e-12)
 
 
 @pytest.mark.parametrize('mechanism', ['none', 'counterweight', 'parallelogram'])
 def test_standing_identity_and_physical_balance(robot, states, mechanism):
     for q, *_ in states:
-        s = robot.balance(mechanism, q)
+        s = balance(robot, mechanism, 'physical', q)
         assert not s.dynamic
         assert s.gravity == pytest.approx(s.compensation + s.residual, abs=1e-12)
         if mechanism == 'none':
@@ -93,8 +94,8 @@ def test_standing_identity_and_physical_balance(robot, states, mechanism):
 def test_parallelogram_moving_residual_is_the_unbalanced_motion_torque(robot, states):
     # massless auxiliary links and exact balance: what is left is M(q) qdd + c(q, qd) of the arm
     for q, v, a, _ in states:
-        t = robot.base.terms(q[None], v[None])
-        s = robot.balance('parallelogram', q, v, a)
+        t = robot.model.terms(q[None], v[None])
+        s = balance(robot, 'parallelogram', 'physical', q, v, a)
         assert s.residual == pytest.approx(t.M[0] @ a + t.nle[0] - t.g[0], abs=1e-9)
 
 
@@ -118,20 +119,20 @@ def test_check_joint_state_orders_and_rejects(robot):
             check_joint_state(robot, n, p, v, e)
 
 
-def test_make_live_robot_validates():
-    assert make_live_robot('puma560').joint_names == ['joint_1', 'joint_2', 'joint_3']
-    with pytest.raises(ValueError, match='unknown robot'):
-        make_live_robot('kuka')
-    with pytest.raises(ValueError, match='design'):
-        make_live_robot('puma560', design='ideal')
-    with pytest.raises(ValueError, match='mechanism'):
-        make_live_robot('puma560').balance('magnets', [0.0, 0.0, 0.0])
+def test_load_robot_and_balance_validate():
+    assert load_robot('puma560').joint_names == ('joint_1', 'joint_2', 'joint_3')
+    with pytest.raises(RequestError, match='unknown robot'):
+        load_robot('kuka')
+    with pytest.raises(RequestError, match='design'):
+        balance(load_robot('puma560'), 'parallelogram', 'ideal', [0.0, 0.0, 0.0])
+    with pytest.raises(RequestError, match='mechanism'):
+        balance(load_robot('puma560'), 'magnets', 'physical', [0.0, 0.0, 0.0])
 
 
 # -- the Delta with its pantograph --------------------------------------------------------------
 @pytest.fixture(scope='module')
 def delta():
-    return make_live_robot('delta')
+    return load_robot('delta')
 
 
 DELTA_STATES = [((0.7, 0.7, 0.7), (0.3, -0.2, 0.1), (1.0, -2.0, 0.5)),
@@ -140,7 +141,7 @@ DELTA_STATES = [((0.7, 0.7, 0.7), (0.3, -0.2, 0.1), (1.0, -2.0, 0.5)),
 
 
 def test_delta_pantograph_compensation_is_the_virtual_work_of_a_vertical_force(delta):
-    F = delta.analyzer.platform_force('pantograph')
+    F = delta.balanced('pantograph').F
     fk = delta.model.forward_kinematics
     h = 1e-6
     for q, _, _ in DELTA_STATES:
@@ -148,26 +149,25 @@ def test_delta_pantograph_compensation_is_the_virtual_work_of_a_vertical_force(d
         # tau_i = F dz/dtheta_i: the force F e_z does work F dz on the platform
         dz = [(fk((q + h * e)[None])[0, 2] - fk((q - h * e)[None])[0, 2]) / (2 * h)
               for e in np.eye(3)]
-        s = delta.balance('pantograph', q)
+        s = balance(delta, 'pantograph', 'physical', q)
         assert s.compensation == pytest.approx(F * np.array(dz), rel=1e-7, abs=1e-6)
         assert s.gravity == pytest.approx(s.compensation + s.residual, abs=1e-9)
         assert tuple(s.force) == (0.0, 0.0, F)
-        none = delta.balance('none', q)
+        none = balance(delta, 'none', 'physical', q)
         assert np.all(none.compensation == 0.0) and tuple(none.force) == (0.0, 0.0, 0.0)
 
 
 def test_delta_dynamics_round_trip_and_moving_residual(delta):
     for q, v, a in DELTA_STATES:
         q, v, a = (np.array(x) for x in (q, v, a))
-        tau = delta.inverse_dynamics(q, v, a)
-        assert delta.forward_dynamics(q, v, tau) == pytest.approx(a, abs=1e-9)
-        s = delta.balance('pantograph', q, v, a)
+        tau = delta.inverse_dynamics(q[None], v[None], a[None])[0]
+        assert delta.forward_dynamics(q[None], v[None], tau[None])[0] == pytest.approx(a, abs=1e-9)
+        s = balance(delta, 'pantograph', 'physical', q, v, a)
         assert s.dynamic
         assert s.residual == pytest.approx(tau - s.compensation, abs=1e-9)
 
 
 def test_delta_bad_posture_is_a_malformed_state(delta):
-    from gravbal_analysis.live.stream import BalanceStream
     stream = BalanceStream(delta, 'pantograph')
     with pytest.raises(MalformedState, match='cannot evaluate'):
         stream.evaluate(delta.joint_names, [3.14, 0.0, 0.0])

@@ -88,19 +88,19 @@ def test_bad_service_life_years(analyzer, years):
 def test_wear_ratio_override_moves_the_failure_year():
     """Table 1's parallelogram ratios (18.13, 9.30) given to the physical design fail it in
     year 1 (18.13 * 0.4318 mm / 12 = 0.65 mm > 0.43 mm)."""
-    from gravbal_analysis.analysis.analyzer import Analyzer
-    an = Analyzer('puma560', 'physical', wear_ratio_override={'parallelogram': [18.13, 9.30]})
+    from gravbal_analysis.analysis.requests import make_analyzer
+    an = make_analyzer('puma560', 'physical', wear_ratio_override={'parallelogram': [18.13, 9.30]})
     assert an.wear_ratios('parallelogram') == [18.13, 9.30]
     assert an.service_life('parallelogram', 3).failure_year == 1.0
     with pytest.raises(RequestError, match='wear ratio'):
-        Analyzer('puma560', wear_ratio_override={'parallelogram': [1.0]})
+        make_analyzer('puma560', wear_ratio_override={'parallelogram': [1.0]})
 
 
 def test_first_order_option_is_close_to_exact():
-    from gravbal_analysis.analysis.analyzer import Analyzer
+    from gravbal_analysis.analysis.requests import make_analyzer
     q = [0.0, -0.4, 2.3]
-    exact = Analyzer('puma560').report('none', q, service_years=12.0)
-    first = Analyzer('puma560', deterioration_method='first_order').report('none', q,
+    exact = make_analyzer('puma560').report('none', q, service_years=12.0)
+    first = make_analyzer('puma560', deterioration_method='first_order').report('none', q,
                                                                            service_years=12.0)
     assert first.deterioration_rate == pytest.approx(exact.deterioration_rate, abs=1e-5)
     assert first.deterioration_rate != exact.deterioration_rate

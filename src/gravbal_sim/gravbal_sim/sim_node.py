@@ -30,7 +30,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from gravbal_analysis.live.stream import make_live_robot
+from gravbal_analysis.robots.loader import load_robot
 from gravbal_analysis.nodes.runtime import run_node
 
 from .source import MAX_RATE, default_trajectory, make_source
@@ -50,7 +50,7 @@ class SimNode(Node):
         rate = float(p['rate'])
         if not 0.0 < rate <= MAX_RATE:
             raise ValueError(f'rate must be in (0, {MAX_RATE:g}] Hz, got {rate}')
-        robot = make_live_robot(p['robot'])
+        robot = load_robot(p['robot'])
         name = p['trajectory'] or default_trajectory(robot.name, p['trajectories_file'])
         self.source = make_source(robot, name, p['speed_level'], p['loop'],
                                   p['trajectories_file'])

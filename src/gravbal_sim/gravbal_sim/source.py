@@ -34,7 +34,7 @@ class JointStateSource:
         if trajectory.robot != robot.name:
             raise ValueError(f'trajectory {trajectory.name} is for robot {trajectory.robot}, '
                              f'not {robot.name}')
-        if trajectory.space == 'cartesian' and not hasattr(robot, 'joint_motion'):
+        if trajectory.space == 'cartesian' and robot.joint_motion is None:
             raise ValueError(f'robot {robot.name} cannot follow a Cartesian trajectory')
         self.robot, self.trajectory, self.loop = robot, trajectory, bool(loop)
 
@@ -48,10 +48,10 @@ class JointStateSource:
     def sample(self, t: float) -> JointStateSample:
         d = self.trajectory.duration
         tt = (t % d) if self.loop else min(max(t, 0.0), d)
-        p, v, a = self.trajectory.sample(tt)
+        p, v, a = (np.atleast_2d(x) for x in self.trajectory.sample(tt))
         if self.trajectory.space == 'cartesian':
             p, v, a = self.robot.joint_motion(p, v, a)
-        return JointStateSample(tt, p, v, a, self.robot.inverse_dynamics(p, v, a))
+        return JointStateSample(tt, p[0], v[0], a[0], self.robot.inverse_dynamics(p, v, a)[0])
 
 
 def make_source(robot, name: str, speed_level: str = '', loop: bool = True,
@@ -61,8 +61,7 @@ def make_source(robot, name: str, speed_level: str = '', loop: bool = True,
     if name not in specs:
         mine = [n for n, s in specs.items() if s.robot == robot.name]
         raise ValueError(f'unknown trajectory {name!r}: {robot.name} has {", ".join(mine)}')
-    desc = getattr(getattr(robot, 'analyzer', None), 'desc', None)
-    reg = getattr(desc, 'analysis_region', None)
+    reg = robot.analysis_region
     region = (reg['lower'], reg['upper']) if reg else None
     return JointStateSource(robot, specs[name].build(speed_level, region), loop)
 

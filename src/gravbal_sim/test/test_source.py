@@ -4,7 +4,7 @@ effort is the unbalanced robot's inverse-dynamics torque."""
 import numpy as np
 import pytest
 
-from gravbal_analysis.live.stream import make_live_robot
+from gravbal_analysis.robots.loader import load_robot
 from gravbal_sim.source import default_trajectory, make_source
 from gravbal_sim.trajectory import load_trajectories
 
@@ -14,7 +14,7 @@ ROBOTS = {}
 
 def robot(name):
     if name not in ROBOTS:
-        ROBOTS[name] = make_live_robot(name)
+        ROBOTS[name] = load_robot(name)
     return ROBOTS[name]
 
 
@@ -34,7 +34,8 @@ def test_joint_motion_is_consistent_and_effort_is_inverse_dynamics(name, level):
         assert (sp.position - sm.position) / (2 * h) == pytest.approx(s.velocity, abs=1e-6)
         assert (sp.velocity - sm.velocity) / (2 * h) == pytest.approx(s.acceleration, abs=2e-4)
         assert s.effort == pytest.approx(
-            r.inverse_dynamics(s.position, s.velocity, s.acceleration), abs=1e-12)
+            r.inverse_dynamics(s.position[None], s.velocity[None], s.acceleration[None])[0],
+            abs=1e-12)
     assert list(src.joint_names) == list(r.joint_names)
 
 

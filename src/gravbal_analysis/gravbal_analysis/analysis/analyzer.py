@@ -1,16 +1,19 @@
-"""Posture analysis: acceleration radius with and without a balancer, maneuverability ratio.
+"""Posture analysis of any robot: acceleration radius with and without a balancer,
+maneuverability ratio, and, for robots with an error model, ageing and service life.
 
-``Analyzer`` holds one robot's model and its balancers; ``evaluate`` takes many postures at once
-(arrays in, arrays out) and returns, per posture,
+``Analyzer`` holds one robot (:class:`robots.base.Robot`) and the design its evaluations use;
+``evaluate`` takes many postures at once (arrays in, arrays out) and returns, per posture,
 
-* r_o: acceleration radius of the unbalanced arm (Cheng eqs. 12-30),
+* r_o: acceleration radius of the robot without a mechanism (Cheng eqs. 12-30),
 * r_i: the same with the mechanism fitted, as built (eqs. 54, 57),
 * MR_p = (r_i - r_o) / r_o (eq. 31),
 * g(q), the residual and compensation torques (N m),
 
 and, after t years of service, r_e and the deterioration rate (eq. 50, :mod:`deterioration`).
 ``workspace`` and ``service_life`` give the region means (eqs. 32, 51) and the service-life
-projection (ch. IV). The checked entry points the ROS services wrap are in :mod:`.requests`.
+projection (ch. IV). What a robot does not have (an error and wear model, a default analysis
+region) is a RequestError naming what is missing. The checked entry points the ROS services
+wrap are in :mod:`.requests`.
 """
 from __future__ import annotations
 
@@ -19,15 +22,13 @@ import math
 import numpy as np
 
 from ..core.acceleration_radius import BOUNDS
-from ..core.errors import RequestError, check_mechanism, check_values
-from ..mechanisms.balancer import (DESIGNS, MECHANISMS, BalancedArm, RadiusResult,
-                                   balanced_radius, design_balancer)
-from ..models.description import load_description
-from ..models.serial_arm import ArmModel
+from ..core.errors import RequestError
+from ..mechanisms.balancer import BalancedArm
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             sign_vectors)
 from .error_model import perturbed_arm
+from .radius import RadiusResult, balanced_radius
 from .report import PostureReport, check_request, maneuverability_ratio
 from .service_life import project_service_life
 from .workspace import default_region, evaluate_region, grid, make_region
@@ -36,36 +37,28 @@ __all__ = ['Analyzer']
 
 
 class Analyzer:
-    """One robot and its balancers (sized once, on first use)."""
+    """One robot and the design its evaluations use (balancers sized once, on first use)."""
 
-    def __init__(self, robot: str = 'puma560', design: str = 'physical', counterweight_distances=None,
-                 error_signs='positive', deterioration_method: str = 'exact',
-                 wear_ratio_override=None):
-        """``error_signs``/``deterioration_method``: see :mod:`deterioration`;
-        ``wear_ratio_override``: {mechanism: [ratio per wearing link]} replacing the joint-force
-        model's (or, for the thesis parallelograms, Table 1's) wear ratios."""
-        if design not in DESIGNS:
-            raise RequestError(f'unknown design {design!r}: use one of {", ".join(DESIGNS)}')
-        desc = load_description(robot)
-        if counterweight_distances:
-            d = [float(x) for x in counterweight_distances]
-            n = len(desc.balancing['joints'])
-            if len(d) != n or not all(math.isfinite(x) and x > 0 for x in d):
-                raise RequestError(f'counterweight_distances needs {n} positive numbers, got {d}')
-            desc.balancing['counterweight']['distance'] = d
-        self.desc = desc
-        self.design = design
-        self.base = ArmModel(desc)
-        self._balanced = {}
+    def __init__(self, robot, design: str = 'physical', error_signs='positive',
+                 deterioration_method: str = 'exact', wear_ratio_override=None):
+        """``robot``: a :class:`robots.base.Robot`. ``error_signs``/``deterioration_method``:
+        see :mod:`deterioration`; ``wear_ratio_override``: {mechanism: [ratio per wearing
+        link]} replacing the joint-force model's (or, for the thesis parallelograms, Table 1's)
+        wear ratios. The error options are checked only for robots with an error model."""
+        self.robot = robot
+        self.design = robot.check_design(design)
+        self.desc = robot.desc
         self._wear_ratios = {}
-        self.deterioration_method = deterioration_method
         if deterioration_method not in METHODS:
             raise RequestError(f'unknown deterioration_method {deterioration_method!r}: '
                                f'use one of {", ".join(METHODS)}')
-        sign_vectors(desc, error_signs)           # checks the option
+        self.deterioration_method = deterioration_method
         self.error_signs = error_signs
-        n_links = len(desc.error_model.get('wear', {}).get('links', []))
         self.wear_ratio_override = {}
+        if robot.error_model is None:
+            return
+        sign_vectors(self.desc, error_signs)           # checks the option
+        n_links = len(robot.error_model.get('wear', {}).get('links', []))
         for mech, r in (wear_ratio_override or {}).items():
             r = [float(x) for x in r]
             if not r:
@@ -76,30 +69,31 @@ class Analyzer:
             self.wear_ratio_override[mech] = r
 
     @property
-    def robot(self) -> str:
-        return self.desc.name
+    def name(self) -> str:
+        return self.robot.name
 
-    def balanced(self, mechanism: str, design: str | None = None) -> BalancedArm:
-        key = (mechanism, design or self.design)
-        if key not in self._balanced:
-            try:
-                self._balanced[key] = BalancedArm(self.base, design_balancer(self.base, *key))
-            except ValueError as exc:
-                raise RequestError(str(exc)) from exc
-        return self._balanced[key]
+    def balanced(self, mechanism: str, design: str | None = None):
+        return self.robot.balanced(mechanism, design or self.design)
 
     def radius(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid',
                design: str | None = None) -> RadiusResult:
-        """Acceleration radius of the arm with ``mechanism`` fitted, for every posture."""
+        """Acceleration radius of the robot with ``mechanism`` fitted, for every posture."""
         if bound not in BOUNDS:
             raise RequestError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
         return balanced_radius(self.balanced(mechanism, design), Q, V, bound)
 
     def evaluate(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid'):
-        """(r_o, r_i, MR_p, balanced RadiusResult) for every posture."""
+        """(r_o, r_i, MR_p, balanced RadiusResult, unbalanced RadiusResult) for every posture."""
         ro = self.radius('none', Q, V, bound)
         ri = self.radius(mechanism, Q, V, bound) if mechanism != 'none' else ro
-        return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri
+        return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro
+
+    # -- ageing and wear (robots with an error model) -------------------------------------------
+    def require_error_model(self, what: str):
+        if self.robot.error_model is None:
+            raise RequestError(f'{what}: {self.name} has no kinematic error, ageing and wear '
+                               'model (the error_model section of a D-H robot description, '
+                               'Cheng ch. IV); use service_years = 0 (as built)')
 
     def wear_ratios(self, mechanism: str) -> list:
         """Joint-wear ratio of each wearing link against the unbalanced arm (Archard, eq. 58).
@@ -108,9 +102,10 @@ class Analyzer:
         joint-force model reproduces them), and everything else the joint-force model of
         :mod:`wear` averaged over the default analysis region.
         """
+        self.require_error_model('wear ratios')
         if mechanism in self.wear_ratio_override:
             return list(self.wear_ratio_override[mechanism])
-        wl = self.desc.error_model['wear']
+        wl = self.robot.error_model['wear']
         if mechanism == 'none':
             return [1.0] * len(wl['links'])
         if mechanism == 'parallelogram' and self.design == 'thesis':
@@ -122,62 +117,78 @@ class Analyzer:
         key = (mechanism, design or self.design)
         if key not in self._wear_ratios:
             Q = grid(self.desc, default_region(self.desc))
-            links = self.desc.error_model['wear']['links']
+            links = self.robot.error_model['wear']['links']
             self._wear_ratios[key] = [
                 wear.wear_ratio(self.balanced(mechanism, design), self.balanced('none'), Q,
                                 lk['joint']) for lk in links]
         return list(self._wear_ratios[key])
 
+    # -- the services' questions ----------------------------------------------------------------
     def design_parameters(self, mechanism: str) -> list:
         """(name, value, unit) of both designs of ``mechanism`` (physical first)."""
-        check_mechanism(mechanism, MECHANISMS, self.robot)
-        return [p for d in DESIGNS for p in self.balanced(mechanism, d).design.parameters]
+        return self.robot.design_parameters(mechanism)
 
     def report(self, mechanism: str, position, velocity=(), service_years: float = 0.0,
                torque_bound: str = '') -> PostureReport:
         """One posture, checked: every bad input raises RequestError naming the problem."""
-        bound = check_request(mechanism, MECHANISMS, service_years, torque_bound, self.robot)
-        q = self.check_posture(position, 'position')
-        v = self.check_posture(velocity, 'velocity', allow_empty=True)
-        ro, ri, mr, res = self.evaluate(mechanism, q[None], None if v is None else v[None], bound)
-        singular = bool(res.singular[0])
-        msg = ('singular posture: the end point cannot accelerate in every direction, radii are 0'
-               if singular else 'ok')
-        if not singular and ri[0] == 0.0:
-            msg = 'the actuators cannot hold the arm in this posture: acceleration radius 0'
-        grav = res.gravity[0]
-        r_e, dr, residual = ri[0], 0.0, res.residual[0]
-        state = ageing_state(self.desc, service_years, self.wear_ratios(mechanism))
+        bound = check_request(mechanism, self.robot.mechanisms, service_years, torque_bound,
+                              self.name)
         if service_years > 0:
-            d, _, re_, used = deterioration_rate(
-                self.balanced(mechanism), q[None], state, None if v is None else v[None], bound,
-                self.error_signs, self.deterioration_method)
+            self.require_error_model('service_years > 0')
+        q = self.robot.check_values(position, 'position')
+        v = self.robot.check_values(velocity, 'velocity', allow_empty=True)
+        V = None if v is None else v[None]
+        ro, ri, mr, res, unbal = self.evaluate(mechanism, q[None], V, bound)
+        singular = bool(res.singular[0])
+        end = self.robot.end_position(q[None])[0]
+        bal = self.balanced(mechanism)
+        msg = ('singular posture: the end point cannot accelerate in every direction, radii are 0'
+               if singular else 'ok: end point at (' + ', '.join(f'{x:.4f}' for x in end) + ') m')
+        if np.any(bal.force):
+            msg += f', platform force {np.linalg.norm(bal.force):.1f} N'
+        if not singular and ri[0] == 0.0:
+            msg = 'the actuators cannot hold the robot in this posture: acceleration radius 0'
+        grav = unbal.residual[0]
+        r_e, dr, residual = ri[0], 0.0, res.residual[0]
+        angular, lengths = 0.0, []
+        if service_years > 0:
+            state = ageing_state(self.desc, service_years, self.wear_ratios(mechanism))
+            d, _, re_, used = deterioration_rate(bal, q[None], state, V, bound, self.error_signs,
+                                                 self.deterioration_method)
             r_e, dr = re_[0], d[0]
             E = error_state(self.desc, state, used[0])
-            aged = BalancedArm(perturbed_arm(self.base, E), self.balanced(mechanism).design)
+            aged = BalancedArm(perturbed_arm(self.robot.model, E), bal.design)
             residual = aged.residual_torque(q[None])[0]
+            angular, lengths = state.angular_error_deg, list(state.length_error)
+        elif self.robot.error_model is not None:
+            lengths = [0.0] * len(self.robot.error_model['wear']['links'])
         return PostureReport(
-            robot=self.robot, mechanism=mechanism, design=self.design, bound=bound,
+            robot=self.name, mechanism=mechanism, design=self.design, bound=bound,
             acceleration_radius=float(r_e), acceleration_radius_as_built=float(ri[0]),
             acceleration_radius_unbalanced=float(ro[0]), maneuverability_ratio=float(mr[0]),
             deterioration_rate=float(dr), gravity_torque=grav.tolist(),
             residual_torque=residual.tolist(),
             compensation_torque=(grav - residual).tolist(), singular=singular, message=msg,
-            angular_error_deg=state.angular_error_deg, length_error=list(state.length_error))
+            angular_error_deg=angular, length_error=lengths, end_point_position=end.tolist(),
+            force=bal.force.tolist())
 
     def workspace(self, mechanism: str, service_years: float = 0.0, torque_bound: str = '',
                   lower=(), upper=(), samples=()) -> tuple:
         """Checked workspace evaluation (eqs. 32, 51): (Region, evaluate_region result)."""
-        bound = check_request(mechanism, MECHANISMS, service_years, torque_bound, self.robot)
+        bound = check_request(mechanism, self.robot.mechanisms, service_years, torque_bound,
+                              self.name)
+        if self.robot.analysis_region is None:
+            raise RequestError(f'workspace maps: {self.name} has no analysis region (the '
+                               'analysis_region section of its description)')
+        if service_years > 0:
+            self.require_error_model('service_years > 0')
         region = make_region(self.desc, lower, upper, samples)
         return region, evaluate_region(self, mechanism, region, service_years, bound,
                                        self.error_signs, self.deterioration_method)
 
     def service_life(self, mechanism: str, years: float):
         """Checked service-life projection over the default region (ch. IV, sec. 5.4)."""
-        check_request(mechanism, MECHANISMS, 0.0, '', self.robot)
+        check_request(mechanism, self.robot.mechanisms, 0.0, '', self.name)
+        self.require_error_model('service-life projection')
         return project_service_life(self, mechanism, years, default_region(self.desc),
                                     'ellipsoid', self.error_signs, self.deterioration_method)
-
-    def check_posture(self, values, what: str, allow_empty: bool = False) -> np.ndarray:
-        return check_values(values, self.desc.joint_names, what, self.robot, allow_empty)

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import ageing, error_model
-from ..mechanisms.balancer import BalancedArm, balanced_radius
+from ..mechanisms.balancer import BalancedArm
+from .radius import balanced_radius
 from ..core.errors import RequestError
 
 __all__ = ['SIGN_MODES', 'METHODS', 'AgeingState', 'error_components', 'ageing_state',

@@ -35,6 +35,8 @@ class PostureReport:
     message: str
     angular_error_deg: float = 0.0
     length_error: list = field(default_factory=list)
+    end_point_position: list = field(default_factory=list)   # m, base frame
+    force: list = field(default_factory=list)      # N, a platform balancer's force, base frame
 
 
 def maneuverability_ratio(r_balanced, r_unbalanced):

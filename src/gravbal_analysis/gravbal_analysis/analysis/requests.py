@@ -8,9 +8,8 @@ message naming the problem.
 from __future__ import annotations
 
 from ..core.errors import RequestError
-from ..models.description import load_description
+from ..robots.loader import load_robot
 from .analyzer import Analyzer
-from .delta_analyzer import DeltaAnalyzer
 from .report import PostureReport
 
 __all__ = ['make_analyzer', 'evaluate_posture', 'design_parameters', 'evaluate_workspace',
@@ -18,26 +17,19 @@ __all__ = ['make_analyzer', 'evaluate_posture', 'design_parameters', 'evaluate_w
 
 
 def make_analyzer(robot: str, design: str = 'physical', counterweight_distances=None,
-                  **options):
-    """The analyser for a robot description (by name or path).
+                  **options) -> Analyzer:
+    """The analyser of a robot description (by name or path), any robot kind.
 
-    ``options`` (error_signs, deterioration_method, wear_ratio_override) go to serial arms'
-    ``Analyzer``. A ``kind: delta`` description gets a ``analysis.delta_analyzer.DeltaAnalyzer`` (which
-    has no counterweights: ``counterweight_distances`` and ``options`` do not apply to it).
-    """
-    desc = load_description(robot)
-    if getattr(desc, 'kind', '') == 'delta':
-        return DeltaAnalyzer(desc, design)
-    return Analyzer(robot, design, counterweight_distances, **options)
+    ``counterweight_distances`` goes to the robots that take it (serial arms); ``options``
+    (error_signs, deterioration_method, wear_ratio_override) to the ``Analyzer``."""
+    return Analyzer(load_robot(robot, counterweight_distances=counterweight_distances), design,
+                    **options)
 
 
 def evaluate_posture(analyzers: dict, robot: str, mechanism: str, position, velocity=(),
                      service_years: float = 0.0, torque_bound: str = '') -> PostureReport:
-    """Checked single-posture evaluation (the /evaluate_posture service's core).
-
-    ``analyzers`` maps robot names to analysers (``Analyzer`` for serial arms, or any object
-    with the same ``report`` and ``design_parameters`` methods).
-    """
+    """Checked single-posture evaluation (the /evaluate_posture service's core); ``analyzers``
+    maps robot names to analysers."""
     return _analyzer(analyzers, robot).report(mechanism, position, velocity, service_years,
                                               torque_bound)
 
@@ -45,18 +37,13 @@ def evaluate_posture(analyzers: dict, robot: str, mechanism: str, position, velo
 def evaluate_workspace(analyzers: dict, robot: str, mechanism: str, service_years: float = 0.0,
                        torque_bound: str = '', lower=(), upper=(), samples=()):
     """Checked region evaluation (the /evaluate_workspace service's core): (Region, result)."""
-    an = _analyzer(analyzers, robot)
-    if not hasattr(an, 'workspace'):
-        raise RequestError(f'workspace maps are not available for {robot}')
-    return an.workspace(mechanism, service_years, torque_bound, lower, upper, samples)
+    return _analyzer(analyzers, robot).workspace(mechanism, service_years, torque_bound, lower,
+                                                 upper, samples)
 
 
 def project_life(analyzers: dict, robot: str, mechanism: str, years: float):
     """Checked service-life projection (the /project_service_life service's core)."""
-    an = _analyzer(analyzers, robot)
-    if not hasattr(an, 'service_life'):
-        raise RequestError(f'service-life projection is not available for {robot}')
-    return an.service_life(mechanism, years)
+    return _analyzer(analyzers, robot).service_life(mechanism, years)
 
 
 def design_parameters(analyzers: dict, robot: str, mechanism: str) -> list:

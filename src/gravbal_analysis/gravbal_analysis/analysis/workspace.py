@@ -151,7 +151,7 @@ def evaluate_region(an, mechanism: str, region: Region, years: float = 0.0,
     """
     from . import deterioration as de
     Q = grid(an.desc, region)
-    r_o, r_i, mr, _ = an.evaluate(mechanism, Q, None, bound)
+    r_o, r_i, mr, *_ = an.evaluate(mechanism, Q, None, bound)
     out = {'r_o': r_o, 'r_i': r_i, 'mr': mr, 'mr_w': float(np.mean(mr)),
            'r_e': r_i, 'dr': np.zeros_like(r_i), 'dr_w': 0.0, 'state': None}
     if years > 0:

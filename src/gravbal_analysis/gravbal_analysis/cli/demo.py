@@ -134,7 +134,7 @@ def _print_delta(caller):
                 print(f'{qs:<18s} {mech:<11s} FAILED: {r.message}')
                 continue
             g, res = list(r.gravity_torque), list(r.residual_torque)
-            where = r.message.split('platform at ')[-1].split(' m,')[0]
+            where = '(' + ', '.join(f'{x:.4f}' for x in r.end_point_position) + ')'
             print(f'{qs:<18s} {mech:<11s} {r.acceleration_radius_unbalanced:7.2f} '
                   f'{r.acceleration_radius:7.2f} {r.maneuverability_ratio:+7.3f} '
                   + ' '.join(f'{x:7.1f}' for x in g) + ' '

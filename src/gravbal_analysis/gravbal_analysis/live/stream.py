@@ -1,34 +1,18 @@
-"""The balancer node's core: one JointState's arrays in, (q, BalanceSample) out.
-
-``make_live_robot(name)`` returns the live robot of a description (serial arms:
-``serial.SerialLiveRobot``, the Delta: ``delta.DeltaLiveRobot``); ``BalanceStream`` evaluates one
-robot and mechanism state by state (see :mod:`.interface` for what a live robot computes).
-"""
+"""The balancer node's core: one JointState's arrays in, (q, BalanceSample) out, for any robot
+(:class:`robots.base.Robot`; see :mod:`.joint_state` for what a sample holds)."""
 from __future__ import annotations
 
 import numpy as np
 
-from ..core.errors import check_mechanism
-from .delta import DeltaLiveRobot
-from .interface import MalformedState, check_joint_state
-from .serial import SerialLiveRobot
+from ..core.errors import RequestError
+from .joint_state import MalformedState, balance, check_joint_state
 
-__all__ = ['make_live_robot', 'BalanceStream', 'ACCELERATION_SOURCES']
+__all__ = ['BalanceStream', 'ACCELERATION_SOURCES']
 
 #: where the balancer takes qdd from: 'effort' (forward dynamics of the unbalanced robot from the
 #: JointState's effort, which the simulator fills with its inverse-dynamics torque) or 'none'
 #: (standing residual only)
 ACCELERATION_SOURCES = ('effort', 'none')
-
-
-def make_live_robot(name: str, design: str = 'physical', counterweight_distances=None):
-    """The live robot of a description name (or a serial arm's YAML path)."""
-    if name == 'delta':
-        return DeltaLiveRobot(design=design)
-    try:
-        return SerialLiveRobot(name, design, counterweight_distances)
-    except FileNotFoundError as exc:
-        raise ValueError(f'unknown robot {name!r}: {exc}') from exc
 
 
 class BalanceStream:
@@ -39,12 +23,14 @@ class BalanceStream:
     full inverse dynamics for that motion; otherwise the standing residual.
     """
 
-    def __init__(self, robot, mechanism: str, acceleration: str = 'effort'):
+    def __init__(self, robot, mechanism: str, acceleration: str = 'effort',
+                 design: str = 'physical'):
         if acceleration not in ACCELERATION_SOURCES:
-            raise ValueError(f'unknown acceleration source {acceleration!r}: use one of '
-                             f'{", ".join(ACCELERATION_SOURCES)}')
-        check_mechanism(mechanism, robot.mechanisms, robot.name)
+            raise RequestError(f'unknown acceleration source {acceleration!r}: use one of '
+                               f'{", ".join(ACCELERATION_SOURCES)}')
+        robot.balanced(mechanism, design)        # checks both, sizes the mechanism now
         self.robot, self.mechanism, self.acceleration = robot, mechanism, acceleration
+        self.design = design
 
     def evaluate(self, names, position, velocity=(), effort=()):
         """(q, BalanceSample) of one state; MalformedState if it cannot be evaluated."""
@@ -52,8 +38,9 @@ class BalanceStream:
         qdd = None
         try:
             if self.acceleration == 'effort' and qd is not None and tau is not None:
-                qdd = self.robot.forward_dynamics(q, qd, tau)
-            s = self.robot.balance(self.mechanism, q, qd if qdd is not None else None, qdd)
+                qdd = self.robot.forward_dynamics(q[None], qd[None], tau[None])[0]
+            s = balance(self.robot, self.mechanism, self.design, q,
+                        qd if qdd is not None else None, qdd)
         except (ValueError, np.linalg.LinAlgError) as exc:   # unreachable, singular posture
             raise MalformedState(f'cannot evaluate position {q.tolist()}: {exc}') from exc
         if not np.isfinite(np.concatenate((s.gravity, s.compensation, s.residual,

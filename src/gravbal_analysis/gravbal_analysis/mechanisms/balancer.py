@@ -14,12 +14,11 @@ import numpy as np
 
 from . import counterweight as cw
 from . import parallelogram as pg
-from ..core.acceleration_radius import acceleration_radius, torque_map
 from ..models.serial_arm import ArmModel
 from ..core.errors import check_mechanism
 
-__all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'RadiusResult',
-           'balanced_radius', 'design_balancer', 'thesis_sizing']
+__all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'design_balancer',
+           'thesis_sizing']
 
 MECHANISMS = ('none', 'counterweight', 'parallelogram')
 DESIGNS = ('physical', 'thesis')
@@ -36,12 +35,23 @@ class BalancerDesign:
 
 
 class BalancedArm:
-    """The arm with a balancer fitted."""
+    """The arm with a balancer fitted: a *balanced robot* as the analysis and the live nodes use it.
+
+    Every balanced robot (this one, :class:`pantograph.PantographBalance`) has: ``mechanism``,
+    ``design`` (a BalancerDesign: its ``parameters`` and ``idealised``), ``limits`` (torque
+    limits), ``force`` (a platform balancer's force, base frame; zeros here), ``terms(Q, V)``
+    (the balanced robot's M, nle, J, Jd qd, with g the standing residual), ``residual_torque``,
+    ``compensation_torque`` and ``inverse_dynamics``.
+    """
+
+    force = np.zeros(3)
 
     def __init__(self, base: ArmModel, design: BalancerDesign):
         self.base = base
         self.design = design
+        self.mechanism = design.mechanism
         self.arm = base.with_masses(design.counterweights) if design.counterweights else base
+        self.limits = self.arm.limits
 
     def compensation_torque(self, Q) -> np.ndarray:
         """Torque the mechanism supplies at each joint, (N, n): g_unbalanced - residual."""
@@ -58,9 +68,21 @@ class BalancedArm:
 
         ``gravity``: g(q) of the balanced arm's model if already computed. This is what the
         fitted mechanism really leaves, also for the thesis design, whose idealisation (gravity
-        taken as zero) only enters the acceleration radius (``balanced_radius``).
+        taken as zero) only enters the acceleration radius.
         """
         tau = self.arm.gravity(Q) if gravity is None else np.array(gravity, float)
+        return tau - self.spring_torque(Q) if self.design.springs else tau
+
+    def terms(self, Q, V=None):
+        """The balanced arm's M (counterweights included, eqs. 52-54), c + residual, residual,
+        J and Jd qd (springs and auxiliary links massless: M unchanged, eq. 56)."""
+        t = self.arm.terms(Q, V)
+        return t.with_static(self.residual_torque(Q, t.g)) if self.design.springs else t
+
+    def inverse_dynamics(self, Q, V, A) -> np.ndarray:
+        """Actuator torque along a motion with the mechanism fitted, (N, n):
+        M_b qdd + c_b + g_b - tau_spring."""
+        tau = self.arm.inverse_dynamics(Q, V, A)
         return tau - self.spring_torque(Q) if self.design.springs else tau
 
     def potential_energy(self, Q) -> np.ndarray:
@@ -150,29 +172,3 @@ def design_balancer(arm: ArmModel, mechanism: str, design: str = 'physical') -> 
         (f'thesis.eq9_10_spring_stiffness_{i}', v, 'N/m') for i, v in enumerate(k, 1)]
     return BalancerDesign(mechanism, design, springs=tuple(springs), idealised=True,
                           parameters=tuple(params))
-
-
-@dataclass
-class RadiusResult:
-    radius: np.ndarray          # (N,) m/s^2
-    singular: np.ndarray        # (N,) bool
-    gravity: np.ndarray         # (N, n) g(q) of the unbalanced arm
-    residual: np.ndarray        # (N, n) torque still needed with the mechanism
-
-
-def balanced_radius(bal: BalancedArm, Q, V=None, bound: str = 'ellipsoid', J=None,
-                    gravity=None) -> RadiusResult:
-    """Acceleration radius of a balanced arm (eqs. 27-30, 54, 57) for every posture.
-
-    ``J`` replaces the model's end-point Jacobian (the first-order corrected one of eqs. 39-47);
-    ``gravity`` is g(q) of the unbalanced arm, if already known.
-    """
-    Q = np.atleast_2d(np.asarray(Q, float))
-    t = bal.arm.terms(Q, V)
-    residual = bal.residual_torque(Q, t.g)
-    static = np.zeros_like(residual) if bal.design.idealised else residual
-    W, h, singular = torque_map(t.M, t.J if J is None else J, static,
-                                velocity_terms=t.nle - t.g, jdqd=t.jdqd, limits=bal.arm.limits)
-    if gravity is None:
-        gravity = t.g if not bal.design.counterweights else bal.base.gravity(Q)
-    return RadiusResult(acceleration_radius(W, h, bound), singular, gravity, residual)

@@ -22,10 +22,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .balancer import DESIGNS, BalancerDesign
+
 __all__ = ['Workspace', 'Reductions', 'StaticStudy', 'Trajectory', 'DynamicCase',
            'constant_force', 'pointwise_force', 'resultant_force', 'reductions',
            'static_study', 'trapezoid', 'line_circle_trajectory', 'dynamic_case',
-           'dynamic_study']
+           'dynamic_study', 'PantographBalance', 'design_pantograph', 'MECHANISMS']
+
+#: the Delta's mechanisms: none, or the pantograph's constant vertical force
+MECHANISMS = ('none', 'pantograph')
 
 
 @dataclass(frozen=True)
@@ -129,6 +134,71 @@ def static_study(model, workspace: Workspace) -> StaticStudy:
         variable_eq18=reductions(tau, tau - J3 * f18[:, None]),
         variable_lsq=reductions(tau, tau - J3 * pointwise_force(J3, tau)[:, None]),
         force_eq18_range=(float(f18.min()), float(f18.max())))
+
+
+def design_pantograph(model, mechanism: str, design: str, study: StaticStudy | None = None,
+                      printed_force: float | None = None) -> BalancerDesign:
+    """The pantograph's design: 'physical' takes F of eq. 12 over the workspace study, 'thesis'
+    the paper's printed F (931 N, sec. 3.1). Its parameters name the force, the workspace it was
+    sized over and the reductions it gives there."""
+    if design not in DESIGNS:
+        raise ValueError(f'unknown design {design!r}: use one of {", ".join(DESIGNS)}')
+    if mechanism == 'none':
+        return BalancerDesign('none', design)
+    if mechanism not in MECHANISMS:
+        raise ValueError(f'unknown mechanism {mechanism!r}: use one of {", ".join(MECHANISMS)}')
+    if design == 'thesis':
+        paper = dict(model.desc.paper)
+        force = float(paper.get('platform_force', study.force if study else 0.0))
+        params = [('thesis.platform_force', force, 'N')] + [
+            (f'thesis.{k}', float(paper[k]), '1') for k in ('rms_reduction', 'max_torque_reduction')
+            if k in paper]
+        return BalancerDesign(mechanism, design, parameters=tuple(params))
+    ws = study.workspace
+    return BalancerDesign(mechanism, design, parameters=(
+        ('physical.platform_force', study.force, 'N'),
+        ('physical.workspace_radius', ws.radius, 'm'),
+        ('physical.workspace_z_min', ws.z_min, 'm'),
+        ('physical.workspace_z_max', ws.z_max, 'm'),
+        ('physical.workspace_spacing', ws.spacing, 'm'),
+        ('physical.workspace_points', float(study.n_points), '1'),
+        ('physical.rms_reduction', study.constant.rms, '1'),
+        ('physical.sum_of_squares_reduction', study.constant.sum_of_squares, '1'),
+        ('physical.max_torque_reduction', study.constant.max_all, '1')))
+
+
+class PantographBalance:
+    """The Delta with its pantograph: a balanced robot (see :class:`balancer.BalancedArm` for the
+    interface) whose mechanism pushes the platform up with (0, 0, F), eq. 9.
+
+    The ideal pantograph is massless (sec. 6.1 balances its own weight inside it): M, J and the
+    velocity terms are the Delta's; the standing residual is tau_st - J^T (0, 0, F), and the
+    compensation J^T (0, 0, F) = F times the third row of J.
+    """
+
+    def __init__(self, model, design: BalancerDesign):
+        self.model, self.design, self.mechanism = model, design, design.mechanism
+        self.F = next((v for n, v, _ in design.parameters if n.endswith('.platform_force')), 0.0)
+        self.force = np.array([0.0, 0.0, self.F])
+        self.limits = model.limits
+
+    def compensation_torque(self, theta) -> np.ndarray:
+        """J^T (0, 0, F) for every posture, (N, 3), N m."""
+        return self.model.jacobian(theta)[:, 2, :] * self.F
+
+    def residual_torque(self, theta) -> np.ndarray:
+        """tau_st - J^T (0, 0, F) (eq. 9) for every posture, (N, 3), N m."""
+        t = self.model.terms(theta)
+        return t.g - t.J[:, 2, :] * self.F
+
+    def terms(self, theta, thetad=None):
+        t = self.model.terms(theta, thetad)
+        return t.with_static(t.g - t.J[:, 2, :] * self.F)
+
+    def inverse_dynamics(self, theta, thetad, thetadd) -> np.ndarray:
+        """The Delta's inverse dynamics (eqs. 13-14, lumped masses) minus J^T (0, 0, F)."""
+        tau = self.model.inverse_dynamics(theta, thetad, thetadd)
+        return tau - self.compensation_torque(theta) if self.F else tau
 
 
 # -- dynamic cases (sec. 3.2, 4.2, Tables 2-3) ---------------------------------------------------

@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.errors import RequestError
+from ..core.terms import DynamicTerms
 
 __all__ = ['DeltaPostureError', 'UnreachableError', 'SingularPostureError', 'DeltaModel',
            'LUMPINGS', 'SINGULAR_TOL']
@@ -100,6 +101,7 @@ class DeltaModel:
         self.I_leg = self.I_arm + self.m_B * self.la ** 2
         self.limits = np.asarray(desc.torque_limits, float)
         self.nq = 3
+        self.joint_names = tuple(desc.joint_names)
 
     # -- kinematics ---------------------------------------------------------------------------
     def elbows(self, theta):
@@ -373,6 +375,40 @@ class DeltaModel:
         J = self.jacobian(theta, P) if J is None else J
         jdqd = self.jdqd(theta, thetad, P, J) if jdqd is None else jdqd
         return self.m_P * np.einsum('nji,nj->ni', J, jdqd)
+
+    # -- the batched terms every robot model gives (core.terms) -----------------------------------
+    def terms(self, theta, thetad=None) -> DynamicTerms:
+        """M, c + tau_st, tau_st, J and Jd thd for every posture of the lumped model (eqs. 5-8,
+        13-14); the end point is the platform centre P. Raises for unreachable or singular
+        postures (UnreachableError, SingularPostureError)."""
+        theta = _rows(theta, 'actuated angles')
+        P = self.forward_kinematics(theta)
+        J = self.jacobian(theta, P)
+        M = self.mass_matrix(theta, P, J=J)
+        g = self.static_torque(theta, P)
+        nle, jdqd = g.copy(), np.zeros((len(theta), 3))
+        if thetad is not None:
+            thetad = _rows(thetad, 'actuated velocities')
+            if thetad.shape != theta.shape:
+                raise DeltaPostureError(f'velocity shape {thetad.shape} does not match positions '
+                                        f'{theta.shape}')
+            jdqd = self.jdqd(theta, thetad, P, J)
+            nle = g + self.velocity_torque(theta, thetad, P, J, jdqd)
+        return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
+
+    def gravity(self, theta) -> np.ndarray:
+        """Holding torque tau_st (eq. 5) for every posture, (N, 3), N m."""
+        return self.static_torque(np.atleast_2d(np.asarray(theta, float)))
+
+    def end_position(self, theta) -> np.ndarray:
+        """Platform centre P (N, 3), m, base frame."""
+        return self.forward_kinematics(theta)
+
+    def forward_dynamics(self, theta, thetad, tau) -> np.ndarray:
+        """theta ddot with M thdd + c + tau_st = tau for every row (the lumped model), (N, 3)."""
+        t = self.terms(theta, thetad)
+        rhs = np.atleast_2d(np.asarray(tau, float)) - t.nle
+        return np.linalg.solve(t.M, rhs[..., None])[..., 0]
 
     def joint_motion(self, P, Pd, Pdd):
         """theta, theta dot, theta ddot (each (N, 3)) of a platform motion (closed form IK,

@@ -12,9 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..core.terms import DynamicTerms
 from .description import RobotDescription
 
-__all__ = ['ExtraMass', 'ArmModel', 'DynamicTerms', 'dh_placement']
+__all__ = ['ExtraMass', 'ArmModel', 'dh_placement']
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -33,17 +34,6 @@ class ExtraMass:
     joint: str
     mass: float
     position: tuple            # m, in the joint's frame
-
-
-@dataclass
-class DynamicTerms:
-    """Per-posture terms of Cheng eq. (20)/(22), stacked over N postures."""
-
-    M: np.ndarray              # (N, n, n) joint-space inertia
-    nle: np.ndarray            # (N, n) c(q, qd) + g(q)
-    g: np.ndarray              # (N, n) g(q)
-    J: np.ndarray              # (N, 3, n) end-point linear Jacobian, base frame
-    jdqd: np.ndarray           # (N, 3) Jd qd, end-point acceleration at zero qdd
 
 
 class ArmModel:

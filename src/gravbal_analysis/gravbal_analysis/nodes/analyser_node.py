@@ -83,7 +83,7 @@ class AnalyserNode(Node):
         self.analyzers = {}
         for name in self.get_parameter('robots').value:
             an = make_analyzer(name, design, cwd, **options)
-            self.analyzers[an.robot] = an
+            self.analyzers[an.name] = an
         self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture)
         self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer)
         self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace)
@@ -106,6 +106,7 @@ class AnalyserNode(Node):
         resp.compensation_torque = r.compensation_torque
         resp.angular_error_deg = r.angular_error_deg
         resp.length_error = r.length_error
+        resp.end_point_position = r.end_point_position
 
     @_answers('design_balancer')
     def on_design_balancer(self, req, resp):

@@ -39,7 +39,9 @@ from sensor_msgs.msg import JointState
 
 from gravbal_msgs.msg import BalanceTorque
 
-from ..live.stream import BalanceStream, MalformedState, make_live_robot
+from ..live.joint_state import MalformedState
+from ..live.stream import BalanceStream
+from ..robots.loader import load_robot
 from .runtime import run_node
 
 __all__ = ['BalancerNode', 'main']
@@ -78,9 +80,9 @@ class BalancerNode(Node):
     # -- configuration --------------------------------------------------------------------------
     @staticmethod
     def _make_stream(cfg, robot=None):
-        if robot is None or robot.name != cfg['robot'] or robot.design != cfg['design']:
-            robot = make_live_robot(cfg['robot'], cfg['design'])
-        return BalanceStream(robot, cfg['mechanism'], cfg['acceleration'])
+        if robot is None or robot.name != cfg['robot']:
+            robot = load_robot(cfg['robot'])
+        return BalanceStream(robot, cfg['mechanism'], cfg['acceleration'], cfg['design'])
 
     def _subscribe(self):
         topic = self.topic_param or f'/{self.stream.robot.name}/joint_states'
@@ -90,7 +92,7 @@ class BalancerNode(Node):
             self.destroy_subscription(self.sub)
         self.sub = self.create_subscription(JointState, topic, self.on_joint_state, self.qos)
         s = self.stream
-        self.get_logger().info(f'{s.robot.name}/{s.mechanism} ({s.robot.design}, acceleration '
+        self.get_logger().info(f'{s.robot.name}/{s.mechanism} ({s.design}, acceleration '
                                f'from {s.acceleration}): {topic} -> {self.pub.topic_name}')
 
     def on_set_parameters(self, params):
@@ -98,7 +100,7 @@ class BalancerNode(Node):
         if not changes:
             return SetParametersResult(successful=True)
         s = self.stream
-        cfg = dict(robot=s.robot.name, mechanism=s.mechanism, design=s.robot.design,
+        cfg = dict(robot=s.robot.name, mechanism=s.mechanism, design=s.design,
                    acceleration=s.acceleration)
         cfg.update(changes)
         try:
@@ -130,7 +132,7 @@ class BalancerNode(Node):
         out = BalanceTorque()
         out.header = msg.header
         out.robot, out.mechanism = self.stream.robot.name, self.stream.mechanism
-        out.joint_names = self.stream.robot.joint_names
+        out.joint_names = list(self.stream.robot.joint_names)
         out.position = q.tolist()
         out.gravity_torque = s.gravity.tolist()
         out.compensation_torque = s.compensation.tolist()

@@ -1,0 +1,39 @@
+"""The acceleration radius of a balanced robot, for every posture (Cheng 2011 eqs. 27-30, 54, 57).
+
+Any balanced robot (``Robot.balanced``: :class:`mechanisms.balancer.BalancedArm`,
+:class:`mechanisms.pantograph.PantographBalance`) gives its terms M, c + residual, J and Jd qd;
+:func:`core.acceleration_radius.torque_map` turns them into the shifted torque set and
+:func:`core.acceleration_radius.acceleration_radius` into the radius. The thesis designs are
+idealised (the balanced robot's gravity taken as zero, Cheng's assumption): their standing torque
+is then zero in the radius, while the residual torque reported stays what the mechanism leaves.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.acceleration_radius import acceleration_radius, torque_map
+
+__all__ = ['RadiusResult', 'balanced_radius']
+
+
+@dataclass
+class RadiusResult:
+    radius: np.ndarray          # (N,) m/s^2
+    singular: np.ndarray        # (N,) bool
+    residual: np.ndarray        # (N, n) torque still needed with the mechanism, standing
+    terms: object = None        # the balanced robot's DynamicTerms
+
+
+def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None) -> RadiusResult:
+    """Acceleration radius of a balanced robot for every posture (rows of Q, and of V).
+
+    ``J`` replaces the model's end-point Jacobian (the first-order corrected one of Cheng
+    eqs. 39-47)."""
+    Q = np.atleast_2d(np.asarray(Q, float))
+    t = bal.terms(Q, V)
+    static = np.zeros_like(t.g) if bal.design.idealised else t.g
+    W, h, singular = torque_map(t.M, t.J if J is None else J, static,
+                                velocity_terms=t.nle - t.g, jdqd=t.jdqd, limits=bal.limits)
+    return RadiusResult(acceleration_radius(W, h, bound), singular, t.g, t)

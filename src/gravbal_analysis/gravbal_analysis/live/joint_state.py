@@ -1,0 +1,79 @@
+"""What a balancer computes for one joint state, and the checks a JointState must pass.
+
+``balance(robot, mechanism, design, q, qd=None, qdd=None)`` gives a ``BalanceSample`` of any
+robot (:class:`robots.base.Robot`) with
+
+* ``gravity``: g(q) of the unbalanced robot (N m);
+* ``compensation``: the torque the mechanism supplies standing, g(q) - residual_standing(q);
+  for springs g(q) - (g_b(q) - tau_spring(q)), g_b the gravity of the balanced robot
+  (counterweights included); for the pantograph J^T (0, 0, F);
+* ``residual``: the actuator torque still needed with the mechanism fitted. Standing (qd, qdd
+  unknown) this is the standing residual, so gravity = compensation + residual. When qd and qdd
+  are known it is the full inverse dynamics of the balanced robot, e.g.
+  M_b(q) qdd + c_b(q, qd) + g_b(q) - tau_spring(q), which adds the balanced robot's inertial
+  and velocity torques (with counterweights, their inertia: Cheng eqs. 52-54);
+* ``force``: a platform balancer's force on the moving platform (base frame, N); zeros for a
+  serial arm.
+
+``check_joint_state`` turns a JointState's arrays into (q, qd, tau) in the robot's joint order
+or raises ``MalformedState`` naming the problem.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ['BalanceSample', 'MalformedState', 'balance', 'check_joint_state']
+
+
+@dataclass
+class BalanceSample:
+    gravity: np.ndarray          # (n,) N m
+    compensation: np.ndarray     # (n,) N m
+    residual: np.ndarray         # (n,) N m
+    force: tuple = (0.0, 0.0, 0.0)   # N, platform balancer force in the base frame
+    dynamic: bool = False        # residual includes M_b qdd + c_b (qd and qdd were known)
+
+
+class MalformedState(ValueError):
+    """A JointState that cannot be evaluated; the message says why."""
+
+
+def check_joint_state(robot, names, position, velocity=(), effort=()):
+    """(q, qd or None, tau or None) in ``robot.joint_names`` order, or raise MalformedState.
+
+    ``names`` must be the robot's joint names (any order); ``position`` has one value per name;
+    ``velocity`` and ``effort`` are empty or have one value per name; every value is finite.
+    """
+    names = list(names)
+    want = list(robot.joint_names)
+    if sorted(names) != sorted(want) or len(set(names)) != len(names):
+        raise MalformedState(f'joint names {names} are not the joints of {robot.name} ({want})')
+    n = len(names)
+    arrays = []
+    for what, values in (('position', position), ('velocity', velocity), ('effort', effort)):
+        v = np.asarray(values, dtype=float)
+        if v.ndim != 1 or (v.size != n and (what == 'position' or v.size != 0)):
+            raise MalformedState(f'{what} has {v.size} values for {n} joint names')
+        if not np.all(np.isfinite(v)):
+            raise MalformedState(f'{what} has non-finite values: {v.tolist()}')
+        arrays.append(v if v.size else None)
+    if names != want:
+        order = [names.index(j) for j in want]
+        arrays = [None if a is None else a[order] for a in arrays]
+    return tuple(arrays)
+
+
+def balance(robot, mechanism: str, design: str, q, qd=None, qdd=None) -> BalanceSample:
+    """The BalanceSample of one state (see the module doc); residual from the balanced robot's
+    full inverse dynamics when qd and qdd are given."""
+    bal = robot.balanced(mechanism, design)
+    Q = np.asarray(q, float)[None]
+    gravity = robot.gravity(Q)[0]
+    standing = bal.residual_torque(Q)[0]
+    dynamic = qd is not None and qdd is not None
+    residual = bal.inverse_dynamics(Q, np.asarray(qd, float)[None],
+                                    np.asarray(qdd, float)[None])[0] if dynamic else standing
+    return BalanceSample(gravity, gravity - standing, residual, tuple(map(float, bal.force)),
+                         dynamic)

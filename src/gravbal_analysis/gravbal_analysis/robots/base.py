@@ -1,0 +1,104 @@
+"""The robot interface: what the analyser, the balancer and the simulator know of a robot.
+
+A ``Robot`` is a model (batched kinematics and dynamics, :mod:`gravbal_analysis.models`) with the
+mechanisms it supports and how they are sized (:mod:`gravbal_analysis.mechanisms`). Postures are
+rows of (N, n) arrays, n = ``nq``; every method takes and returns batches.
+
+Dynamics of the robot without a mechanism (Cheng 2011 eqs. 18-22):
+
+* ``terms(Q, V=None)``: :class:`core.terms.DynamicTerms` M, c + g, g, end-point J, Jd qd;
+* ``gravity(Q)``, ``inverse_dynamics(Q, V, A)``, ``forward_dynamics(Q, V, Tau)``,
+  ``end_position(Q)``.
+
+Mechanisms: ``mechanisms`` lists them ('none' first); ``balanced(mechanism, design)`` gives the
+balanced robot (the interface of :class:`mechanisms.balancer.BalancedArm`: terms, residual,
+compensation, inverse dynamics, platform force, its design's parameters), sized once and cached;
+``design_parameters(mechanism)`` lists the (name, value, unit) of both designs.
+
+Capabilities some robots have and others not (None / False otherwise): ``error_model`` (the
+kinematic error, ageing and wear model of Cheng ch. IV, needed for service_years > 0),
+``analysis_region`` (the default region of workspace maps), ``joint_motion`` (joint motion of a
+Cartesian end-point motion, for Cartesian trajectories).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.errors import RequestError, check_mechanism, check_values
+from ..mechanisms.balancer import DESIGNS
+
+__all__ = ['Robot', 'DESIGNS']
+
+
+class Robot:
+    """Base of every robot; subclasses set ``kind`` and ``mechanisms`` and size the mechanisms in
+    ``_balance(mechanism, design)``."""
+
+    kind = ''
+    mechanisms: tuple = ('none',)
+    designs = DESIGNS
+    error_model = None
+    analysis_region = None
+    joint_motion = None
+
+    def __init__(self, desc, model):
+        self.desc = desc
+        self.model = model
+        self.name = desc.name
+        self.joint_names = tuple(desc.joint_names)
+        self.nq = len(self.joint_names)
+        self.torque_limits = np.asarray(desc.torque_limits, float)
+        self._balanced = {}
+
+    def __repr__(self):
+        return f'<{type(self).__name__} {self.name}: {", ".join(self.joint_names)}>'
+
+    # -- dynamics of the unbalanced robot ------------------------------------------------------
+    def terms(self, Q, V=None):
+        return self.model.terms(Q, V)
+
+    def gravity(self, Q) -> np.ndarray:
+        return self.model.gravity(Q)
+
+    def inverse_dynamics(self, Q, V, A) -> np.ndarray:
+        return self.model.inverse_dynamics(Q, V, A)
+
+    def forward_dynamics(self, Q, V, Tau) -> np.ndarray:
+        return self.model.forward_dynamics(Q, V, Tau)
+
+    def end_position(self, Q) -> np.ndarray:
+        return self.model.end_position(Q)
+
+    # -- mechanisms ----------------------------------------------------------------------------
+    def check_mechanism(self, mechanism: str) -> str:
+        return check_mechanism(mechanism, self.mechanisms, self.name)
+
+    def check_design(self, design: str) -> str:
+        if design not in self.designs:
+            raise RequestError(f'unknown design {design!r}: use one of {", ".join(self.designs)}')
+        return design
+
+    def balanced(self, mechanism: str, design: str = 'physical'):
+        """The robot with ``mechanism`` fitted in ``design`` (sized on first use, then cached)."""
+        key = (self.check_mechanism(mechanism), self.check_design(design))
+        if key not in self._balanced:
+            try:
+                self._balanced[key] = self._balance(*key)
+            except RequestError:
+                raise
+            except ValueError as exc:
+                raise RequestError(str(exc)) from exc
+        return self._balanced[key]
+
+    def _balance(self, mechanism: str, design: str):
+        raise NotImplementedError
+
+    def design_parameters(self, mechanism: str) -> list:
+        """(name, value, unit) of both designs of ``mechanism`` (physical first)."""
+        self.check_mechanism(mechanism)
+        return [p for d in self.designs for p in self.balanced(mechanism, d).design.parameters]
+
+    # -- checked inputs ------------------------------------------------------------------------
+    def check_values(self, values, what: str, allow_empty: bool = False):
+        """One finite value per joint (None if empty and ``allow_empty``), or RequestError."""
+        return check_values(values, self.joint_names, what, self.name, allow_empty)
