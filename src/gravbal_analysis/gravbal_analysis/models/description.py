@@ -14,7 +14,8 @@ from pathlib import Path
 import yaml
 
 __all__ = ['JointSpec', 'PointMass', 'EndPoint', 'RobotDescription', 'load_description',
-           'data_dir', 'DeltaGeometry', 'DeltaMasses', 'DeltaDescription']
+           'data_dir', 'DeltaGeometry', 'DeltaMasses', 'DeltaDescription', 'PlanarLink',
+           'ParallelDriveDescription']
 
 
 def data_dir() -> Path:
@@ -110,7 +111,8 @@ def _vec(x, n, what):
 def load_description(name_or_path: str) -> RobotDescription:
     """Load a robot description by name (``puma560``, ``delta``) or by path to a YAML file.
 
-    Returns a RobotDescription (serial arm), or a DeltaDescription for a ``kind: delta`` file.
+    Returns a RobotDescription (serial arm), a DeltaDescription for a ``kind: delta`` file, or
+    a ParallelDriveDescription for a ``kind: parallel_drive`` file.
     """
     p = Path(name_or_path)
     if p.suffix not in ('.yaml', '.yml'):
@@ -121,6 +123,8 @@ def load_description(name_or_path: str) -> RobotDescription:
         raw = yaml.safe_load(f)
     if isinstance(raw, dict) and raw.get('kind') == 'delta':
         return _load_delta(raw, p)
+    if isinstance(raw, dict) and raw.get('kind') == 'parallel_drive':
+        return _load_parallel_drive(raw, p)
     try:
         joints = tuple(
             JointSpec(name=j['name'], alpha_prev=math.radians(float(j['alpha_prev_deg'])),
@@ -227,4 +231,72 @@ def _load_delta(raw: dict, p: Path) -> DeltaDescription:
         raise ValueError(f'{p}: a Delta needs 3 actuator names and 3 positive torque limits')
     if not (0 <= masses.arm_centre <= 1 and 0 <= masses.forearm_centre <= 1):
         raise ValueError(f'{p}: arm_centre and forearm_centre are fractions in [0, 1]')
+    return desc
+
+
+# -- planar parallel-drive arms: Mahjoub 1990 Figs. 3.4, 6.1, 6.8, 6.15, 6.22 ------------------
+
+@dataclass(frozen=True)
+class PlanarLink:
+    """One link of a planar parallel-drive arm (Mahjoub 1990 Fig. 3.4)."""
+
+    name: str
+    length: float              # L_i, m, joint to joint (link 2: elbow to end point)
+    mass: float                # m_i, kg
+    com: float                 # h_i, m, centre of mass along the link from its joint (may be < 0)
+    inertia: float             # I_i, kg m^2, about the centre of mass, normal to the plane
+
+
+@dataclass(frozen=True)
+class ParallelDriveDescription:
+    """A two-link arm in a vertical plane, both links driven from the base (a parallel drive).
+
+    ``kind: parallel_drive``. The positions are the absolute angles of the links from the
+    horizontal (Mahjoub's theta_1, theta_2); :mod:`gravbal_analysis.models.parallel_drive`
+    models it.
+    """
+
+    name: str
+    description: str
+    gravity: tuple             # m/s^2, base frame (z up): (0, 0, -g0)
+    links: tuple               # two PlanarLink: lower arm, upper arm
+    payload: float             # m_p, kg, point mass at the end of link 2 (eq. 3.2)
+    joint_names: tuple
+    torque_limits: tuple       # N m per motor (force radius, payload, acceleration radius)
+    analysis_region: dict
+    thesis: dict               # the thesis's printed values, for comparison only
+    path: str = ''
+    kind: str = 'parallel_drive'
+
+
+def _load_parallel_drive(raw: dict, p: Path) -> ParallelDriveDescription:
+    def num(d, k, sign=0):
+        v = float(d[k])
+        if not math.isfinite(v) or (sign > 0 and v <= 0) or (sign == 0 and v < 0):
+            raise ValueError(f'{p}: {k} must be a {"positive" if sign > 0 else ">= 0"} number, '
+                             f'got {d[k]!r}')
+        return v
+
+    try:
+        links = tuple(PlanarLink(name=str(e['name']), length=num(e, 'length', 1),
+                                 mass=num(e, 'mass'), com=num(e, 'com', -1),
+                                 inertia=num(e, 'inertia'))
+                      for e in raw['links'])
+        a = raw['actuators']
+        names = tuple(str(n) for n in a['names'])
+        limits = _vec(a['torque_limit'], 2, 'actuators.torque_limit')
+        desc = ParallelDriveDescription(
+            name=raw['name'], description=raw.get('description', ''),
+            gravity=_vec(raw['gravity'], 3, 'gravity'), links=links,
+            payload=num(raw, 'payload'), joint_names=names, torque_limits=limits,
+            analysis_region=dict(raw.get('analysis_region', {})),
+            thesis=dict(raw.get('thesis', {})), path=str(p))
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f'{p}: malformed parallel-drive description ({exc!r})') from exc
+    if len(links) != 2 or len(names) != 2 or min(limits) <= 0:
+        raise ValueError(f'{p}: a parallel-drive arm needs 2 links, 2 actuator names and 2 '
+                         f'positive torque limits')
+    g = desc.gravity
+    if g[0] != 0.0 or g[1] != 0.0 or not g[2] < 0.0:
+        raise ValueError(f'{p}: gravity must be (0, 0, -g0) with g0 > 0 (base z up), got {g}')
     return desc

@@ -1,0 +1,160 @@
+"""True force capability (Mahjoub 1990 ch. 4): force radius and payload capacity, batched.
+
+Sign convention. F is the task force: the force the end point applies to its surroundings
+(eq. 4.4, tau = J^T F). Holding the arm still while applying F takes the motor torque
+
+    tau_m = s(q) + J^T F,
+
+s(q) the static torque (g(q) = dU/dq for the bare arm; the residual g(q) - tau_mechanism with a
+balancing mechanism). With the generalized weight W (J^T W = -s, see generalized_weight.py),
+tau_m = J^T (F - W): Mahjoub's eq. of sec. 4.4, the force ellipsoid (F - W)^T B (F - W) = P with
+B = J K J^T (eqs. 4.6-4.7), shifted to the tip of W. The torque bound is the ellipsoid
+||L^-1 tau_m|| <= 1 (eq. 4.2 with P = 1 and K_mi = L_i, L = diag(limits): Cheng 2011 eq. 26) or
+the box |tau_m,i| <= limit_i (Cheng eq. 23). In the end point's task coordinates F_t (``rows``,
+as in generalized_weight.py) the force set is
+
+    {F_t : ||A F_t + h|| <= 1}  (ellipsoid),   {F_t : |A F_t + h|_i <= 1}  (box),
+    A = L^-1 J_t^T  (n x m),   h = L^-1 s  (n,).
+
+Force radius: the largest force magnitude the end point can apply in every direction while it
+holds the arm, i.e. the distance from the origin to the boundary of the force set (0 where the
+motors cannot even hold the arm). With m = n (a square task Jacobian) the set has the form
+core.acceleration_radius.radius_ellipsoid / radius_box solve, with W = A. Where A is not square
+(a redundant arm, n > m) or not of full rank (a singular posture: the set is a cylinder along
+the forces the structure carries), the ellipsoid case is reduced here to a square one: with
+A = U diag(s) V^T, r = rank A, p = U^T h, ||A F + h||^2 = ||diag(s_r) V_r^T F + p_r||^2 +
+||p_rest||^2, so the set is {y = V_r^T F : ||diag(s_r) y + p_r|| <= c}, c^2 = 1 - ||p_rest||^2,
+and the distance is radius_ellipsoid(diag(s_r)/c, p_r/c) (|F| >= |y|, equality on the nearest
+boundary point). The box radius min_i (1 - |h_i|) / ||a_i|| holds for any A.
+
+Payload capacity: the largest mass m >= 0 at the end point that the arm holds (kg). The end
+point then pushes up on the mass with F = -m g_vec (the gravity vector g_vec), so
+tau_m(m) = s + m b, b = -J^T g_vec, and the feasible masses are an interval (a quadratic in m for
+the ellipsoid, one slab per motor for the box). The computation needs no J^-1, so it holds at
+singular postures too.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.acceleration_radius import BOUNDS, radius_box, radius_ellipsoid
+from .generalized_weight import task_jacobian
+
+__all__ = ['RANK_TOL', 'force_set', 'force_radius', 'payload_interval', 'payload_capacity']
+
+#: singular values of A below this fraction of the largest count as 0 (exactly singular postures)
+RANK_TOL = 1e-12
+
+
+def _check_bound(bound):
+    if bound in ('', 'ellipsoid'):
+        return 'ellipsoid'
+    if bound == 'box':
+        return 'box'
+    raise ValueError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
+
+
+def _static(static, N, n):
+    static = np.atleast_2d(np.asarray(static, float))
+    if static.shape != (N, n):
+        raise ValueError(f'static torque shape {static.shape} does not match ({N}, {n})')
+    return static
+
+
+def force_set(J, static, limits, rows=None):
+    """A = L^-1 J_t^T (N, n, m) and h = L^-1 static (N, n): the force set is ||A F_t + h|| <= 1."""
+    Jt, _ = task_jacobian(J, rows)
+    N, m, n = Jt.shape
+    Linv = 1.0 / np.asarray(limits, float)
+    if Linv.shape != (n,) or not np.all(Linv > 0):
+        raise ValueError(f'need {n} positive torque limits, got {limits!r}')
+    A = Linv[None, :, None] * np.swapaxes(Jt, 1, 2)
+    h = Linv[None, :] * _static(static, N, n)
+    return A, h
+
+
+def _radius_ellipsoid_any(A, h, rank_tol=RANK_TOL):
+    """Distance from 0 to the boundary of {F : ||A F + h|| <= 1} for any A (N, n, m)."""
+    N, n, m = A.shape
+    U, s, Vt = np.linalg.svd(A, full_matrices=True)       # U (N, n, n), s (N, min(n, m))
+    rank = np.sum(s > rank_tol * s[:, :1], axis=1)
+    if n == m and np.all(rank == m):
+        return radius_ellipsoid(A, h)
+    p = np.einsum('kji,kj->ki', U, h)                     # U^T h
+    out = np.zeros(N)
+    for r in np.unique(rank):
+        idx = np.flatnonzero(rank == r)
+        c2 = 1.0 - np.einsum('ki,ki->k', p[idx, r:], p[idx, r:])
+        ok = c2 > 0.0
+        if r == 0:                                        # A = 0: every force or none
+            out[idx] = np.where(ok, np.inf, 0.0)
+            continue
+        c = np.sqrt(np.where(ok, c2, 1.0))[:, None]
+        Wr = np.zeros((len(idx), r, r))
+        Wr[:, np.arange(r), np.arange(r)] = s[idx, :r] / c
+        out[idx] = np.where(ok, radius_ellipsoid(Wr, p[idx, :r] / c), 0.0)
+    return out
+
+
+def force_radius(J, static, limits, bound: str = 'ellipsoid', rows=None):
+    """Force radius (N,), N: the force the end point can apply in every direction (ch. 4).
+
+    J (N, 3, n), static (N, n) the holding torque (g(q) or the residual with a mechanism),
+    limits (n,) N m, ``rows`` the task coordinates (planar arm in x-z: (0, 2)). 0 where the
+    motors cannot hold the arm.
+    """
+    bound = _check_bound(bound)
+    A, h = force_set(J, static, limits, rows)
+    if bound == 'box':
+        return radius_box(A, h)
+    return _radius_ellipsoid_any(A, h)
+
+
+def payload_interval(J, static, limits, gravity, bound: str = 'ellipsoid'):
+    """[m_lo, m_hi] (kg, each (N,)) of end-point masses the arm can hold; NaN where none can.
+
+    tau_m(m) = static + m b, b = -J^T gravity (J (N, 3, n), gravity (3,) m/s^2). m_lo < 0 means
+    the arm could also push down on the end point; +-inf where b = 0 on a side.
+    """
+    bound = _check_bound(bound)
+    J = np.asarray(J, float)
+    N, _, n = J.shape
+    Linv = 1.0 / np.asarray(limits, float)
+    if Linv.shape != (n,) or not np.all(Linv > 0):
+        raise ValueError(f'need {n} positive torque limits, got {limits!r}')
+    h = Linv[None, :] * _static(static, N, n)
+    b = Linv[None, :] * np.einsum('kij,i->kj', J, -np.asarray(gravity, float))
+    if bound == 'ellipsoid':
+        bb = np.einsum('ki,ki->k', b, b)
+        hb = np.einsum('ki,ki->k', h, b)
+        hh = np.einsum('ki,ki->k', h, h)
+        disc = hb ** 2 - bb * (hh - 1.0)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+            lo = (-hb - root) / bb
+            hi = (-hb + root) / bb
+        flat = ~(bb > 0.0)
+        lo = np.where(flat, np.where(hh <= 1.0, -np.inf, np.nan), lo)
+        hi = np.where(flat, np.where(hh <= 1.0, np.inf, np.nan), hi)
+        return lo, hi
+    with np.errstate(divide='ignore', invalid='ignore'):
+        a1 = (-1.0 - h) / b
+        a2 = (1.0 - h) / b
+    zero = b == 0.0
+    ok0 = np.abs(h) <= 1.0
+    row_lo = np.where(zero, np.where(ok0, -np.inf, np.inf), np.minimum(a1, a2))
+    row_hi = np.where(zero, np.where(ok0, np.inf, -np.inf), np.maximum(a1, a2))
+    lo = np.max(row_lo, axis=1)
+    hi = np.min(row_hi, axis=1)
+    empty = ~(lo <= hi)
+    return np.where(empty, np.nan, lo), np.where(empty, np.nan, hi)
+
+
+def payload_capacity(J, static, limits, gravity, bound: str = 'ellipsoid'):
+    """Payload capacity (N,), kg: the largest mass m >= 0 at the end point the arm can hold.
+
+    0 where no mass m >= 0 can be held (the motors cannot hold the arm); inf where the payload
+    loads no motor (b = 0). With a mechanism, ``static`` is the residual torque.
+    """
+    _, hi = payload_interval(J, static, limits, gravity, bound)
+    return np.where(hi >= 0.0, hi, 0.0)

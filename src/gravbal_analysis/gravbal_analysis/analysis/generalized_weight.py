@@ -1,0 +1,110 @@
+"""Generalized weight (Mahjoub 1990 ch. 3) and generalized gravitational acceleration (ch. 5).
+
+Pure numpy, batched: J (N, 3, n) is the end point's linear Jacobian in the base frame, ``static``
+(N, n) the torque the motors supply to hold the arm still: g(q) = dU/dq for the bare arm, the
+residual g(q) - tau_mechanism with a balancing mechanism (so the same functions give every
+quantity with and without the mechanism).
+
+Generalized weight (sec. 3.3, sec. 4.4). The end-point force W whose joint torques J^T W equal
+the torques of the links' weights, -g(q) (eq. 4.4 with tau_g = J^T W):
+
+    J^T W = -g(q)   =>   W = -J^-T g(q)      (square J; eqs. 3.7-3.8 for the arm of Fig. 3.4)
+
+W is the gradient field of the generalized gravitational field: W = -grad_x U(x), the force
+gravity applies at the end point, pointing "downhill". ``rows`` picks the end-point
+coordinates the arm works in (m of them); for a planar arm in the base x-z plane,
+``rows=(0, 2)``, and W's out-of-plane component is 0. For a redundant arm (n > m) J^T W = -g has
+no exact solution in general: W is then the least-squares end-point force equivalent, the
+minimum-norm solution of min ||J^T W + g|| (W = -(J^T)^+ g); the rest, g + J^T W, lies in J's
+null space and is a joint torque no end-point force can stand for (Mahjoub, sec. 3.1: the GGF
+does not extend beyond 3 degrees of freedom).
+
+Generalized gravitational acceleration (sec. 5.4). The acceleration gravity alone gives the
+end point of the arm released at rest (tau_m = 0, qd = 0): qdd = -M^-1 g, so
+
+    G = -J M^-1 g(q) = J M^-1 J^T W           (eq. 5.15; I is Mahjoub's M)
+
+and W = Lambda G with the generalized inertia tensor Lambda = J^-T M J^-1 (eqs. 5.7, 5.14;
+(J M^-1 J^T)^-1 in general). G is the centre of the acceleration set of the acceleration radius
+(core/acceleration_radius.py: {a : ||W_a a + h|| <= 1}, W_a = L^-1 M J^-1, h = L^-1 g, centre
+-W_a^-1 h = -J M^-1 g), Cheng's shift (Cheng 2011 eq. 30).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ['SINGULAR_TOL', 'task_jacobian', 'generalized_weight',
+           'generalized_gravitational_acceleration', 'generalized_inertia_tensor']
+
+#: a posture is singular when the smallest singular value of the task Jacobian is below this
+#: fraction of the largest
+SINGULAR_TOL = 1e-8
+
+
+def task_jacobian(J, rows=None):
+    """J restricted to the task rows: (N, m, n), and the rows as a tuple.
+
+    ``rows`` None: all rows of J. A task needs at most as many coordinates as the arm has joints.
+    """
+    J = np.asarray(J, float)
+    if J.ndim == 2:
+        J = J[None]
+    if J.ndim != 3:
+        raise ValueError(f'J must be (N, rows, joints), got shape {J.shape}')
+    rows = tuple(range(J.shape[1])) if rows is None else tuple(int(r) for r in rows)
+    Jt = J[:, rows, :]
+    if Jt.shape[1] > Jt.shape[2]:
+        raise ValueError(f'{Jt.shape[1]} task coordinates {rows} for {Jt.shape[2]} joints: pick '
+                         f'the rows the arm moves in (a planar arm in x-z: rows=(0, 2))')
+    return Jt, rows
+
+
+def _svd_solve_transpose(Jt, rhs, singular_tol):
+    """Minimum-norm least-squares X of Jt^T X = rhs, (N, m), and the singular mask."""
+    U, s, Vt = np.linalg.svd(Jt, full_matrices=False)      # Jt = U diag(s) Vt, U (N, m, m)
+    smax = s[:, :1]
+    keep = s > singular_tol * smax
+    singular = ~np.all(keep, axis=1) | ~(smax[:, 0] > 0.0)
+    inv = np.divide(1.0, s, out=np.zeros_like(s), where=keep)
+    # Jt^T = Vt^T diag(s) U^T  =>  (Jt^T)^+ = U diag(1/s) Vt
+    y = np.einsum('kij,kj->ki', Vt, rhs) * inv
+    return np.einsum('kij,kj->ki', U, y), singular
+
+
+def generalized_weight(J, static, rows=None, singular_tol: float = SINGULAR_TOL):
+    """W (N, 3), N, base frame, and a singular mask (N,): J_t^T W_t = -static (sec. 3.3).
+
+    J (N, 3, n), static (N, n) the holding torque (g(q), or the residual with a mechanism).
+    Components outside ``rows`` are 0. Square J_t: W = -J^-T static exactly; redundant arms:
+    the minimum-norm least-squares solution (module docstring). At singular postures (flagged)
+    the field is unbounded (sec. 3.6: the generalized weight is infinite on the singularity
+    circles); W is then the least-squares force over the non-singular directions only.
+    """
+    Jt, rows = task_jacobian(J, rows)
+    static = np.atleast_2d(np.asarray(static, float))
+    if static.shape != (Jt.shape[0], Jt.shape[2]):
+        raise ValueError(f'static torque shape {static.shape} does not match J {Jt.shape}')
+    Wt, singular = _svd_solve_transpose(Jt, -static, singular_tol)
+    W = np.zeros((Jt.shape[0], np.asarray(J).shape[-2]))
+    W[:, rows] = Wt
+    return W, singular
+
+
+def generalized_gravitational_acceleration(J, M, static):
+    """G = -J M^-1 static (N, 3), m/s^2: the end point's acceleration from gravity (eq. 5.15).
+
+    With a mechanism, ``static`` is the residual torque and G the balanced arm's drift.
+    """
+    J = np.asarray(J, float)
+    M = np.asarray(M, float)
+    static = np.atleast_2d(np.asarray(static, float))
+    qdd = np.linalg.solve(M, -static[..., None])[..., 0]
+    return np.einsum('kij,kj->ki', J, qdd)
+
+
+def generalized_inertia_tensor(J, M, rows=None):
+    """Lambda = (J_t M^-1 J_t^T)^-1, (N, m, m), kg: eq. 5.7's J^-T M J^-1 for square J_t."""
+    Jt, _ = task_jacobian(J, rows)
+    M = np.asarray(M, float)
+    MinvJT = np.linalg.solve(M, np.swapaxes(Jt, 1, 2))
+    return np.linalg.inv(Jt @ MinvJT)
