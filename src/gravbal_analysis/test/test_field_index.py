@@ -155,3 +155,46 @@ def test_divergence_eq_3_11_and_the_solenoidal_flat_field(rng):
                / (x1 ** 2 + x2 ** 2 - r ** 2) ** 1.5)
         assert np.allclose(div, ref, rtol=1e-5, atol=1e-6)
     assert np.allclose(ref, 0.0, atol=1e-12)          # the last arm is the flat one
+
+
+def test_weakest_points_of_the_field_satisfy_eq_3_15():
+    """Along an equipotential line the smallest |W| (found by minimising over the line) lies on
+    the locus of eq. 3.15, in the upper right quadrant (sec. 3.6, Fig. 3.10)."""
+    from scipy.optimize import minimize_scalar
+    m = model('mahjoub_fig3_4')
+    a1, a2 = normalized_coefficients(m.A1, m.A2)
+    L1, L2 = m.L1, m.L2
+
+    def posture(t1, u0):                 # theta_2 on the line u = u0, branch theta_2 < theta_1
+        t2 = np.arcsin((u0 - a1 * np.sin(t1)) / a2)
+        return np.array([[t1, t1 - np.angle(np.exp(1j * (t1 - t2)))]])
+
+    def size(t1, u0):
+        t = m.terms(posture(t1, u0))
+        return np.linalg.norm(generalized_weight(t.J, t.g, rows=ROWS)[0])
+
+    for u0, guess in ((0.8, 1.41), (0.6, 1.69), (0.5, 1.74)):
+        res = minimize_scalar(size, args=(u0,), bracket=(guess - 0.05, guess, guess + 0.05),
+                              tol=1e-12)
+        t1, t2 = posture(res.x, u0)[0]
+        c12 = np.cos(t1 - t2)
+        lhs = ((a2 / L2 * np.cos(t2) - a1 / L1 * np.cos(t1) * c12)
+               / (a1 / L1 * np.cos(t1) - a2 / L2 * np.cos(t2) * c12))
+        assert lhs == pytest.approx(a2 * np.cos(t2) ** 2 / (a1 * np.cos(t1) ** 2), rel=1e-5)
+        p = m.end_position([[t1, t2]])[0]
+        assert p[0] > 0 and p[2] > 0
+
+
+def test_generalized_weight_is_normal_to_the_singularity_circles():
+    """Eq. 3.9: on theta_1 - theta_2 = 0 and pi the slope of W is tan(theta_1), W is radial
+    (so the equipotential lines meet the circles tangentially, sec. 3.3)."""
+    m = model('mahjoub_fig3_4')
+    th = np.linspace(-3.0, 3.0, 25)
+    for d in (1e-5, np.pi - 1e-5):
+        Q = np.stack([th, th - d], 1)
+        t = m.terms(Q)
+        W, _ = generalized_weight(t.J, t.g, rows=ROWS)
+        P = m.end_position(Q)
+        cos = np.abs(np.einsum('ki,ki->k', W, P)) / np.linalg.norm(W, axis=1) / np.linalg.norm(
+            P, axis=1)
+        assert np.all(cos > 1 - 1e-8)
