@@ -73,7 +73,8 @@ def tables():
           'p_e0   p_b')
     for k, q in enumerate(Q):
         W = e['W'][k]
-        print(f"{str(tuple(float(v) for v in q)):20s} ({W[0]:7.2f} {W[1]:7.2f} {W[2]:7.2f})  {e['r_e'][k]:6.2f} "
+        qs = str(tuple(float(v) for v in q))
+        print(f"{qs:20s} ({W[0]:7.2f} {W[1]:7.2f} {W[2]:7.2f})  {e['r_e'][k]:6.2f} "
               f"{e['r_e0'][k]:6.2f} {e['r_b'][k]:6.2f} {e['r_b0'][k]:6.2f} | "
               f"{e['p_e'][k]:5.2f} {e['p_e0'][k]:6.2f} {e['p_b'][k]:5.2f}")
 
