@@ -193,7 +193,7 @@ def test_balanced_radius_never_below_unbalanced_puma(puma, rng):
 
 
 def test_motors_that_cannot_hold_the_arm_give_zero():
-    """Both links horizontal, outstretched: holding torque g0 (A1, A2) = (103.0, 44.1) N m."""
+    """Lower arm (nearly) horizontal: tau_1 = g0 A1 cos(theta_1) >= 103 N m > the 60 N m limit."""
     m = model('mahjoub_fig3_4')
     Q = np.array([[0.0, -1.0], [0.05, -0.05]])
     t = m.terms(Q)
