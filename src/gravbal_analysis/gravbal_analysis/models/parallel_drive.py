@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from .description import ParallelDriveDescription
-from .serial_arm import DynamicTerms
+from ..core.terms import DynamicTerms
 
 __all__ = ['ParallelDriveModel', 'TASK_ROWS']
 
