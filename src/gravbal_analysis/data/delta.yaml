@@ -54,6 +54,25 @@ trajectory:                         # eqs. 15-21, Tables 2-3 (reconstruction of 
   circle_centre: [0.0, 0.0, -1.35]  # m, horizontal circle through line_bottom
   time_step: 0.002                  # s, sampling of eqs. 15-17 and 20-21
   cases: [[0.1, 0.26], [1.05, 0.79], [4.13, 1.57]]   # Table 2 rows: (a m/s^2, v m/s)
+stiffness:                          # sec. 5: eq. 22's K by matrix structural analysis
+  youngs_modulus: 70.0e+9           # E, Pa (Table 4, both links)
+  poisson_ratio: 0.346              # nu (Table 4); G = E / (2 (1 + nu)) = 26.0 GPa
+  arm:                              # links A_iB_i (Table 4); local y = actuator axis v_i
+    area: 1.124e-3                  # m^2
+    second_moment_y: 7.913e-7       # m^4
+    second_moment_z: 7.913e-7       # m^4
+    torsion_constant: 1.5826e-6     # m^4, reconstruction: I_y + I_z (a round tube, below)
+    shear_coefficient: 0.534        # reconstruction: Cowper's thin tube, 2 (1 + nu) / (4 + 3 nu)
+  rod:                              # parallelogram links (Table 4), one of the two rods
+    area: 1.773e-4                  # m^2
+    second_moment_y: 2.13e-8        # m^4 (does not enter K: ball-jointed rods, below)
+    second_moment_z: 2.13e-8        # m^4
+    torsion_constant: 4.26e-8       # m^4, reconstruction: I_y + I_z (does not enter K)
+    shear_coefficient: 0.534        # reconstruction (does not enter K)
+  rod_spacing: 0.15                 # m, d: the two rods at C_i +- (d/2) v_i (reconstruction)
+  rod_joints: spherical             # ball joints at both rod ends (Clavel's Delta, ref. [42])
+  payload: 70.0                     # kg on the platform for Table 5 / Fig. 11 (sec. 5)
+  plane_z: -1.0                     # m, Fig. 11 / Table 5's altitude
 paper:                              # printed results, for comparison only
   platform_force: 931.0             # N, sec. 3.1
   rms_reduction: 0.995              # "reduction of the RMS value of the input torque"
@@ -66,3 +85,7 @@ paper:                              # printed results, for comparison only
     - [0.1, 0.26, 645.0, 40.0, 0.94]
     - [1.05, 0.79, 652.0, 96.0, 0.85]
     - [4.13, 1.57, 677.0, 262.0, 0.60]
+  table5:                           # sec. 5, F_bal = 931 N: max |error| over the z = -1 m plane
+    unbalanced: [0.92e-3, 0.923e-3, 2.636e-3, 4.35e-3, 3.37e-3, 0.13e-3]   # m, m, m, rad x3
+    balanced: [0.109e-3, 0.107e-3, 0.065e-3, 0.41e-3, 0.31e-3, 0.02e-3]
+    gain: [0.882, 0.884, 0.975, 0.906, 0.908, 0.868]

@@ -14,7 +14,8 @@ from pathlib import Path
 import yaml
 
 __all__ = ['JointSpec', 'PointMass', 'EndPoint', 'RobotDescription', 'load_description',
-           'data_dir', 'DeltaGeometry', 'DeltaMasses', 'DeltaDescription']
+           'data_dir', 'DeltaGeometry', 'DeltaMasses', 'DeltaDescription', 'BeamSection',
+           'DeltaStiffnessData', 'ROD_JOINTS']
 
 
 def data_dir() -> Path:
@@ -176,6 +177,39 @@ class DeltaMasses:
     platform: float                 # m, platform + joints + device, centre P
 
 
+#: rod-end joints of the parallelograms the stiffness model knows (models/delta_stiffness.py)
+ROD_JOINTS = ('spherical',)
+
+
+@dataclass(frozen=True)
+class BeamSection:
+    """A link's cross-section as a beam (Baradat et al. 2008, Table 4), SI units."""
+
+    area: float                     # m^2
+    second_moment_y: float          # m^4, about the section's local y axis
+    second_moment_z: float          # m^4, about its local z axis
+    torsion_constant: float         # m^4 (Saint-Venant J; I_y + I_z for a round tube)
+    shear_coefficient: float        # kappa: shear area kappa A (Timoshenko); 0 = Euler-Bernoulli
+
+
+@dataclass(frozen=True)
+class DeltaStiffnessData:
+    """Link parameters of sec. 5 (Table 4) and the stiffness model's reconstructed choices."""
+
+    youngs_modulus: float           # E, Pa
+    poisson_ratio: float            # nu; G = E / (2 (1 + nu))
+    arm: BeamSection                # links A_iB_i
+    rod: BeamSection                # one rod of a parallelogram
+    rod_spacing: float              # d, m: the rods at B_i +- (d/2) v_i and C_i +- (d/2) v_i
+    rod_joints: str                 # 'spherical': ball joints at both rod ends
+    payload: float                  # kg on the platform for Table 5 / Fig. 11
+    plane_z: float                  # m, altitude of Fig. 11 and Table 5
+
+    @property
+    def shear_modulus(self) -> float:
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+
 @dataclass(frozen=True)
 class DeltaDescription:
     """A Delta robot as data (``kind: delta``); :mod:`gravbal_analysis.delta` models it."""
@@ -192,6 +226,7 @@ class DeltaDescription:
     paper: dict                     # the paper's printed results, for comparison
     path: str = ''
     kind: str = 'delta'
+    stiffness: DeltaStiffnessData | None = None   # sec. 5 (Table 4); None: no stiffness model
 
 
 def _load_delta(raw: dict, p: Path) -> DeltaDescription:
@@ -220,7 +255,9 @@ def _load_delta(raw: dict, p: Path) -> DeltaDescription:
                                 masses=masses, joint_names=names, torque_limits=limits,
                                 workspace=dict(raw['workspace']),
                                 trajectory=dict(raw.get('trajectory', {})),
-                                paper=dict(raw.get('paper', {})), path=str(p))
+                                paper=dict(raw.get('paper', {})), path=str(p),
+                                stiffness=(_delta_stiffness(raw['stiffness'], p, num)
+                                           if 'stiffness' in raw else None))
     except (KeyError, TypeError) as exc:
         raise ValueError(f'{p}: malformed Delta description ({exc!r})') from exc
     if len(names) != 3 or min(limits) <= 0:
@@ -228,3 +265,30 @@ def _load_delta(raw: dict, p: Path) -> DeltaDescription:
     if not (0 <= masses.arm_centre <= 1 and 0 <= masses.forearm_centre <= 1):
         raise ValueError(f'{p}: arm_centre and forearm_centre are fractions in [0, 1]')
     return desc
+
+
+def _delta_stiffness(s: dict, p: Path, num) -> DeltaStiffnessData:
+    """The ``stiffness`` section of a Delta file (Table 4 and the model's choices)."""
+    def section(d, what):
+        try:
+            sec = BeamSection(**{k: num(d, k, k == 'area' or k.startswith(('second', 'torsion')))
+                                 for k in ('area', 'second_moment_y', 'second_moment_z',
+                                           'torsion_constant', 'shear_coefficient')})
+        except KeyError as exc:
+            raise ValueError(f'{p}: stiffness.{what} needs {exc.args[0]}') from None
+        return sec
+
+    nu = float(s['poisson_ratio'])
+    if not -1.0 < nu < 0.5:
+        raise ValueError(f'{p}: poisson_ratio must lie in (-1, 0.5), got {nu}')
+    joints = str(s.get('rod_joints', 'spherical'))
+    if joints not in ROD_JOINTS:
+        raise ValueError(f'{p}: rod_joints {joints!r}: the stiffness model knows '
+                         f'{", ".join(ROD_JOINTS)}')
+    z = float(s['plane_z'])
+    if not math.isfinite(z):
+        raise ValueError(f'{p}: plane_z must be a finite number, got {s["plane_z"]!r}')
+    return DeltaStiffnessData(youngs_modulus=num(s, 'youngs_modulus'), poisson_ratio=nu,
+                              arm=section(s['arm'], 'arm'), rod=section(s['rod'], 'rod'),
+                              rod_spacing=num(s, 'rod_spacing'), rod_joints=joints,
+                              payload=num(s, 'payload', False), plane_z=z)

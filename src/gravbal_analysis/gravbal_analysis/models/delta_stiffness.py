@@ -1,0 +1,225 @@
+"""The Delta's Cartesian stiffness matrix (Baradat et al. 2008, sec. 5, eq. 22, Table 4).
+
+Matrix structural analysis (the direct stiffness method) of the Delta's legs, pure numpy and
+batched over postures like :mod:`gravbal_analysis.models.delta` (whose notation it uses:
+A_i, B_i, C_i = P + r u_i, the actuator axis v_i = e_z x u_i, e_i = C_i - B_i).
+
+The structure of leg i:
+
+* **arm A_i B_i**: a straight 3D Timoshenko beam (Table 4: area A, second moments I_y, I_z;
+  E = 70 GPa, nu = 0.346 give G = E / (2 (1 + nu))), clamped at A_i. The actuator is locked and
+  taken rigid together with its gearbox and the base. Local axes: x along the arm
+  w_i = (B_i - A_i) / l_A, y = v_i (the actuator axis), z = w_i x v_i.
+* **elbow bar**: rigid, fixed to the arm's end (the T of Clavel's Delta, ref. [42]); it carries
+  the two rods' upper joints at T_i+- = B_i +- (d/2) v_i. The elbow's mass m_3 is at B_i.
+* **parallelogram**: two rods T_i+- -> L_i+- = C_i +- (d/2) v_i, both parallel to e_i, of
+  length l_B, with ball joints at both ends (Clavel's design). A rod pinned at both ends carries
+  only its axial force: it is an axial spring E A_rod / l_B. Its bending (Table 4's I_y, I_z) and
+  torsion cannot carry load and so do not enter K; they only decide the rod's own sag.
+* **platform**: rigid, with its node at P.
+
+Each node has six coordinates q = (translation, small rotation vector), in the base frame. A point
+Q of a rigid body with node N moves by u_N + theta_N x (Q - N), so the elongation of a rod is
+a_P . q_P - a_B . q_B with a = (e_hat, rho x e_hat), rho the joint's offset from the node. Per leg
+the stiffness in (q_B, q_P) is
+
+    K_BB = K_arm + k sum a_B a_B^T,   K_BP = -k sum a_B a_P^T,   K_PP = k sum a_P a_P^T,
+
+K_arm the cantilever's tip block of the 12 x 12 beam element. Condensing the elbows' coordinates
+(static condensation, the Schur complement) gives eq. 22's 6 x 6 matrix at the platform,
+
+    K = sum_i (K_PP,i - K_BP,i^T K_BB,i^-1 K_BP,i),      F = K dX,
+
+dX = (dx, dy, dz, dphi_x, dphi_y, dphi_z), F = (F_x, F_y, F_z, M_x, M_y, M_z) at P. Loads on the
+legs (the links' own weight) condense to an equivalent platform wrench
+F_eq = f_P - sum_i K_BP,i^T K_BB,i^-1 f_B,i, so that dX = K^-1 F_eq is exact for them too.
+
+The arm's weight is a uniform line load; its consistent (work-equivalent) nodal load at B_i is
+q l_A / 2 and the moment -(l_A^2 / 12) w_i x q, exact for the nodal displacements of both
+Euler-Bernoulli and Timoshenko elements. A rod's weight goes to its two ends by the lever rule
+(exact for a pinned-pinned rod).
+
+With ball-jointed rods the structure is statically determinate: the six rod forces follow from
+the platform's equilibrium alone. The tests use this for an independent flexibility-method
+derivation of K^-1.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .delta import DeltaModel, _rows
+
+__all__ = ['beam_element_stiffness', 'DeltaStiffness']
+
+
+def beam_element_stiffness(length: float, E: float, G: float, section) -> np.ndarray:
+    """12 x 12 stiffness of a straight 3D beam in its local axes (x along the beam).
+
+    Coordinates (u, v, w, theta_x, theta_y, theta_z) of node 1 then node 2. Timoshenko beam
+    (Przemieniecki's element): Phi_y = 12 E I_z / (kappa G A L^2) for bending in the x-y plane,
+    Phi_z = 12 E I_y / (kappa G A L^2) in the x-z plane; kappa = 0 gives Euler-Bernoulli.
+    ``section`` is a :class:`description.BeamSection`.
+    """
+    L = float(length)
+    A, Iy, Iz, J = (section.area, section.second_moment_y, section.second_moment_z,
+                    section.torsion_constant)
+    kappa = section.shear_coefficient
+    phi_y = 12 * E * Iz / (kappa * G * A * L ** 2) if kappa > 0 else 0.0
+    phi_z = 12 * E * Iy / (kappa * G * A * L ** 2) if kappa > 0 else 0.0
+    K = np.zeros((12, 12))
+
+    def put(i, j, value):
+        K[i, j] = K[j, i] = value
+
+    ea, gj = E * A / L, G * J / L
+    put(0, 0, ea), put(6, 6, ea), put(0, 6, -ea)
+    put(3, 3, gj), put(9, 9, gj), put(3, 9, -gj)
+    # bending in x-y: v (1, 7) and theta_z (5, 11)
+    a = E * Iz / ((1 + phi_y) * L ** 3)
+    put(1, 1, 12 * a), put(7, 7, 12 * a), put(1, 7, -12 * a)
+    put(1, 5, 6 * L * a), put(1, 11, 6 * L * a), put(5, 7, -6 * L * a), put(7, 11, -6 * L * a)
+    put(5, 5, (4 + phi_y) * L ** 2 * a), put(11, 11, (4 + phi_y) * L ** 2 * a)
+    put(5, 11, (2 - phi_y) * L ** 2 * a)
+    # bending in x-z: w (2, 8) and theta_y (4, 10)
+    b = E * Iy / ((1 + phi_z) * L ** 3)
+    put(2, 2, 12 * b), put(8, 8, 12 * b), put(2, 8, -12 * b)
+    put(2, 4, -6 * L * b), put(2, 10, -6 * L * b), put(4, 8, 6 * L * b), put(8, 10, 6 * L * b)
+    put(4, 4, (4 + phi_z) * L ** 2 * b), put(10, 10, (4 + phi_z) * L ** 2 * b)
+    put(4, 10, (2 - phi_z) * L ** 2 * b)
+    return K
+
+
+def _skew(x):
+    """[x]_x for arrays of vectors (..., 3) -> (..., 3, 3)."""
+    z = np.zeros(x.shape[:-1])
+    return np.stack([np.stack([z, -x[..., 2], x[..., 1]], -1),
+                     np.stack([x[..., 2], z, -x[..., 0]], -1),
+                     np.stack([-x[..., 1], x[..., 0], z], -1)], -2)
+
+
+class DeltaStiffness:
+    """Eq. 22's Cartesian stiffness K of a Delta (module docstring), batched over postures.
+
+    ``model`` is a :class:`delta.DeltaModel`; ``data`` a :class:`description.DeltaStiffnessData`
+    (default: the description's ``stiffness`` section). Postures are platform positions P (N, 3)
+    or actuated angles theta (N, 3); unreachable and singular postures raise the model's
+    ``UnreachableError`` / ``SingularPostureError``.
+    """
+
+    def __init__(self, model: DeltaModel, data=None):
+        data = model.desc.stiffness if data is None else data
+        if data is None:
+            raise ValueError(f'{model.desc.name}: the description has no stiffness section '
+                             f'(sec. 5, Table 4)')
+        if data.rod_joints != 'spherical':
+            raise ValueError(f'rod_joints {data.rod_joints!r}: only ball-jointed rods '
+                             f'("spherical") are modelled')
+        self.model, self.data = model, data
+        E, G = data.youngs_modulus, data.shear_modulus
+        self.E, self.G = E, G
+        self.arm_local = beam_element_stiffness(model.la, E, G, data.arm)[6:, 6:]
+        self.k_rod = E * data.rod.area / model.lb
+        self.half_spacing = 0.5 * data.rod_spacing
+        if model.desc.masses.arm_centre != 0.5:
+            raise ValueError('the stiffness model loads the arm by its weight as a uniform '
+                             f'beam: arm_centre must be 0.5, not {model.desc.masses.arm_centre}')
+
+    # -- postures ------------------------------------------------------------------------------
+    def posture(self, P=None, theta=None):
+        """(theta, P), both (N, 3), from either; checked (reachable, not singular)."""
+        m = self.model
+        if (P is None) == (theta is None):
+            raise ValueError('give either platform positions P or actuated angles theta')
+        if theta is None:
+            P = _rows(P, 'platform position')
+            return m.inverse_kinematics(P), P
+        theta = _rows(theta, 'actuated angles')
+        return theta, m.forward_kinematics(theta)
+
+    def geometry(self, theta, P):
+        """Per leg (N, 3 legs, ...): arm rotation R (rows: local x, y, z), the rods' unit
+        direction e_hat and the joint rows a_B, a_P (N, 3, 2 rods, 6)."""
+        m = self.model
+        e, B, _, _ = m.forearms(theta, P)
+        w = (B - m.A[None]) / m.la
+        v = np.broadcast_to(m.v[None], w.shape)
+        R = np.stack([w, v, np.cross(w, v)], axis=-2)
+        eh = e / m.lb
+        off = self.half_spacing * np.stack([v, -v], axis=2)            # (N, 3, 2, 3)
+        rho_P = m.r * m.u[None, :, None, :] + off
+        ehr = np.broadcast_to(eh[:, :, None, :], off.shape)
+        a_B = np.concatenate([ehr, np.cross(off, ehr)], axis=-1)
+        a_P = np.concatenate([ehr, np.cross(rho_P, ehr)], axis=-1)
+        return {'R': R, 'e_hat': eh, 'B': B, 'a_B': a_B, 'a_P': a_P}
+
+    def arm_stiffness(self, R):
+        """The arms' tip stiffness in the base frame (N, 3, 6, 6): R6^T K_22 R6."""
+        R6 = np.zeros(R.shape[:-2] + (6, 6))
+        R6[..., :3, :3] = R
+        R6[..., 3:, 3:] = R
+        return np.swapaxes(R6, -1, -2) @ self.arm_local @ R6
+
+    def blocks(self, theta, P):
+        """The legs' stiffness blocks: K_BB, K_BP (N, 3, 6, 6) and K_PP (N, 3, 6, 6)."""
+        g = self.geometry(theta, P)
+        k = self.k_rod
+        a_B, a_P = g['a_B'], g['a_P']
+        K_BB = self.arm_stiffness(g['R']) + k * np.einsum('nlri,nlrj->nlij', a_B, a_B)
+        K_BP = -k * np.einsum('nlri,nlrj->nlij', a_B, a_P)
+        K_PP = k * np.einsum('nlri,nlrj->nlij', a_P, a_P)
+        return K_BB, K_BP, K_PP, g
+
+    # -- eq. 22 --------------------------------------------------------------------------------
+    def matrix(self, P=None, theta=None) -> np.ndarray:
+        """K (N, 6, 6) of eq. 22 at platform positions P or actuated angles theta: the wrench
+        (F, M) at P, in the base frame, that holds the displacement (dx, dy, dz, dphi)."""
+        theta, P = self.posture(P, theta)
+        return self.condense(*self.blocks(theta, P)[:3])
+
+    @staticmethod
+    def condense(K_BB, K_BP, K_PP):
+        """Eq. 22's K (N, 6, 6) from the legs' blocks: sum_i K_PP,i - K_BP,i^T K_BB,i^-1 K_BP,i."""
+        X = np.linalg.solve(K_BB, K_BP)
+        return (K_PP - np.swapaxes(K_BP, -1, -2) @ X).sum(axis=1)
+
+    def self_weight_loads(self, theta, P, arms=True, rods=True, elbows=True):
+        """Nodal loads of the legs' own weight: f_B (N, 3, 6) at the elbow nodes and f_P (N, 6)
+        at the platform node (consistent loads; module docstring)."""
+        m = self.model
+        g = np.asarray(m.desc.gravity, float)
+        n = len(theta)
+        f_B = np.zeros((n, 3, 6))
+        f_P = np.zeros((n, 6))
+        if arms:
+            B, _, _ = m.elbows(theta)
+            w = (B - m.A[None]) / m.la
+            q = m.m_arm * g / m.la
+            f_B[..., :3] += 0.5 * m.m_arm * g
+            f_B[..., 3:] += -(m.la ** 2 / 12.0) * np.cross(w, q)
+        if elbows:
+            f_B[..., :3] += m.m_elbow * g
+        if rods:
+            fc = m.fore_centre
+            f_B[..., :3] += (1.0 - fc) * m.m_fore * g      # the rods' joints sit symmetrically
+            f_P[:, :3] += 3 * fc * m.m_fore * g            # about B_i and C_i: no moment at B;
+            f_P[:, 3:] += np.cross(m.r * m.u, fc * m.m_fore * g).sum(axis=0)   # sum u_i = 0
+        return f_B, f_P
+
+    def equivalent_wrench(self, f_B, f_P, blocks):
+        """The platform wrench (N, 6) equivalent to nodal loads f_B on the elbows and f_P on
+        the platform: F_eq = f_P - sum_i K_BP,i^T K_BB,i^-1 f_B,i."""
+        K_BB, K_BP = blocks[0], blocks[1]
+        y = np.linalg.solve(K_BB, np.asarray(f_B, float)[..., None])[..., 0]
+        return np.asarray(f_P, float) - np.einsum('nlij,nli->nj', K_BP, y)
+
+    def solve(self, theta, P, wrench, f_B=None):
+        """Displacements under a platform wrench (N, 6) plus optional elbow loads f_B (N, 3, 6):
+        returns dX (N, 6) at P and the elbows' q_B (N, 3, 6), both in the base frame."""
+        blocks = self.blocks(theta, P)
+        K_BB, K_BP, K_PP, _ = blocks
+        K = self.condense(K_BB, K_BP, K_PP)
+        f_B = np.zeros((len(theta), 3, 6)) if f_B is None else np.asarray(f_B, float)
+        F = self.equivalent_wrench(f_B, wrench, blocks)
+        dX = np.linalg.solve(K, F[..., None])[..., 0]
+        q_B = np.linalg.solve(K_BB, (f_B - np.einsum('nlij,nj->nli', K_BP, dX))[..., None])
+        return dX, q_B[..., 0]
