@@ -12,7 +12,7 @@ import pytest
 from gravbal_analysis.analysis import elastic as el
 from gravbal_analysis.core.errors import RequestError
 from gravbal_analysis.mechanisms import pantograph as pg
-from gravbal_analysis.models.delta import DeltaModel, UnreachableError
+from gravbal_analysis.models.delta import DeltaModel, SingularPostureError, UnreachableError
 from gravbal_analysis.models.delta_stiffness import DeltaStiffness, beam_element_stiffness
 from gravbal_analysis.models.description import load_description
 
@@ -354,3 +354,47 @@ def test_plot_writes_a_png(stiffness, tmp_path):
     em = el.elastic_map(stiffness, -1.0, force=931.0, spacing=0.1)
     p = el.plot_elastic_maps(tmp_path / 'fig11.png', em)
     assert p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_constraint_singularity(stiffness, delta):
+    """Where the three parallelograms' normals n_i = v_i x e_i become coplanar (found here by
+    bisection on the workspace's upper rim, z = -0.7 m, y = 0), K loses rank. Its null vector is
+    a rigid motion of the platform that stretches no rod with the arms at rest: the rotation
+    about the normal a of the n_i's plane (it leaves each rod pair's difference unchanged) with
+    the translation t that keeps each pair's mean length, e_i.t + a.(r u_i x e_i) = 0. The
+    posture is refused as singular."""
+    def legs(x):
+        P = np.array([x, 0.0, -0.7])
+        th = delta.inverse_kinematics(P[None])[0]
+        out = []
+        for i in range(3):
+            r = leg_points(th, P, 0.0)[2 * i]
+            phi = math.radians(120.0 * i)
+            u = np.array([math.cos(phi), math.sin(phi), 0.0])
+            v = np.array([-math.sin(phi), math.cos(phi), 0.0])
+            out.append((np.cross(v, r['e']), r['e'], u))
+        return out
+
+    def det(x):
+        return np.linalg.det(np.array([n for n, _, _ in legs(x)]))
+
+    lo, hi = 0.6, 0.7
+    assert det(lo) * det(hi) < 0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if det(lo) * det(mid) <= 0 else (mid, hi)
+    P = np.array([[lo, 0.0, -0.7]])
+    lg = legs(lo)
+    n = np.array([x[0] for x in lg])
+    a = np.cross(n[0], n[1])
+    a /= np.linalg.norm(a)
+    assert np.abs(n @ a).max() < 1e-9                  # coplanar normals
+    Emat = np.array([e for _, e, _ in lg])
+    t = np.linalg.solve(Emat, [-a @ np.cross(R_PLAT * u, e) for _, e, u in lg])
+    null = np.concatenate([t, a])
+    th = delta.inverse_kinematics(P)
+    K = stiffness.condense(*stiffness.blocks(th, P)[:3])[0]
+    assert np.linalg.norm(K @ null) < 1e-8 * np.linalg.norm(K, 2) * np.linalg.norm(null)
+    with pytest.raises(SingularPostureError, match='constraint singularity'):
+        el.elastic_displacement(stiffness, P)
+    assert 0.6 < stiffness.constraint_measure(*stiffness.posture(P=[[0.0, 0.0, -1.0]]))[0]

@@ -165,7 +165,8 @@ def elastic_map(stiffness, z=None, *, force: float, radius=None, spacing: float 
     The grid: ``x`` and ``y`` axis values (m) if given; otherwise a square grid of step
     ``spacing`` (m) through x = y = 0, cut to the disk x^2 + y^2 <= radius^2 (None: the data
     file's workspace radius, 0.7 m; ``np.inf``: no cut, given x and y). Points outside the disk,
-    unreachable or singular are left out (NaN, ``inside`` False) instead of raising.
+    unreachable or singular (kinematic or constraint singularity) are left out (NaN, ``inside``
+    False) instead of raising.
     payload, self_weight: the load, as in :func:`elastic_displacement`.
     """
     s = stiffness
@@ -201,7 +202,8 @@ def elastic_map(stiffness, z=None, *, force: float, radius=None, spacing: float 
     inside &= np.all(np.isfinite(theta), axis=1)
     if inside.any():
         serial, parallel = m.singularity_measures(theta[inside], P[inside])
-        ok = (serial.min(axis=1) >= SINGULAR_TOL) & (parallel >= SINGULAR_TOL)
+        ok = ((serial.min(axis=1) >= SINGULAR_TOL) & (parallel >= SINGULAR_TOL)
+              & (s.constraint_measure(theta[inside], P[inside]) >= SINGULAR_TOL))
         idx = np.flatnonzero(inside)
         inside[idx[~ok]] = False
     unb = np.full((len(P), 6), np.nan)

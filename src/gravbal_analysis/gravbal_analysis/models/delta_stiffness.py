@@ -42,12 +42,21 @@ Euler-Bernoulli and Timoshenko elements. A rod's weight goes to its two ends by 
 With ball-jointed rods the structure is statically determinate: the six rod forces follow from
 the platform's equilibrium alone. The tests use this for an independent flexibility-method
 derivation of K^-1.
+
+Constraint singularity. Each parallelogram blocks only the platform's rotation about its plane's
+normal n_i = v_i x e_i (rotations about v_i and e_i leave both rods' lengths unchanged). Where
+n_1, n_2, n_3 become coplanar the platform can turn with no rod stretched and K loses rank,
+although the translational kinematics are regular (the Delta's constraint singularity with
+ball-jointed parallelograms). ``constraint_measure`` = |det(n_1, n_2, n_3)| (unit normals) in
+[0, 1]; a posture below ``SINGULAR_TOL`` raises ``SingularPostureError``. In gravbal's workspace
+it comes nearest (7.7e-4) at the cylinder's upper rim, (-0.3, +-0.6, -0.7) m; on the z = -1 m
+plane it stays above 0.6.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .delta import DeltaModel, _rows
+from .delta import SINGULAR_TOL, DeltaModel, SingularPostureError, _fmt, _rows
 
 __all__ = ['beam_element_stiffness', 'DeltaStiffness']
 
@@ -132,9 +141,25 @@ class DeltaStiffness:
             raise ValueError('give either platform positions P or actuated angles theta')
         if theta is None:
             P = _rows(P, 'platform position')
-            return m.inverse_kinematics(P), P
-        theta = _rows(theta, 'actuated angles')
-        return theta, m.forward_kinematics(theta)
+            theta = m.inverse_kinematics(P)
+        else:
+            theta = _rows(theta, 'actuated angles')
+            P = m.forward_kinematics(theta)
+        bad = np.flatnonzero(self.constraint_measure(theta, P) < SINGULAR_TOL)
+        if bad.size:
+            k = bad[0]
+            raise SingularPostureError(
+                f'singular posture at platform {_fmt(P[k])} m: constraint singularity (the '
+                f'three parallelograms\' normals are coplanar, the platform can turn)')
+        return theta, P
+
+    def constraint_measure(self, theta, P) -> np.ndarray:
+        """|det(n_1, n_2, n_3)| (N,) of the parallelograms' unit normals n_i = v_i x e_i, in
+        [0, 1]: zero at the constraint singularity (module docstring)."""
+        e, _, _, _ = self.model.forearms(theta, P)
+        n = np.cross(self.model.v[None], e)
+        n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+        return np.abs(np.linalg.det(n))
 
     def geometry(self, theta, P):
         """Per leg (N, 3 legs, ...): arm rotation R (rows: local x, y, z), the rods' unit
