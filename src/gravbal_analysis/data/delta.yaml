@@ -21,6 +21,12 @@
 #   * the trajectory of the dynamic cases (Fig. 8 / Fig. 14 are not given as numbers): a vertical
 #     0.7 m line above actuator 1, a stop, then a horizontal circle of radius 0.3 m about the
 #     base axis; trapezoidal speed laws timed to Table 2's (a, v) rows (pantograph.py).
+# STIFFNESS (sec. 5, Table 4; models/delta_stiffness.py): arms as Timoshenko beams clamped at the
+#   locked actuators, rigid elbow bars and platform, ball-jointed rods as axial springs.
+#   Reconstructed: the rod spacing d = 0.15 m, the arm's torsion constant I_y + I_z (Table 4's
+#   A and I are a 79.7 x 4.8 mm round tube), Cowper's shear coefficient 0.534. The payload of
+#   sec. 5 (70 kg, the medical device) is part of masses.platform (79 kg = platform and joints
+#   9 kg + device 70 kg); Table 5's load is the robot's own weight. docs/delta.md, "Elastic".
 kind: delta
 name: delta
 description: "SurgiScope Delta with a pantograph balancer (Baradat et al. 2008, sec. 3.1)"
@@ -71,7 +77,7 @@ stiffness:                          # sec. 5: eq. 22's K by matrix structural an
     shear_coefficient: 0.534        # reconstruction (does not enter K)
   rod_spacing: 0.15                 # m, d: the two rods at C_i +- (d/2) v_i (reconstruction)
   rod_joints: spherical             # ball joints at both rod ends (Clavel's Delta, ref. [42])
-  payload: 70.0                     # kg on the platform for Table 5 / Fig. 11 (sec. 5)
+  payload: 70.0                     # kg, sec. 5: the medical device, part of masses.platform
   plane_z: -1.0                     # m, Fig. 11 / Table 5's altitude
 paper:                              # printed results, for comparison only
   platform_force: 931.0             # N, sec. 3.1

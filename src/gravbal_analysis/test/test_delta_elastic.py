@@ -348,6 +348,12 @@ def test_malformed_stiffness_section(tmp_path, delta_desc):
     bad.write_text(text.replace('rod_joints: spherical', 'rod_joints: universal'))
     with pytest.raises(ValueError, match='rod_joints'):
         load_description(str(bad))
+    bad.write_text(text.replace('payload: 70.0', 'payload: 80.0'))
+    with pytest.raises(ValueError, match='cannot exceed'):
+        load_description(str(bad))
+    bad.write_text(text.replace('rod_spacing: 0.15', 'rod_spacing: -0.15'))
+    with pytest.raises(ValueError, match='rod_spacing'):
+        load_description(str(bad))
 
 
 def test_plot_writes_a_png(stiffness, tmp_path):

@@ -51,12 +51,9 @@ def _payload(stiffness, payload):
 
 
 def _platform_own_mass(stiffness):
-    """The platform and its joints without the payload (kg): masses.platform - payload."""
-    m = stiffness.model.desc.masses.platform - stiffness.data.payload
-    if m < 0:
-        raise ValueError(f'stiffness.payload {stiffness.data.payload} kg exceeds '
-                         f'masses.platform {stiffness.model.desc.masses.platform} kg')
-    return m
+    """The platform and its joints without the payload (kg): masses.platform - payload (the
+    loader checks that it is >= 0)."""
+    return stiffness.model.desc.masses.platform - stiffness.data.payload
 
 
 def elastic_parts(stiffness, theta, P, *, payload=None, self_weight: bool = True):
@@ -251,8 +248,10 @@ def plot_elastic_maps(path, emap: ElasticMap, title: str = '') -> Path:
         ax.set_title(labels[c])
         if k == 0:
             ax.legend(loc='upper left', fontsize=8)
-    fig.suptitle(title or f'elastic errors of the Delta at z = {emap.z:g} m, payload '
-                          f'{emap.payload:g} kg (Baradat et al. 2008, Fig. 11)')
+    load = f'payload {emap.payload:g} kg' + (" and the robot's own weight" if emap.self_weight
+                                              else '')
+    fig.suptitle(title or f'Delta: elastic errors at z = {emap.z:g} m, {load}; unbalanced (dark) '
+                          f'and F = {emap.force:.0f} N (light) (Baradat et al. 2008, Fig. 11)')
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)

@@ -202,7 +202,7 @@ class DeltaStiffnessData:
     rod: BeamSection                # one rod of a parallelogram
     rod_spacing: float              # d, m: the rods at B_i +- (d/2) v_i and C_i +- (d/2) v_i
     rod_joints: str                 # 'spherical': ball joints at both rod ends
-    payload: float                  # kg on the platform for Table 5 / Fig. 11
+    payload: float                  # kg, sec. 5: the medical device, part of masses.platform
     plane_z: float                  # m, altitude of Fig. 11 and Table 5
 
     @property
@@ -264,6 +264,9 @@ def _load_delta(raw: dict, p: Path) -> DeltaDescription:
         raise ValueError(f'{p}: a Delta needs 3 actuator names and 3 positive torque limits')
     if not (0 <= masses.arm_centre <= 1 and 0 <= masses.forearm_centre <= 1):
         raise ValueError(f'{p}: arm_centre and forearm_centre are fractions in [0, 1]')
+    if desc.stiffness is not None and desc.stiffness.payload > masses.platform:
+        raise ValueError(f'{p}: stiffness.payload ({desc.stiffness.payload} kg) is part of '
+                         f'masses.platform ({masses.platform} kg) and cannot exceed it')
     return desc
 
 
