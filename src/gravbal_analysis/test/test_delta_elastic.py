@@ -141,6 +141,26 @@ def test_arm_tip_stiffness_is_the_cantilever_closed_form(delta, kappa, rng):
             assert np.allclose(np.linalg.inv(K[n, i]), C, rtol=1e-9, atol=1e-16)
 
 
+def test_beam_element_rigid_body_modes_and_symmetry():
+    """The 12x12 element is symmetric, stores no energy in the six rigid motions (translations,
+    and rotations theta about node 1: node 2 moves by theta x L e_x) and has rank 6."""
+    sec = load_description('delta').stiffness.arm
+    K = beam_element_stiffness(LA, E, G_SHEAR, sec)
+    assert np.allclose(K, K.T, rtol=0, atol=0)
+    modes = []
+    for k in range(3):
+        t = np.zeros(12)
+        t[[k, 6 + k]] = 1.0
+        modes.append(t)
+        th = np.eye(3)[k]
+        r = np.zeros(12)
+        r[3:6] = r[9:12] = th
+        r[6:9] = np.cross(th, [LA, 0.0, 0.0])
+        modes.append(r)
+    assert np.abs(K @ np.array(modes).T).max() < 1e-9 * np.abs(K).max()
+    assert np.linalg.matrix_rank(K) == 6
+
+
 def test_cantilever_numbers():
     """The arm's tip deflection under 100 N across it: F L^3/3EI = 0.2539 mm, + shear
     F L / (kappa G A) = 0.0048 mm with kappa = 0.534 (Cowper's thin tube)."""

@@ -98,14 +98,6 @@ def beam_element_stiffness(length: float, E: float, G: float, section) -> np.nda
     return K
 
 
-def _skew(x):
-    """[x]_x for arrays of vectors (..., 3) -> (..., 3, 3)."""
-    z = np.zeros(x.shape[:-1])
-    return np.stack([np.stack([z, -x[..., 2], x[..., 1]], -1),
-                     np.stack([x[..., 2], z, -x[..., 0]], -1),
-                     np.stack([-x[..., 1], x[..., 0], z], -1)], -2)
-
-
 class DeltaStiffness:
     """Eq. 22's Cartesian stiffness K of a Delta (module docstring), batched over postures.
 
