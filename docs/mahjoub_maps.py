@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gravbal_analysis.analysis.field_index import field_indices, normalized_coefficients
+from gravbal_analysis.models.field_index import field_indices, normalized_coefficients
 from gravbal_analysis.analysis.force_capability import force_radius, payload_capacity
 from gravbal_analysis.analysis.generalized_weight import generalized_weight
 from gravbal_analysis.models.description import load_description

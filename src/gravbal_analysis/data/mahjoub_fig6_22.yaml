@@ -31,9 +31,14 @@ payload: 0.0                        # m_p, kg, point mass at the end point (eq. 
 actuators:
   names: [theta_1, theta_2]
   torque_limit: [120.0, 120.0]      # N m (chosen, see above)
-analysis_region:                    # the branch theta_2 <= theta_1 <= theta_2 + pi (sec. 3.2)
-  theta_1: [-3.141592653589793, 3.141592653589793]
-  relative: [0.0, 3.141592653589793]   # theta_1 - theta_2, rad
+analysis_region:                    # default region of workspace maps (rad): theta_1 x theta_2 inside
+  axes: [theta_1, theta_2]          # the branch theta_2 < theta_1 < theta_2 + pi (sec. 3.2), away
+  lower: [0.2, -1.4]                # from its singular edges theta_1 - theta_2 = 0 and pi
+  upper: [1.4, -0.2]
+  samples: [25, 25]
+balancing:                          # chosen here: a point counterweight behind each joint, on the
+  counterweight:                    # link's line, sized so that A1 = A2 = 0 (no gravity torque)
+    distance: [0.25, 0.25]          # m, behind the shoulder (link 1) and behind the elbow (link 2)
 thesis:
   figure: '6.22'
   global_field_index: 1.0             # Fig. 6.22

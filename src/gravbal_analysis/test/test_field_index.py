@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from gravbal_analysis.analysis.field_index import (
+from gravbal_analysis.models.field_index import (
     equipotential_slope, field_indices, flat_field_mass_ratio, global_field_index,
     global_from_local, local_field_index, local_field_index_from_masses, normalized_coefficients,
     normalized_potential, normalized_potential_xz, potential_coefficients)

@@ -211,3 +211,37 @@ def test_inverse_kinematics_branch_and_work_volume(models, rng):
         model.gravity(np.zeros((2, 3)))
     with pytest.raises(ValueError):
         model.with_payload(-1.0)
+
+
+# -- counterweights (mechanisms/parallel_drive.py) behind the robot interface ----------------------
+@pytest.mark.parametrize('name', ['mahjoub_fig3_4', 'mahjoub_fig6_1', 'mahjoub_fig6_8'])
+def test_counterweights_leave_no_gravity_and_add_their_inertia(name, rng):
+    from gravbal_analysis.robots.loader import load_robot
+    robot = load_robot(name)
+    bal = robot.balanced('counterweight')
+    p = {k.split('.', 1)[1]: v for k, v, _ in bal.design.parameters}
+    m1, m2, d1, d2 = (p['counterweight_mass_1'], p['counterweight_mass_2'],
+                      p['counterweight_distance_1'], p['counterweight_distance_2'])
+    Q = rng.uniform(-np.pi, np.pi, (50, 2))
+    assert np.max(np.abs(bal.residual_torque(Q))) < 1e-12
+    assert bal.compensation_torque(Q) == pytest.approx(robot.gravity(Q), abs=1e-12)
+    # kinetic energy: the bare arm's plus the two point masses' (mc_1 at -d1 on link 1, mc_2 at
+    # -d2 on link 2 behind the elbow), from their velocities in closed form
+    L1 = robot.desc.links[0].length
+    V = rng.uniform(-2, 2, (50, 2))
+    T = 0.5 * np.einsum('ni,nij,nj->n', V, bal.terms(Q).M, V)
+    T0 = 0.5 * np.einsum('ni,nij,nj->n', V, robot.terms(Q).M, V)
+    u1 = np.stack([-np.sin(Q[:, 0]), np.cos(Q[:, 0])], 1)      # d(cos, sin)/dtheta
+    u2 = np.stack([-np.sin(Q[:, 1]), np.cos(Q[:, 1])], 1)
+    v1 = -d1 * u1 * V[:, :1]
+    v2 = L1 * u1 * V[:, :1] - d2 * u2 * V[:, 1:]
+    assert T == pytest.approx(T0 + 0.5 * m1 * (v1 ** 2).sum(1) + 0.5 * m2 * (v2 ** 2).sum(1),
+                              rel=1e-12)
+
+
+def test_field_indices_are_the_none_mechanism_parameters():
+    from gravbal_analysis.robots.loader import load_robot
+    p = {n: v for n, v, _ in load_robot('mahjoub_fig3_4').design_parameters('none')}
+    assert p['field.global_field_index'] == 0.4 and p['field.A1'] == 20 * 0.15 + 15 * 0.5
+    p = {n: v for n, v, _ in load_robot('mahjoub_fig6_1').design_parameters('none')}
+    assert p['field.global_field_index'] == -1.0 and p['field.local_field_index'] == 0.0

@@ -8,7 +8,8 @@ from gravbal_analysis.robots.loader import load_robot
 
 #: postures inside each robot's workspace (the Delta's must assemble and be regular)
 POSTURES = {'puma560': ([-np.pi, -2.0, 0.5], [np.pi, 0.5, 3.5]),
-            'delta': ([0.3, 0.3, 0.3], [0.9, 0.9, 0.9])}
+            'delta': ([0.3, 0.3, 0.3], [0.9, 0.9, 0.9]),
+            'mahjoub_fig3_4': ([0.2, -1.4], [1.4, -0.2])}
 
 
 @pytest.fixture(scope='module', params=sorted(POSTURES))

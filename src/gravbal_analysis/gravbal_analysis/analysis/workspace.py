@@ -76,9 +76,10 @@ def axis_values(region: Region):
 
 def grid(desc, region: Region) -> np.ndarray:
     """Postures of the region's grid, row-major (last axis fastest), other joints at 0."""
-    idx = [desc.joint_index(a) for a in region.axes]
+    names = list(desc.joint_names)
+    idx = [names.index(a) for a in region.axes]
     mesh = np.meshgrid(*axis_values(region), indexing='ij')
-    Q = np.zeros((region.size, len(desc.joints)))
+    Q = np.zeros((region.size, len(names)))
     for i, m in zip(idx, mesh):
         Q[:, i] = m.ravel()
     return Q

@@ -333,6 +333,7 @@ class ParallelDriveDescription:
     thesis: dict               # the thesis's printed values, for comparison only
     path: str = ''
     kind: str = 'parallel_drive'
+    balancing: dict = field(default_factory=dict)   # counterweight distances (mechanisms)
 
 
 def _load_parallel_drive(raw: dict, p: Path) -> ParallelDriveDescription:
@@ -356,7 +357,8 @@ def _load_parallel_drive(raw: dict, p: Path) -> ParallelDriveDescription:
             gravity=_vec(raw['gravity'], 3, 'gravity'), links=links,
             payload=num(raw, 'payload'), joint_names=names, torque_limits=limits,
             analysis_region=dict(raw.get('analysis_region', {})),
-            thesis=dict(raw.get('thesis', {})), path=str(p))
+            thesis=dict(raw.get('thesis', {})), path=str(p),
+            balancing=dict(raw.get('balancing', {})))
     except (KeyError, TypeError) as exc:
         raise ValueError(f'{p}: malformed parallel-drive description ({exc!r})') from exc
     if len(links) != 2 or len(names) != 2 or min(limits) <= 0:

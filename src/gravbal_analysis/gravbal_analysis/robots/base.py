@@ -18,7 +18,8 @@ compensation, inverse dynamics, platform force, its design's parameters), sized 
 Capabilities some robots have and others not (None / False otherwise): ``error_model`` (the
 kinematic error, ageing and wear model of Cheng ch. IV, needed for service_years > 0),
 ``analysis_region`` (the default region of workspace maps), ``joint_motion`` (joint motion of a
-Cartesian end-point motion, for Cartesian trajectories).
+Cartesian end-point motion, for Cartesian trajectories), ``task_rows`` (a planar arm's end point
+moves in these rows of its base-frame coordinates; None: all three).
 """
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ class Robot:
     error_model = None
     analysis_region = None
     joint_motion = None
+    task_rows = None          # rows of the end point's base-frame coordinates it moves in (all)
 
     def __init__(self, desc, model):
         self.desc = desc

@@ -9,13 +9,15 @@ from ..core.errors import RequestError
 from ..models.description import load_description
 from .base import Robot
 from .delta import DeltaRobot
+from .parallel_drive import ParallelDriveRobot
 from .serial import SerialRobot
 
 __all__ = ['load_robot', 'ROBOT_KINDS']
 
 #: description kind -> (robot class, the options it takes)
 ROBOT_KINDS = {'serial': (SerialRobot, ('counterweight_distances',)),
-               'delta': (DeltaRobot, ())}
+               'delta': (DeltaRobot, ()),
+               'parallel_drive': (ParallelDriveRobot, ())}
 
 
 def load_robot(name_or_path, **options) -> Robot:

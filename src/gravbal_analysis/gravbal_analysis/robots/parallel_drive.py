@@ -1,0 +1,40 @@
+"""Planar parallel-drive arms (Mahjoub 1990 Figs. 3.4, 6.1, 6.8, 6.15, 6.22; kind:
+parallel_drive): the closed-form model of :mod:`models.parallel_drive`, point counterweights
+(:mod:`mechanisms.parallel_drive`), and the field indices of ch. 6 (:mod:`models.field_index`)
+as the parameters of /design_balancer with mechanism ``none``."""
+from __future__ import annotations
+
+from ..mechanisms.parallel_drive import MECHANISMS, ParallelDriveBalance, design_parallel_drive
+from ..models.field_index import field_indices
+from ..models.parallel_drive import ParallelDriveModel
+from .base import Robot
+
+__all__ = ['ParallelDriveRobot']
+
+
+class ParallelDriveRobot(Robot):
+    """Positions are the absolute angles of the two links from the horizontal (rad), both motors
+    at the base; the arm moves in the base x-z plane (z up), so its end-point forces and
+    accelerations live in ``task_rows`` (x, z) and are 0 out of the plane."""
+
+    kind = 'parallel_drive'
+    mechanisms = MECHANISMS
+
+    def __init__(self, desc):
+        super().__init__(desc, ParallelDriveModel(desc))
+        self.task_rows = self.model.task_rows
+        self.analysis_region = desc.analysis_region or None
+
+    def _balance(self, mechanism: str, design: str) -> ParallelDriveBalance:
+        return ParallelDriveBalance(self.model, *design_parallel_drive(self.model, mechanism,
+                                                                       design))
+
+    def design_parameters(self, mechanism: str) -> list:
+        """The counterweights of both designs; for ``none``, the arm's field: its local and
+        global field index (Mahjoub eqs. 6.1-6.5, dimensionless) and A1, A2 (eq. 3.2, kg m)."""
+        if self.check_mechanism(mechanism) != 'none':
+            return super().design_parameters(mechanism)
+        f = field_indices(self.model)
+        return [('field.local_field_index', f['local_field_index'], '1'),
+                ('field.global_field_index', f['global_field_index'], '1'),
+                ('field.A1', f['A1'], 'kg m'), ('field.A2', f['A2'], 'kg m')]
