@@ -28,6 +28,8 @@ from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             sign_vectors)
 from .error_model import perturbed_arm
+from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
+                     hadamard_ratio, shown)
 from .radius import RadiusResult, balanced_radius
 from .report import PostureReport, check_request, maneuverability_ratio
 from .service_life import project_service_life
@@ -123,6 +125,21 @@ class Analyzer:
                                 lk['joint']) for lk in links]
         return list(self._wear_ratios[key])
 
+    def check_wear(self, mechanism: str, years: float, field: str):
+        """RequestError when the wear after ``years`` takes a wearing link beyond
+        MAX_RELATIVE_LENGTH_ERROR of its length (linear wear, :mod:`wear`): the kinematic error
+        model is a perturbation of the geometry. The message says how many years are allowed."""
+        wl = self.robot.error_model['wear']
+        per_year = max(r * wl['allowable_fraction'] / wl['horizon_years']
+                       for r in self.wear_ratios(mechanism))   # length fraction lost per year
+        if per_year * years > MAX_RELATIVE_LENGTH_ERROR:
+            raise RequestError(
+                f'{field} {years:g}: the {mechanism} wear ratios '
+                f'{shown(self.wear_ratios(mechanism))} wear a link by '
+                f'{100 * per_year * years:.3g} % of its length, beyond the '
+                f'{100 * MAX_RELATIVE_LENGTH_ERROR:g} % the error model covers: at most '
+                f'{MAX_RELATIVE_LENGTH_ERROR / per_year:.4g} years for this mechanism')
+
     # -- the services' questions ----------------------------------------------------------------
     def design_parameters(self, mechanism: str) -> list:
         """(name, value, unit) of both designs of ``mechanism`` (physical first)."""
@@ -135,11 +152,22 @@ class Analyzer:
                               self.name)
         if service_years > 0:
             self.require_error_model('service_years > 0')
+            self.check_wear(mechanism, service_years, 'service_years')
         q = self.robot.check_values(position, 'position')
         v = self.robot.check_values(velocity, 'velocity', allow_empty=True)
+        check_fields('EvaluatePosture', position=q, **({} if v is None else {'velocity': v}))
         V = None if v is None else v[None]
         ro, ri, mr, res, unbal = self.evaluate(mechanism, q[None], V, bound)
         singular = bool(res.singular[0])
+        if service_years > 0:
+            h = float(hadamard_ratio(res.terms.J)[0])
+            if h < NEAR_SINGULAR:
+                where = 'a singular posture' if singular else 'near a singular posture'
+                raise RequestError(
+                    f'position {shown(q)}: {where} (Hadamard ratio of J {h:.3g} < '
+                    f'{NEAR_SINGULAR:g}), where the kinematic '
+                    'errors move the singularity and the deterioration rate (r_i - r_e) / r_i is '
+                    'not meaningful; ask with service_years 0, or farther from the singularity')
         end = self.robot.end_position(q[None])[0]
         bal = self.balanced(mechanism)
         msg = ('singular posture: the end point cannot accelerate in every direction, radii are 0'
@@ -176,13 +204,16 @@ class Analyzer:
                   lower=(), upper=(), samples=()) -> tuple:
         """Checked workspace evaluation (eqs. 32, 51): (Region, evaluate_region result)."""
         bound = check_request(mechanism, self.robot.mechanisms, service_years, torque_bound,
-                              self.name)
+                              self.name, 'EvaluateWorkspace')
         if self.robot.analysis_region is None:
             raise RequestError(f'workspace maps: {self.name} has no analysis region (the '
                                'analysis_region section of its description)')
+        combinations = 1
         if service_years > 0:
             self.require_error_model('service_years > 0')
-        region = make_region(self.desc, lower, upper, samples)
+            self.check_wear(mechanism, service_years, 'service_years')
+            combinations = len(sign_vectors(self.desc, self.error_signs))
+        region = make_region(self.desc, lower, upper, samples, combinations)
         return region, evaluate_region(self, mechanism, region, service_years, bound,
                                        self.error_signs, self.deterioration_method)
 
@@ -190,5 +221,7 @@ class Analyzer:
         """Checked service-life projection over the default region (ch. IV, sec. 5.4)."""
         check_request(mechanism, self.robot.mechanisms, 0.0, '', self.name)
         self.require_error_model('service-life projection')
+        check_fields('ProjectServiceLife', years=years)
+        self.check_wear(mechanism, years, 'years')
         return project_service_life(self, mechanism, years, default_region(self.desc),
                                     'ellipsoid', self.error_signs, self.deterioration_method)

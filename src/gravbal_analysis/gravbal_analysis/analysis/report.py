@@ -6,13 +6,14 @@ mechanism, torque bound and service years of a request.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..core.acceleration_radius import BOUNDS
 from ..core.errors import RequestError, check_mechanism
+from . import limits
+from .limits import shown
 
 __all__ = ['PostureReport', 'maneuverability_ratio', 'check_request']
 
@@ -49,12 +50,13 @@ def maneuverability_ratio(r_balanced, r_unbalanced):
 
 
 def check_request(mechanism: str, mechanisms, service_years: float, torque_bound: str,
-                  robot: str) -> str:
-    """Common checks of a posture request; returns the torque bound to use."""
+                  robot: str, service: str = 'EvaluatePosture') -> str:
+    """Common checks of a posture or workspace request (mechanism, torque bound, service years
+    within :mod:`.limits`); returns the torque bound to use."""
     check_mechanism(mechanism, mechanisms, robot)
     bound = torque_bound or 'ellipsoid'
     if bound not in BOUNDS:
-        raise RequestError(f'unknown torque_bound {torque_bound!r}: use one of {", ".join(BOUNDS)}')
-    if not math.isfinite(service_years) or service_years < 0:
-        raise RequestError(f'service_years must be a finite number >= 0, got {service_years}')
+        raise RequestError(f'unknown torque_bound {shown(torque_bound)}: use one of '
+                           f'{", ".join(BOUNDS)}')
+    limits.check_request(service, service_years=service_years)
     return bound

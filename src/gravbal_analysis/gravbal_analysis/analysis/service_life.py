@@ -22,13 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import deterioration as de
-from ..core.errors import RequestError
+from .limits import check_request
 from .workspace import Region, evaluate_region
 
 __all__ = ['ServiceLife', 'project_service_life']
-
-#: longest horizon a request may ask for (years)
-MAX_YEARS = 100.0
 
 
 @dataclass
@@ -73,15 +70,10 @@ def project_service_life(an, mechanism: str, years: float, region: Region,
                          bound: str = 'ellipsoid', signs='positive',
                          method: str = 'exact') -> ServiceLife:
     """Year-by-year projection up to ``years`` (integer years 1..floor(years))."""
-    if not math.isfinite(years) or years <= 0:
-        raise RequestError(f'years must be a finite number > 0, got {years}')
-    if years > MAX_YEARS:
-        raise RequestError(f'years must be at most {MAX_YEARS:g}, got {years}')
+    check_request('ProjectServiceLife', years=years)      # 1 <= years <= MAX_YEARS
     base = _baseline(an, region, bound, signs, method)
     ratios = an.wear_ratios(mechanism)
     yrs = list(np.arange(1, int(math.floor(years)) + 1, dtype=float))
-    if not yrs:
-        raise RequestError(f'years must be at least 1 (one yearly step), got {years}')
     ang, le, drw, ok, reasons = [], [], [], [], []
     for y in yrs:
         res = evaluate_region(an, mechanism, region, y, bound, signs, method, ratios)

@@ -16,12 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import RequestError
+from .limits import MAX_POINTS, NEAR_SINGULAR, check_request, hadamard_ratio, shown
 
 __all__ = ['MAX_POINTS', 'Region', 'default_region', 'make_region', 'grid', 'resolve_plot_path',
            'plot_maps', 'plot_run_chart']
-
-#: largest grid a request may ask for
-MAX_POINTS = 10 ** 6
 
 
 @dataclass(frozen=True)
@@ -46,26 +44,31 @@ def default_region(desc) -> Region:
                   tuple(map(int, r['samples'])))
 
 
-def make_region(desc, lower=(), upper=(), samples=()) -> Region:
-    """A checked region; empty fields take the data file's default."""
+def make_region(desc, lower=(), upper=(), samples=(), evaluations: int = 1) -> Region:
+    """A checked region; empty fields take the data file's default.
+
+    Bounds and sample counts are checked against :mod:`.limits` (finite, within
+    MAX_JOINT_ANGLE, 1 <= samples); the grid's size times ``evaluations`` (the error-sign
+    combinations a request evaluates at every point) may not exceed MAX_POINTS postures."""
     d = default_region(desc)
+    n = len(d.axes)
+    fields = {'lower': list(lower), 'upper': list(upper), 'samples': list(samples)}
+    for name, v in fields.items():
+        if v and len(v) != n:
+            raise RequestError(f'{name} needs {n} values (axes {", ".join(d.axes)}), got {len(v)}')
+    check_request('EvaluateWorkspace', **{k: v for k, v in fields.items() if v})
     lower = tuple(float(x) for x in lower) or d.lower
     upper = tuple(float(x) for x in upper) or d.upper
     samples = tuple(int(x) for x in samples) or d.samples
-    n = len(d.axes)
-    for name, v in (('lower', lower), ('upper', upper), ('samples', samples)):
-        if len(v) != n:
-            raise RequestError(f'{name} needs {n} values (axes {", ".join(d.axes)}), got {len(v)}')
-    if not all(math.isfinite(x) for x in lower + upper):
-        raise RequestError(f'region bounds must be finite, got lower={lower} upper={upper}')
     for ax, lo, hi in zip(d.axes, lower, upper):
         if not lo < hi:
-            raise RequestError(f'region bounds inverted or empty on {ax}: lower {lo} >= upper {hi}')
-    if any(s < 1 for s in samples):
-        raise RequestError(f'samples must be >= 1 per axis, got {samples}')
-    size = int(np.prod(samples, dtype=np.int64))
-    if size > MAX_POINTS:
-        raise RequestError(f'grid of {size} points is larger than the limit of {MAX_POINTS}')
+            raise RequestError(f'region bounds inverted or empty on {ax}: lower {lo} >= upper '
+                               f'{hi}')
+    size = math.prod(samples)              # Python integers: no overflow
+    if size * evaluations > MAX_POINTS:
+        per = f' x {evaluations} error-sign combinations' if evaluations > 1 else ''
+        raise RequestError(f'samples {shown(list(samples))}: a grid of {size} points{per} is '
+                           f'larger than the limit of {MAX_POINTS} postures per request')
     return Region(d.axes, lower, upper, samples)
 
 
@@ -85,15 +88,21 @@ def grid(desc, region: Region) -> np.ndarray:
 
 
 def resolve_plot_path(output_dir: str, plot_path: str) -> Path:
-    """``plot_path`` under ``output_dir``; anything that escapes it, or is not .png, is refused."""
+    """``plot_path`` under ``output_dir``; anything that escapes it, is not .png, holds a NUL
+    or a name longer than the file system allows (255 bytes a name, 4096 a path), is refused."""
+    if '\0' in plot_path or len(plot_path.encode('utf-8', 'surrogatepass')) > 4096 or any(
+            len(part.encode('utf-8', 'surrogatepass')) > 255 for part in plot_path.split('/')):
+        raise RequestError(f'plot_path {shown(plot_path)}: no NUL, names of at most 255 bytes, '
+                           'at most 4096 bytes in all')
     if os.path.isabs(plot_path):
-        raise RequestError(f'plot_path must be relative to the output directory, got {plot_path!r}')
+        raise RequestError(f'plot_path must be relative to the output directory, got '
+                           f'{shown(plot_path)}')
     if not plot_path.lower().endswith('.png'):
-        raise RequestError(f'plot_path must name a .png file, got {plot_path!r}')
+        raise RequestError(f'plot_path must name a .png file, got {shown(plot_path)}')
     root = Path(output_dir).resolve()
     p = (root / plot_path).resolve()
     if root != p and root not in p.parents:
-        raise RequestError(f'plot_path {plot_path!r} escapes the output directory {root}')
+        raise RequestError(f'plot_path {shown(plot_path)} escapes the output directory {root}')
     return p
 
 
@@ -151,13 +160,34 @@ def evaluate_region(an, mechanism: str, region: Region, years: float = 0.0,
     """
     from . import deterioration as de
     Q = grid(an.desc, region)
-    r_o, r_i, mr, *_ = an.evaluate(mechanism, Q, None, bound)
+    r_o, r_i, mr, res, _ = an.evaluate(mechanism, Q, None, bound)
     out = {'r_o': r_o, 'r_i': r_i, 'mr': mr, 'mr_w': float(np.mean(mr)),
            'r_e': r_i, 'dr': np.zeros_like(r_i), 'dr_w': 0.0, 'state': None}
     if years > 0:
+        _refuse_where(Q, region, hadamard_ratio(res.terms.J) < NEAR_SINGULAR,
+                      f'within the near-singular zone (Hadamard ratio of J < {NEAR_SINGULAR:g})')
         ratios = an.wear_ratios(mechanism) if wear_ratios is None else wear_ratios
         state = de.ageing_state(an.desc, years, ratios)
         dr, _, r_e, _ = de.deterioration_rate(an.balanced(mechanism), Q, state, None, bound,
                                               signs, method, per='region', r_i=r_i)
+        _refuse_where(Q, region, ~((dr >= -1.0) & (dr <= 1.0)),
+                      'where r_i is too close to 0 for a deterioration rate in [-1, 1]')
         out.update(r_e=r_e, dr=dr, dr_w=float(np.mean(dr)), state=state)
     return out
+
+
+def _refuse_where(Q, region: Region, bad, what: str):
+    """RequestError naming how many grid postures are ``what`` and the first of them: the
+    deterioration rate (eq. 50) is not meaningful there (see :mod:`.limits`)."""
+    if not np.any(bad):
+        return
+    k = int(np.argmax(bad))
+    at = ', '.join(f'{a} = {x:.6g}' for a, x in zip(region.axes, _axis_point(region, k)))
+    raise RequestError(f'lower/upper: {int(np.sum(bad))} of {len(Q)} grid postures are {what} '
+                       f'(first at {at} rad): the deterioration rate is not meaningful there; '
+                       'choose a region away from them, or service_years 0')
+
+
+def _axis_point(region: Region, k: int):
+    idx = np.unravel_index(k, region.shape)
+    return [v[i] for v, i in zip(axis_values(region), idx)]

@@ -2,7 +2,13 @@
 
 import numpy as np
 
-__all__ = ['RequestError', 'check_mechanism', 'check_values']
+__all__ = ['RequestError', 'check_mechanism', 'check_values', 'echo']
+
+
+def echo(value, limit: int = 80) -> str:
+    """repr of ``value`` cut to ``limit`` characters: a message never echoes a huge request."""
+    text = repr(value.tolist() if isinstance(value, np.ndarray) else value)
+    return text if len(text) <= limit else text[:limit - 3] + '...'
 
 
 class RequestError(ValueError):
@@ -12,7 +18,7 @@ class RequestError(ValueError):
 def check_mechanism(mechanism: str, mechanisms, robot: str) -> str:
     """``mechanism`` if it is one of ``mechanisms``, else RequestError naming the choices."""
     if mechanism not in mechanisms:
-        raise RequestError(f'unknown mechanism {mechanism!r} for {robot}: '
+        raise RequestError(f'unknown mechanism {echo(mechanism)} for {robot}: '
                            f'use one of {", ".join(mechanisms)}')
     return mechanism
 
@@ -27,5 +33,5 @@ def check_values(values, joint_names, what: str, robot: str, allow_empty: bool =
         raise RequestError(f'{what}: {robot} needs {n} values ({", ".join(joint_names)}), '
                            f'got {v.size}')
     if not np.all(np.isfinite(v)):
-        raise RequestError(f'{what} must be finite numbers, got {v.tolist()}')
+        raise RequestError(f'{what} must be finite numbers, got {echo(v)}')
     return v

@@ -1,45 +1,112 @@
 """The analyser node: /evaluate_posture, /design_balancer, /evaluate_workspace and
 /project_service_life over the analysis core.
 
-Parameters (declared with defaults):
-  robots (string[], ['puma560', 'delta'])  robot description names or YAML paths to serve
-  design (string, 'physical')     which balancer design the evaluations use: physical | thesis
-  counterweight_distances (double[], [] = Table 5 of the data file)  wc_i, m
-  output_dir (string, 'output')   where /evaluate_workspace writes its plot_path PNGs
-  error_signs (string, 'positive')  sign of each kinematic error: positive | negative | worst
-  deterioration_method (string, 'exact')  exact | first_order (Cheng eqs. 39-49)
-  counterweight_wear_ratio, parallelogram_wear_ratio (double[], [] = model)  wear ratio per
-      wearing link (a2, d4) against the unbalanced arm, overriding the joint-force model
-  service_introspection (string, 'contents')  requests and replies on <service>/_service_event
-      (what the recorder and rosbag2 record): contents | metadata | off
+Parameters: ``PARAMETERS`` below (the README's analyser table is generated from them and a test
+keeps the two equal). Every one is declared with its type, description, unit and range or
+choices (``nodes.parameters``), validated at start-up (a bad value: exit code 2 and the
+reason) and can be changed at run time: the change is validated by building the analysers it
+would give (unknown robot, a file that does not parse, counterweight distances or wear ratios
+of the wrong count are refused with the reason, and the node keeps its old configuration), and
+applied to every request after it.
 
-Every bad request gets success=false and a message; the node keeps serving.
+Every bad request gets success=false and a message; every reply is checked against the
+documented ranges (``analysis.limits.check_reply``) before it is sent with success=true; the
+node keeps serving.
 """
 from __future__ import annotations
 
 import functools
+import os
 import sys
 
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
                               ProjectServiceLife)
 
+from ..analysis.deterioration import METHODS, SIGN_MODES
+from ..analysis.limits import check_reply
 from ..analysis.requests import (design_parameters, evaluate_posture, evaluate_workspace,
                                  make_analyzer, project_life)
-from ..core.errors import RequestError
 from ..analysis.workspace import plot_maps, resolve_plot_path
+from ..core.errors import RequestError, echo
+from ..mechanisms.balancer import DESIGNS
+from .parameters import Param, Parameters
 from .runtime import run_node
-from .service_events import enable_service_introspection
+from .service_events import INTROSPECTION_STATES, enable_service_introspection
 
-__all__ = ['AnalyserNode', 'main']
+__all__ = ['AnalyserNode', 'PARAMETERS', 'main']
+
+WEAR_MECHANISMS = ('counterweight', 'parallelogram')
 
 
-def _answers(name: str):
+def _check_robots(robots):
+    if not robots or not all(robots):
+        return 'needs at least one robot name or description path, and no empty name'
+    return None
+
+
+def _check_output_dir(path):
+    if not path or '\0' in path or len(path.encode('utf-8', 'surrogatepass')) > 4096:
+        return 'needs a directory path: not empty, no NUL, at most 4096 bytes'
+    if os.path.exists(path) and not os.path.isdir(path):
+        return f'{echo(path)} exists and is not a directory'
+    return None
+
+
+PARAMETERS = (
+    Param('robots', ['puma560', 'delta'], 'robot description names (files in the package data/) '
+          'or YAML paths to serve', check=_check_robots),
+    Param('design', 'physical', 'balancer design the evaluations use: physical (sized to balance '
+          'the modelled arm) or thesis (Cheng Tables 5-6)', choices=DESIGNS),
+    Param('counterweight_distances', [], 'counterweight distance wc_i behind each balanced joint '
+          '(serial arms); [] = the data file (Table 5: 0.2, 0.05 m)', type='double_array',
+          unit='m', range=(0.01, 1.0)),
+    Param('output_dir', 'output', 'directory /evaluate_workspace writes plot_path PNGs under '
+          '(a plot_path that escapes it is refused)', check=_check_output_dir),
+    Param('error_signs', 'positive', 'sign of each kinematic error: positive, negative, or worst '
+          '(the combination with the largest DR)', choices=SIGN_MODES),
+    Param('deterioration_method', 'exact', 'exact (model rebuilt with the errors) or first_order '
+          '(Cheng eqs. 39-47)', choices=METHODS),
+    *(Param(f'{m}_wear_ratio', [], f'{m} wear ratio per wearing link (a2, d4) against the '
+            'unbalanced arm; [] = the joint-force model', type='double_array',
+            range=(0.01, 100.0)) for m in WEAR_MECHANISMS),
+    Param('service_introspection', 'contents', 'requests and replies on '
+          '<service>/_service_event (what the recorder and rosbag2 record)',
+          choices=tuple(INTROSPECTION_STATES)),
+)
+
+#: parameters whose change rebuilds the analysers
+_ANALYSIS = ('robots', 'design', 'counterweight_distances', 'error_signs',
+             'deterioration_method', *(f'{m}_wear_ratio' for m in WEAR_MECHANISMS))
+
+
+def build_analyzers(values) -> dict:
+    """{robot name: Analyzer} for parameter ``values``; ValueError naming the problem."""
+    options = dict(error_signs=values['error_signs'],
+                   deterioration_method=values['deterioration_method'],
+                   wear_ratio_override={m: values[f'{m}_wear_ratio'] for m in WEAR_MECHANISMS})
+    analyzers = {}
+    for name in values['robots']:
+        try:
+            an = make_analyzer(name, values['design'], values['counterweight_distances'] or None,
+                               **options)
+        except RequestError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - YAML syntax, OS errors: a reason, not a crash
+            raise ValueError(f'robots: cannot load {echo(name)}: {type(exc).__name__}: '
+                             f'{echo(str(exc), 300)}') from exc
+        if an.name in analyzers:
+            raise ValueError(f'robots: two descriptions of the robot {an.name!r}')
+        analyzers[an.name] = an
+    return analyzers
+
+
+def _answers(service: str):
     """Service callback wrapper: the wrapped function fills the reply; a RequestError becomes
     success=false with its message, anything else is logged and answered as an internal error,
-    so that a request never kills the node."""
+    so that a request never kills the node. A filled reply is sent with success=true only if
+    every field is within the documented ranges (``limits.check_reply``)."""
     def wrap(fill):
         @functools.wraps(fill)
         def callback(self, req, resp):
@@ -48,8 +115,13 @@ def _answers(name: str):
             except RequestError as exc:
                 return self._fail(resp, str(exc))
             except Exception as exc:  # noqa: BLE001
-                self.get_logger().error(f'{name} failed: {exc!r}')
-                return self._fail(resp, f'internal error: {exc}')
+                self.get_logger().error(f'{service} failed: {echo(exc, 300)}')
+                return self._fail(resp, f'internal error: {echo(str(exc), 300)}')
+            why = check_reply(service, resp)
+            if why:
+                self.get_logger().warning(f'{service}: refused a reply: {why}',
+                                          throttle_duration_sec=5.0)
+                return self._fail(resp, why)
             resp.success = True
             return resp
         return callback
@@ -60,38 +132,38 @@ class AnalyserNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('analyser', **kwargs)
-        self.declare_parameter('robots', ['puma560', 'delta'])
-        self.declare_parameter('design', 'physical')
-        self.declare_parameter('counterweight_distances', [], ParameterDescriptor(
-            type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-            description='wc_i (m) behind each balanced joint; empty = the data file (Table 5)'))
-        self.declare_parameter('output_dir', 'output')
-        self.declare_parameter('error_signs', 'positive')
-        self.declare_parameter('deterioration_method', 'exact')
-        for mech in ('counterweight', 'parallelogram'):
-            self.declare_parameter(f'{mech}_wear_ratio', [], ParameterDescriptor(
-                type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                description=f'{mech} wear ratio per wearing link; empty = the joint-force model'))
-        self.design = design = self.get_parameter('design').value
-        self.output_dir = self.get_parameter('output_dir').value
-        cwd = self.get_parameter('counterweight_distances').value
-        options = dict(
-            error_signs=self.get_parameter('error_signs').value,
-            deterioration_method=self.get_parameter('deterioration_method').value,
-            wear_ratio_override={m: self.get_parameter(f'{m}_wear_ratio').value
-                                 for m in ('counterweight', 'parallelogram')})
-        self.analyzers = {}
-        for name in self.get_parameter('robots').value:
-            an = make_analyzer(name, design, cwd, **options)
-            self.analyzers[an.name] = an
+        self.params = Parameters(self, PARAMETERS, self._prepare)
+        self.analyzers = build_analyzers(self.params.values)
         self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture)
         self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer)
         self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace)
-        self.create_service(ProjectServiceLife, 'project_service_life', self.on_project_service_life)
+        self.create_service(ProjectServiceLife, 'project_service_life',
+                            self.on_project_service_life)
         enable_service_introspection(self)   # parameter service_introspection (recorder, rosbag2)
-        self.get_logger().info(f'serving {", ".join(self.analyzers)} (design: {design})')
+        self.get_logger().info(f'serving {", ".join(self.analyzers)} (design: {self.design})')
 
-    @_answers('evaluate_posture')
+    @property
+    def design(self) -> str:
+        return self.params['design']
+
+    @property
+    def output_dir(self) -> str:
+        return self.params['output_dir']
+
+    def _prepare(self, changes: dict, values: dict):
+        """Validate a run-time change by building what it gives; return how to apply it."""
+        analyzers = build_analyzers(values) if any(k in _ANALYSIS for k in changes) else None
+        introspection = 'service_introspection' in changes
+
+        def apply():
+            if analyzers is not None:
+                self.analyzers = analyzers
+            if introspection:
+                enable_service_introspection(self)
+            self.get_logger().info(f'parameters changed: {", ".join(sorted(changes))}')
+        return apply
+
+    @_answers('EvaluatePosture')
     def on_evaluate_posture(self, req, resp):
         r = evaluate_posture(self.analyzers, req.robot, req.mechanism, req.position,
                              req.velocity, req.service_years, req.torque_bound)
@@ -108,7 +180,7 @@ class AnalyserNode(Node):
         resp.length_error = r.length_error
         resp.end_point_position = r.end_point_position
 
-    @_answers('design_balancer')
+    @_answers('DesignBalancer')
     def on_design_balancer(self, req, resp):
         params = design_parameters(self.analyzers, req.robot, req.mechanism)
         resp.message = (f'{len(params)} parameters; evaluations use the {self.design} design'
@@ -117,7 +189,7 @@ class AnalyserNode(Node):
         resp.parameter_values = [float(p[1]) for p in params]
         resp.parameter_units = [p[2] for p in params]
 
-    @_answers('evaluate_workspace')
+    @_answers('EvaluateWorkspace')
     def on_evaluate_workspace(self, req, resp):
         plot = resolve_plot_path(self.output_dir, req.plot_path) if req.plot_path else None
         region, r = evaluate_workspace(self.analyzers, req.robot, req.mechanism,
@@ -128,8 +200,12 @@ class AnalyserNode(Node):
             maps = {'r_o (m/s^2)': r['r_o'], 'r_i (m/s^2)': r['r_i'], 'MR_p': r['mr']}
             if req.service_years > 0:
                 maps[f'DR_p after {req.service_years:g} years'] = r['dr']
-            plot_maps(plot, region, maps, f'{req.robot} {req.mechanism}: MR_w = '
-                      f'{r["mr_w"]:+.4f}, DR_w = {100 * r["dr_w"]:.4f} %')
+            try:
+                plot_maps(plot, region, maps, f'{req.robot} {req.mechanism}: MR_w = '
+                          f'{r["mr_w"]:+.4f}, DR_w = {100 * r["dr_w"]:.4f} %')
+            except OSError as exc:
+                raise RequestError(f'plot_path {echo(req.plot_path)}: cannot write {plot}: '
+                                   f'{exc.strerror or exc}') from exc
             resp.message += f'; map written to {plot}'
         resp.maneuverability_ratio_mean = r['mr_w']
         resp.deterioration_rate_mean = r['dr_w']
@@ -137,11 +213,11 @@ class AnalyserNode(Node):
         resp.acceleration_radius_unbalanced = r['r_o'].tolist()
         resp.shape = list(region.shape)
 
-    @_answers('project_service_life')
+    @_answers('ProjectServiceLife')
     def on_project_service_life(self, req, resp):
         life = project_life(self.analyzers, req.robot, req.mechanism, req.years)
-        resp.message = (f'{life.design} design, wear ratios {[round(x, 3) for x in life.wear_ratios]};'
-                        f' {life.delivery_verdict}')
+        ratios = [round(x, 3) for x in life.wear_ratios]
+        resp.message = f'{life.design} design, wear ratios {ratios}; {life.delivery_verdict}'
         resp.year = life.years
         resp.angular_error_deg = life.angular_error_deg
         resp.wearing_links = life.wearing_links
@@ -154,9 +230,10 @@ class AnalyserNode(Node):
 
     @staticmethod
     def _fail(resp, message):
-        resp.success = False
-        resp.message = message
-        return resp
+        """A fresh reply: success=false and the message, none of the refused numbers."""
+        out = type(resp)()
+        out.success, out.message = False, message
+        return out
 
 
 def main(args=None):
