@@ -200,7 +200,12 @@ def test_deterioration_method_and_error_signs_apply(node, caller):
     first = posture(caller, mechanism='none', position=q, service_years=12.0)
     assert set_params(caller, deterioration_method='exact', error_signs='negative')[0].successful
     negative = posture(caller, mechanism='none', position=q, service_years=12.0)
+    assert set_params(caller, error_signs='worst')[0].successful
+    worst = posture(caller, mechanism='none', position=q, service_years=12.0)
     assert set_params(caller, error_signs='positive')[0].successful
+    # the worst of the 32 sign combinations includes all-positive and all-negative
+    assert worst.deterioration_rate >= max(exact.deterioration_rate,
+                                           negative.deterioration_rate)
     assert exact.success and first.success and negative.success
     assert first.deterioration_rate == pytest.approx(exact.deterioration_rate, abs=1e-5)
     assert first.deterioration_rate != exact.deterioration_rate

@@ -5,6 +5,9 @@ import pytest
 
 from gravbal_msgs.srv import DesignBalancer, EvaluatePosture
 
+#: the elbow singularity: forearm (-0.0203, -0.4331 in frame 3) in line with the upper arm
+ELBOW = math.atan2(-0.4331, 0.0203)
+
 
 @pytest.fixture(scope='module')
 def analyser(processes, caller):
@@ -73,12 +76,20 @@ def test_thesis_design_is_selected_by_parameter(analyser, caller):
     (dict(velocity=[0.1, 0.2]), 'velocity'),
     (dict(torque_bound='sphere'), 'torque_bound'),
     (dict(service_years=-3.0), 'service_years'),
+    (dict(service_years=1e300), 'service_years: 1e+300 is outside the allowed range [0, 100]'),
+    (dict(service_years=1e4), '[0, 100]'),
+    (dict(position=[0.0, -0.4, ELBOW], service_years=12.0), 'a singular posture'),
+    (dict(position=[0.0, -0.4, ELBOW + 1e-7], service_years=12.0), 'near a singular posture'),
+    # answered by the core with DR = -4.1; the node's reply check refuses it
+    (dict(mechanism='none', position=[0.0, -0.4, ELBOW + 0.005], service_years=50.0),
+     'deterioration_rate'),
 ])
 def test_bad_requests_fail_cleanly_and_the_node_keeps_serving(analyser, caller, fields, match):
     req = dict(robot='puma560', mechanism='counterweight', position=[0.0, -0.5, 3.0])
     req.update(fields)
     r = caller.call(EvaluatePosture, '/evaluate_posture', **req)
-    assert not r.success and match in r.message
+    assert not r.success and match in r.message, r.message
+    assert r.acceleration_radius == 0.0 and not list(r.residual_torque)   # nothing refused sent
     ok = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560', mechanism='none',
                      position=[0.0, -0.5, 3.0])
     assert ok.success

@@ -43,6 +43,9 @@ def test_workspace_map_and_means(analysers, caller):
     (dict(plot_path='../../escape.png'), 'escapes'),
     (dict(plot_path='/tmp/abs.png'), 'relative'),
     (dict(mechanism='magnets'), 'unknown mechanism'),
+    (dict(lower=[-1e308, -1e308], upper=[1e308, 1e308]), 'lower: -1e+308 is outside'),
+    (dict(samples=[4294967295, 4294967295]), 'samples: 4294967295 is outside'),
+    (dict(service_years=1e300), '[0, 100]'),
 ])
 def test_bad_workspace_requests(analysers, caller, fields, match):
     req = dict(robot='puma560', mechanism='parallelogram', samples=[3, 3])
@@ -67,7 +70,7 @@ def test_thesis_service_life(analysers, caller):
     assert 'rejected at delivery' in cw.message and 'accepted at delivery' in pg.message
 
 
-@pytest.mark.parametrize('years', [-2.0, 0.0, math.inf])
+@pytest.mark.parametrize('years', [-2.0, 0.0, math.inf, 1e300, 100.5])
 def test_bad_service_life_requests(analysers, caller, years):
     r = caller.call(ProjectServiceLife, '/ws_thesis/project_service_life', robot='puma560',
                     mechanism='none', years=years)

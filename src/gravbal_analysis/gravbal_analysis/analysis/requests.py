@@ -7,7 +7,7 @@ message naming the problem.
 """
 from __future__ import annotations
 
-from ..core.errors import RequestError
+from ..core.errors import RequestError, echo
 from ..robots.loader import load_robot
 from .analyzer import Analyzer
 from .report import PostureReport
@@ -53,5 +53,6 @@ def design_parameters(analyzers: dict, robot: str, mechanism: str) -> list:
 
 def _analyzer(analyzers, robot):
     if robot not in analyzers:
-        raise RequestError(f'unknown robot {robot!r}: this analyser serves {", ".join(analyzers)}')
+        raise RequestError(f'unknown robot {echo(robot)}: this analyser serves '
+                           f'{", ".join(analyzers)}')
     return analyzers[robot]

@@ -56,23 +56,25 @@ def _check_output_dir(path):
 
 PARAMETERS = (
     Param('robots', ['puma560', 'delta'], 'robot description names (files in the package data/) '
-          'or YAML paths to serve', check=_check_robots),
+          'or YAML paths to serve; at least one, each must load', check=_check_robots),
     Param('design', 'physical', 'balancer design the evaluations use: physical (sized to balance '
           'the modelled arm) or thesis (Cheng Tables 5-6)', choices=DESIGNS),
     Param('counterweight_distances', [], 'counterweight distance wc_i behind each balanced joint '
-          '(serial arms); [] = the data file (Table 5: 0.2, 0.05 m)', type='double_array',
+          '(serial arms: one per balanced joint, 2 for the PUMA); [] = the data file (Table 5: '
+          '0.2, 0.05 m)', type='double_array',
           unit='m', range=(0.01, 1.0)),
     Param('output_dir', 'output', 'directory /evaluate_workspace writes plot_path PNGs under '
-          '(a plot_path that escapes it is refused)', check=_check_output_dir),
+          '(a plot_path that escapes it is refused); not an existing file',
+          check=_check_output_dir),
     Param('error_signs', 'positive', 'sign of each kinematic error: positive, negative, or worst '
           '(the combination with the largest DR)', choices=SIGN_MODES),
     Param('deterioration_method', 'exact', 'exact (model rebuilt with the errors) or first_order '
           '(Cheng eqs. 39-47)', choices=METHODS),
-    *(Param(f'{m}_wear_ratio', [], f'{m} wear ratio per wearing link (a2, d4) against the '
-            'unbalanced arm; [] = the joint-force model', type='double_array',
+    *(Param(f'{m}_wear_ratio', [], f'{m} wear ratio per wearing link (a2, d4: 2 values) '
+            'against the unbalanced arm; [] = the joint-force model', type='double_array',
             range=(0.01, 100.0)) for m in WEAR_MECHANISMS),
-    Param('service_introspection', 'contents', 'requests and replies on '
-          '<service>/_service_event (what the recorder and rosbag2 record)',
+    Param('service_introspection', 'contents', 'requests and replies on each service\'s '
+          '_service_event topic (what the recorder and rosbag2 record)',
           choices=tuple(INTROSPECTION_STATES)),
 )
 

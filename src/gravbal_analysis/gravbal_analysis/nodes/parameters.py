@@ -25,7 +25,9 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
-__all__ = ['Param', 'Parameters', 'TYPES']
+from ..core.errors import echo
+
+__all__ = ['Param', 'Parameters', 'TYPES', 'markdown_rows', 'markdown_table']
 
 #: type name -> (rclpy type, Python element type, is an array)
 TYPES = {
@@ -100,19 +102,19 @@ class Param:
         rtype, elem, array = TYPES[self.kind]
         values = list(value) if array else [value]
         if array and not isinstance(value, (list, tuple)) and not hasattr(value, 'tolist'):
-            return f'{self.name}: expected a list ({self.kind}), got {value!r}'
+            return f'{self.name}: expected a list ({self.kind}), got {echo(value)}'
         for v in values:
             ok = isinstance(v, elem) and not (elem is int and isinstance(v, bool))
             if elem is float and isinstance(v, int) and not isinstance(v, bool):
                 ok = True
             if not ok:
-                return f'{self.name}: expected {self.kind}, got {value!r}'
+                return f'{self.name}: expected {self.kind}, got {echo(value)}'
             if elem is float and not math.isfinite(v):
-                return f'{self.name}: must be finite, got {value!r}'
+                return f'{self.name}: must be finite, got {echo(value)}'
             if self.range is not None and not self.range[0] <= v <= self.range[1]:
-                return f'{self.name}: {v!r} is outside {self.constraints()}'
+                return f'{self.name}: {echo(v)} is outside {self.constraints()}'
             if self.choices and v not in self.choices:
-                return f'{self.name}: {v!r} is not {self.constraints()}'
+                return f'{self.name}: {echo(v)} is not {self.constraints()}'
         if self.check is not None:
             why = self.check(value)
             if why:
@@ -211,6 +213,20 @@ class Parameters:
 
     def markdown_rows(self):
         """(name, type, default, range/choices, run-time, description) of every parameter."""
-        return [(s.name, s.kind, repr(s.default), s.constraints() or '-',
-                 'no' if s.read_only else 'yes',
-                 s.description + (f' [{s.unit}]' if s.unit else '')) for s in self.specs.values()]
+        return markdown_rows(self.specs.values())
+
+
+def markdown_rows(specs):
+    """(name, type, default, range/choices, run-time, description) of each Param."""
+    return [(s.name, s.kind, repr(s.default), s.constraints() or '-',
+             'no' if s.read_only else 'yes',
+             s.description + (f' [{s.unit}]' if s.unit else '')) for s in specs]
+
+
+def markdown_table(specs) -> str:
+    """The README table of a node's parameters (a test keeps the README equal to it)."""
+    lines = ['| parameter | type | default | range / choices | run time | meaning |',
+             '|---|---|---|---|---|---|']
+    for name, kind, default, rng, runtime, text in markdown_rows(specs):
+        lines.append(f'| `{name}` | {kind} | `{default}` | {rng} | {runtime} | {text} |')
+    return '\n'.join(lines)
