@@ -5,6 +5,7 @@ and the reason)."""
 import math
 import os
 import subprocess
+from pathlib import Path
 
 import pytest
 import rclpy
@@ -17,6 +18,7 @@ from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace
                               ProjectServiceLife)
 
 POSTURE = [0.0, -0.5, 3.0]
+PUMA_FILE = Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/data/puma560.yaml'
 #: physical forearm counterweight by hand: |4.8 (0, -0.070) + 1.25 (-0.0203, -0.4141)| / wc_2
 FOREARM_MOMENT = math.hypot(1.25 * 0.0203, 4.8 * 0.070 + 1.25 * 0.4141)
 
@@ -127,6 +129,7 @@ def test_ros_args_value_and_descriptors(node, caller):
     (dict(robots=['nonexistent']), 'nonexistent'),
     (dict(robots=Parameter('robots', Parameter.Type.STRING_ARRAY, [])), 'robots'),
     (dict(robots=['x' * 300]), 'robots'),
+    (dict(robots=['puma560', str(PUMA_FILE)]), 'two descriptions of the robot \'puma560\''),
     (dict(counterweight_distances=[0.3]), 'counterweight_distances'),
     (dict(counterweight_distances=[0.3, 5.0]), 'counterweight_distances'),
     (dict(counterweight_distances=[0.3, math.nan]), 'counterweight_distances'),

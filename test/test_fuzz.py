@@ -219,7 +219,7 @@ def posture_request(rng):
 
 def workspace_request(rng):
     mech = rng.choice(['none', 'counterweight', 'parallelogram'])
-    if rng.random() < 0.9:              # a small region of the PUMA's q2 x q3
+    if rng.random() < 0.97:             # a small region of the PUMA's q2 x q3
         lower = [rng.uniform(-2.5, 0.5), rng.uniform(-3.0, 3.0)]
         upper = [x + rng.uniform(0.01, 1.0) for x in lower]
         samples = [rng.randint(1, 10), rng.randint(1, 10)]
@@ -256,9 +256,9 @@ def design_request(rng):
 
 
 SERVICES = [   # (type, name, request generator, weight)
-    (EvaluatePosture, 'evaluate_posture', posture_request, 54),
+    (EvaluatePosture, 'evaluate_posture', posture_request, 56),
     (EvaluateWorkspace, 'evaluate_workspace', workspace_request, 25),
-    (ProjectServiceLife, 'project_service_life', life_request, 6),
+    (ProjectServiceLife, 'project_service_life', life_request, 4),
     (DesignBalancer, 'design_balancer', design_request, 15),
 ]
 

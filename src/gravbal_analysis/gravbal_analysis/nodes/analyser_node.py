@@ -26,11 +26,13 @@ from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace
 
 from ..analysis.deterioration import METHODS, SIGN_MODES
 from ..analysis.limits import check_reply
+from ..analysis.analyzer import Analyzer
 from ..analysis.requests import (design_parameters, evaluate_posture, evaluate_workspace,
-                                 make_analyzer, project_life)
+                                 project_life)
 from ..analysis.workspace import plot_maps, resolve_plot_path
 from ..core.errors import RequestError, echo
 from ..mechanisms.balancer import DESIGNS
+from ..robots.loader import load_robot
 from .parameters import Param, Parameters
 from .runtime import run_node
 from .service_events import INTROSPECTION_STATES, enable_service_introspection
@@ -83,16 +85,22 @@ _ANALYSIS = ('robots', 'design', 'counterweight_distances', 'error_signs',
              'deterioration_method', *(f'{m}_wear_ratio' for m in WEAR_MECHANISMS))
 
 
-def build_analyzers(values) -> dict:
-    """{robot name: Analyzer} for parameter ``values``; ValueError naming the problem."""
+def build_analyzers(values, robots=None) -> dict:
+    """{robot name: Analyzer} for parameter ``values``; ValueError naming the problem.
+
+    ``robots`` ({(name, counterweight distances): Robot}) keeps the robots already loaded, with
+    their sized balancers, for a change that does not touch them (design, error options); the
+    robots built are added to it."""
+    robots = {} if robots is None else robots
     options = dict(error_signs=values['error_signs'],
                    deterioration_method=values['deterioration_method'],
                    wear_ratio_override={m: values[f'{m}_wear_ratio'] for m in WEAR_MECHANISMS})
+    cwd = tuple(values['counterweight_distances'])
     analyzers = {}
     for name in values['robots']:
         try:
-            an = make_analyzer(name, values['design'], values['counterweight_distances'] or None,
-                               **options)
+            robot = robots.get((name, cwd)) or load_robot(name, counterweight_distances=cwd)
+            an = Analyzer(robot, values['design'], **options)
         except RequestError:
             raise
         except Exception as exc:  # noqa: BLE001 - YAML syntax, OS errors: a reason, not a crash
@@ -101,6 +109,7 @@ def build_analyzers(values) -> dict:
         if an.name in analyzers:
             raise ValueError(f'robots: two descriptions of the robot {an.name!r}')
         analyzers[an.name] = an
+        robots[(name, cwd)] = robot
     return analyzers
 
 
@@ -135,7 +144,8 @@ class AnalyserNode(Node):
     def __init__(self, **kwargs):
         super().__init__('analyser', **kwargs)
         self.params = Parameters(self, PARAMETERS, self._prepare)
-        self.analyzers = build_analyzers(self.params.values)
+        self._robots = {}        # (name, counterweight distances) -> Robot, balancers sized
+        self.analyzers = build_analyzers(self.params.values, self._robots)
         self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture)
         self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer)
         self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace)
@@ -153,13 +163,19 @@ class AnalyserNode(Node):
         return self.params['output_dir']
 
     def _prepare(self, changes: dict, values: dict):
-        """Validate a run-time change by building what it gives; return how to apply it."""
-        analyzers = build_analyzers(values) if any(k in _ANALYSIS for k in changes) else None
+        """Validate a run-time change by building what it gives; return how to apply it. A
+        change of ``robots`` reloads every description (a file may have been edited); other
+        changes keep the loaded robots and their sized balancers."""
+        robots = {} if 'robots' in changes else dict(self._robots)
+        analyzers = (build_analyzers(values, robots) if any(k in _ANALYSIS for k in changes)
+                     else None)
         introspection = 'service_introspection' in changes
 
         def apply():
             if analyzers is not None:
                 self.analyzers = analyzers
+                self._robots = {k: r for k, r in robots.items()      # the ones in use
+                                if any(r is a.robot for a in analyzers.values())}
             if introspection:
                 enable_service_introspection(self)
             self.get_logger().info(f'parameters changed: {", ".join(sorted(changes))}')
