@@ -1,9 +1,15 @@
-"""Serial arm as a Pinocchio model, evaluated over many postures at once.
+"""Serial arms as Pinocchio models, evaluated over many postures at once.
 
 Everything dynamic comes from Pinocchio: the joint-space inertia M(q) (CRBA), the nonlinear
 effects c(q, qd) + g(q) (RNEA), g(q), the end point's linear Jacobian J(q) and its
 velocity-product acceleration Jd(q, qd) qd (Cheng eqs. 18-20). Arrays in, arrays out: postures
 are rows of an (N, n) array.
+
+:class:`SerialArm` is any chain whose Pinocchio joints 1..n are the arm's joints in chain order
+(joint k's parent is joint k - 1), with an end-point frame: the batched dynamics, and the
+kinematic facts the mechanisms need (each joint's axis, kind, the links it carries).
+:class:`ArmModel` builds it from a description in Craig's modified D-H form (data/puma560.yaml);
+:class:`models.urdf.UrdfArm` from a URDF.
 """
 from __future__ import annotations
 
@@ -15,7 +21,7 @@ import pinocchio as pin
 from ..core.terms import DynamicTerms
 from .description import RobotDescription
 
-__all__ = ['ExtraMass', 'ArmModel', 'dh_placement']
+__all__ = ['ExtraMass', 'SerialArm', 'ArmModel', 'dh_placement']
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -36,65 +42,70 @@ class ExtraMass:
     position: tuple            # m, in the joint's frame
 
 
-class ArmModel:
-    """Pinocchio model of a description, optionally with extra point masses.
+class SerialArm:
+    """A serial chain over a Pinocchio model (see the module doc); subclasses build the model
+    and call :meth:`_setup`, and implement :meth:`_derive` (the same arm with other extra
+    masses or joint placements).
 
-    ``placements`` (joint placements, end placement) replaces the description's nominal D-H
-    geometry: :mod:`gravbal_analysis.error_model` builds it for an arm whose kinematic
-    parameters carry errors (Cheng eqs. 33-38). Links and masses stay fixed to their joints.
+    Attributes: ``desc`` (the description), ``model``/``data`` (Pinocchio), ``nq``,
+    ``joint_names``, ``joint_ids`` {name: Pinocchio joint id}, ``limits`` (torque limits, N m),
+    ``up`` (unit vector against gravity), ``end_frame`` (frame id), ``end_parent`` (joint id)
+    and ``end_placement`` (SE3 in that joint's frame), ``extra_masses``, ``placements``,
+    ``position_limits`` ((lower, upper) arrays, or None when the description has none) and
+    ``velocity_limits`` (array or None).
     """
 
-    def __init__(self, desc: RobotDescription, extra_masses=(), placements=None):
+    position_limits = None
+    velocity_limits = None
+
+    def _setup(self, desc, model, end_frame: int, limits, extra_masses=(), placements=None):
         self.desc = desc
-        self.extra_masses = tuple(extra_masses)
-        self.placements = placements
-        model = pin.Model()
-        model.name = desc.name
-        model.gravity = pin.Motion(np.array(desc.gravity), np.zeros(3))
-        parent = 0
-        self.joint_ids = {}
-        for k, j in enumerate(desc.joints):
-            placement = (placements[0][k] if placements is not None
-                         else dh_placement(j.alpha_prev, j.a_prev, j.d))
-            jid = model.addJoint(parent, pin.JointModelRZ(), placement, j.name)
-            com = np.array(j.r) - np.array([0.0, 0.0, j.d])   # r_z is read from the common normal
-            model.appendBodyToJoint(jid, pin.Inertia(j.mass, com, np.diag(j.inertia)),
-                                    pin.SE3.Identity())
-            self.joint_ids[j.name] = jid
-            parent = jid
-        e = desc.end_point
-        self.end_parent = self.joint_ids[e.parent]
-        self.end_placement = (placements[1] if placements is not None
-                              else dh_placement(e.alpha_prev, e.a_prev, e.d))
-        self.end_frame = model.addFrame(pin.Frame('end_point', self.end_parent, 0,
-                                                  self.end_placement, pin.FrameType.OP_FRAME))
-        for m in desc.point_masses:
-            if m.frame == 'end_point':
-                jid = self.end_parent
-                p = self.end_placement.act(np.array(m.r) - np.array([0.0, 0.0, e.d]))
-            else:
-                jid = self.joint_ids[m.frame]
-                p = np.array(m.r) - np.array([0.0, 0.0, desc.joints[jid - 1].d])
-            model.appendBodyToJoint(jid, pin.Inertia(m.mass, p, np.zeros((3, 3))),
-                                    pin.SE3.Identity())
-        for m in self.extra_masses:
-            model.appendBodyToJoint(self.joint_ids[m.joint],
-                                    pin.Inertia(m.mass, np.array(m.position, float),
-                                                np.zeros((3, 3))),
-                                    pin.SE3.Identity())
         self.model = model
         self.data = model.createData()
         self.nq = model.nq
-        self.limits = np.array(desc.torque_limits, dtype=float)
-        self.up = -np.array(desc.gravity) / np.linalg.norm(desc.gravity)
+        if model.nq != model.nv or model.njoints != self.nq + 1 or any(
+                model.parents[k] != k - 1 for k in range(1, model.njoints)):
+            raise ValueError(f'{desc.name}: the model is not a chain of one-degree-of-freedom '
+                             'joints')
+        self.joint_names = tuple(model.names[k] for k in range(1, model.njoints))
+        self.joint_ids = {n: k for k, n in enumerate(self.joint_names, 1)}
+        self.end_frame = end_frame
+        self.end_parent = model.frames[end_frame].parentJoint
+        self.end_placement = model.frames[end_frame].placement
+        self.limits = np.array(limits, dtype=float)
+        g = np.asarray(model.gravity.linear, float)
+        self.up = -g / np.linalg.norm(g)
+        self.extra_masses = tuple(extra_masses)
+        self.placements = placements
+        # each joint's motion axis in its own frame: rotation (revolute) or translation part
+        data = model.createData()
+        pin.computeJointJacobians(model, data, np.zeros(self.nq))
+        S = np.array([pin.getJointJacobian(model, data, k, pin.LOCAL)[:, k - 1]
+                      for k in range(1, model.njoints)]).reshape(self.nq, 6)
+        self.rotation_axes = S[:, 3:].copy()          # (n, 3); zero for a prismatic joint
+        self.translation_axes = S[:, :3].copy()       # (n, 3); zero for a revolute joint
+        self.joint_kinds = tuple('revolute' if np.any(a) else 'prismatic'
+                                 for a in self.rotation_axes)
+        self._axes_are_z = bool(np.all(self.rotation_axes == np.array([0.0, 0.0, 1.0])))
 
-    def with_masses(self, extra_masses) -> 'ArmModel':
+    def _derive(self, extra_masses, placements) -> 'SerialArm':
+        raise NotImplementedError
+
+    def with_masses(self, extra_masses) -> 'SerialArm':
         """The same arm with more point masses fixed to it."""
-        return ArmModel(self.desc, self.extra_masses + tuple(extra_masses), self.placements)
+        return self._derive(self.extra_masses + tuple(extra_masses), self.placements)
 
-    def with_placements(self, placements) -> 'ArmModel':
-        """The same arm and masses with another geometry (see ``placements``)."""
-        return ArmModel(self.desc, self.extra_masses, placements)
+    def with_placements(self, placements) -> 'SerialArm':
+        """The same arm and masses with another geometry: (joint placements, end placement),
+        see :mod:`analysis.error_model`."""
+        return self._derive(self.extra_masses, placements)
+
+    def _append_extra_masses(self, model):
+        for m in self.extra_masses:
+            model.appendBodyToJoint(model.getJointId(m.joint),
+                                    pin.Inertia(m.mass, np.array(m.position, float),
+                                                np.zeros((3, 3))),
+                                    pin.SE3.Identity())
 
     # -- batched evaluation -------------------------------------------------------------------
     def _postures(self, Q):
@@ -188,14 +199,77 @@ class ArmModel:
                 R[k, j] = d.oMi[j + 1].rotation
         return R
 
+    def joint_axes(self, Q, R=None) -> np.ndarray:
+        """World rotation axis of every joint, (N, n, 3); zero for prismatic joints."""
+        R = self.joint_rotations(Q) if R is None else R
+        if self._axes_are_z:
+            return R[..., 2]
+        return np.einsum('knij,nj->kni', R, self.rotation_axes)
+
+    def child_placement(self, joint: str):
+        """Placement (SE3) of the next joint of the chain in ``joint``'s frame, or None."""
+        k = self.joint_ids[joint]
+        return self.model.jointPlacements[k + 1] if k < self.nq else None
+
     def subtree_first_moment(self, joint: str) -> tuple:
         """Mass and first moment of the links from ``joint`` on, in the joint's frame, at q = 0.
 
-        Returns (mass kg, S m*kg) where S = sum m_k (p_k - o_joint); with parallel joint axes
-        its in-plane part (x, y) is what gravity acts on (Cheng eq. 3's numerator, generalised).
+        Returns (mass kg, S m*kg) where S = sum m_k (p_k - o_joint); its part across the joint's
+        axis is what gravity acts on (Cheng eq. 3's numerator, generalised).
         """
         jid = self.joint_ids[joint]
         m, d = self.model, self.data
-        q = np.zeros(self.nq)
-        pin.centerOfMass(m, d, q, True)   # data.com[i]: subtree centre, joint i's frame
-        return float(d.mass[jid]), d.mass[jid] * np.array(d.com[jid])
+        pin.forwardKinematics(m, d, np.zeros(self.nq))
+        o = d.oMi[jid]
+        mass, moment = 0.0, np.zeros(3)
+        for k in m.subtrees[jid]:
+            I = m.inertias[k]
+            mass += I.mass
+            moment += I.mass * (d.oMi[k].act(I.lever) - o.translation)
+        return float(mass), o.rotation.T @ moment
+
+
+class ArmModel(SerialArm):
+    """Pinocchio model of a modified D-H description, optionally with extra point masses.
+
+    ``placements`` (joint placements, end placement) replaces the description's nominal D-H
+    geometry: :mod:`gravbal_analysis.analysis.error_model` builds it for an arm whose kinematic
+    parameters carry errors (Cheng eqs. 33-38). Links and masses stay fixed to their joints.
+    """
+
+    def __init__(self, desc: RobotDescription, extra_masses=(), placements=None):
+        model = pin.Model()
+        model.name = desc.name
+        model.gravity = pin.Motion(np.array(desc.gravity), np.zeros(3))
+        parent = 0
+        joint_ids = {}
+        for k, j in enumerate(desc.joints):
+            placement = (placements[0][k] if placements is not None
+                         else dh_placement(j.alpha_prev, j.a_prev, j.d))
+            jid = model.addJoint(parent, pin.JointModelRZ(), placement, j.name)
+            com = np.array(j.r) - np.array([0.0, 0.0, j.d])   # r_z is read from the common normal
+            model.appendBodyToJoint(jid, pin.Inertia(j.mass, com, np.diag(j.inertia)),
+                                    pin.SE3.Identity())
+            joint_ids[j.name] = jid
+            parent = jid
+        e = desc.end_point
+        end_parent = joint_ids[e.parent]
+        end_placement = (placements[1] if placements is not None
+                         else dh_placement(e.alpha_prev, e.a_prev, e.d))
+        end_frame = model.addFrame(pin.Frame('end_point', end_parent, 0, end_placement,
+                                             pin.FrameType.OP_FRAME))
+        for m in desc.point_masses:
+            if m.frame == 'end_point':
+                jid = end_parent
+                p = end_placement.act(np.array(m.r) - np.array([0.0, 0.0, e.d]))
+            else:
+                jid = joint_ids[m.frame]
+                p = np.array(m.r) - np.array([0.0, 0.0, desc.joints[jid - 1].d])
+            model.appendBodyToJoint(jid, pin.Inertia(m.mass, p, np.zeros((3, 3))),
+                                    pin.SE3.Identity())
+        self.extra_masses = tuple(extra_masses)
+        self._append_extra_masses(model)
+        self._setup(desc, model, end_frame, desc.torque_limits, extra_masses, placements)
+
+    def _derive(self, extra_masses, placements) -> 'ArmModel':
+        return ArmModel(self.desc, extra_masses, placements)
