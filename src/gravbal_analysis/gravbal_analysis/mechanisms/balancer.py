@@ -1,7 +1,9 @@
 """Balancer designs and the balanced arm they make (Cheng 2011 ch. II-III).
 
 ``design_balancer(arm, mechanism, design)`` sizes a mechanism ('none', 'counterweight',
-'parallelogram') in one of two designs ('physical', the default, or 'thesis'), and
+'parallelogram') for any serial arm (:class:`models.serial_arm.SerialArm`) in one of two designs
+('physical', the default, or 'thesis': Cheng's printed Tables 5-6, for the D-H descriptions that
+carry them), for the balanced joints of :mod:`.decoupling`, and
 ``BalancedArm`` evaluates the balanced robot: its inertia (with counterweights: eqs. 52-54),
 the torque it still needs to stand (residual), and the torque the mechanism supplies
 (compensation = gravity of the unbalanced arm - residual).
@@ -14,7 +16,8 @@ import numpy as np
 
 from . import counterweight as cw
 from . import parallelogram as pg
-from ..models.serial_arm import ArmModel
+from .decoupling import per_joint, requested_joints
+from ..models.serial_arm import SerialArm
 from ..core.errors import check_mechanism
 
 __all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'design_balancer',
@@ -22,6 +25,9 @@ __all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'design_bal
 
 MECHANISMS = ('none', 'counterweight', 'parallelogram')
 DESIGNS = ('physical', 'thesis')
+#: m: counterweight distance wc, auxiliary-link height lp and attachment distance lc of a joint
+#: whose description gives none (Table 5-6's order of magnitude)
+DEFAULT_SIZE = {'distance': 0.2, 'lp': 0.2, 'lc': 0.2}
 
 
 @dataclass(frozen=True)
@@ -32,6 +38,8 @@ class BalancerDesign:
     springs: tuple = ()                 # parallelogram.Spring
     idealised: bool = False             # thesis: the balanced arm's gravity is taken as zero
     parameters: tuple = field(default_factory=tuple)   # (name, value, unit)
+    balanced_joints: tuple = ()         # the joints parameters _1, _2, ... belong to
+    notes: tuple = ()                   # why a requested joint is not balanced, or an extra is
 
 
 class BalancedArm:
@@ -46,7 +54,7 @@ class BalancedArm:
 
     force = np.zeros(3)
 
-    def __init__(self, base: ArmModel, design: BalancerDesign):
+    def __init__(self, base: SerialArm, design: BalancerDesign):
         self.base = base
         self.design = design
         self.mechanism = design.mechanism
@@ -93,7 +101,7 @@ class BalancedArm:
         return e
 
 
-def thesis_sizing(arm: ArmModel) -> dict:
+def thesis_sizing(arm: SerialArm) -> dict:
     """Eqs. 3, 9, 10 evaluated with the thesis's own reading of Tables 3-4 (data file's
     ``thesis_reading``): c_i = |r_z|, l_1 = a_2, l_2 = d_4, the wrist lumped into the forearm at
     d_4 (eq. 3) or at its r_z (eq. 10). Returns {'eq3': [cm_1, cm_2], 'eq9_10': [k_1, k_2]}.
@@ -117,58 +125,79 @@ def thesis_sizing(arm: ArmModel) -> dict:
     return {'eq3': eq3, 'eq9_10': k}
 
 
-def _cw_parameters(prefix, masses):
+def _cw_parameters(prefix, joints, masses):
+    """Per balanced joint i: mass, distance from the joint axis, position in the joint frame."""
     out = []
-    for i, m in enumerate(masses, 1):
-        p = np.asarray(m.position)
-        out += [(f'{prefix}.counterweight_mass_{i}', m.mass, 'kg'),
-                (f'{prefix}.counterweight_distance_{i}', float(np.linalg.norm(p[:2])), 'm'),
-                (f'{prefix}.counterweight_x_{i}', float(p[0]), 'm'),
-                (f'{prefix}.counterweight_y_{i}', float(p[1]), 'm')]
+    for i, j in enumerate(joints, 1):
+        m = masses.get(j)
+        p = np.zeros(3) if m is None else np.asarray(m.position, float)
+        out += [(f'{prefix}.counterweight_mass_{i}', 0.0 if m is None else m.mass, 'kg'),
+                (f'{prefix}.counterweight_distance_{i}', float(np.linalg.norm(p)), 'm'),
+                (f'{prefix}.counterweight_x_{i}', float(p[0]) + 0.0, 'm'),
+                (f'{prefix}.counterweight_y_{i}', float(p[1]) + 0.0, 'm'),
+                (f'{prefix}.counterweight_z_{i}', float(p[2]) + 0.0, 'm')]
     return out
 
 
-def _spring_parameters(prefix, springs):
+def _spring_parameters(prefix, joints, springs, lp, lc):
     out = []
-    for i, s in enumerate(springs, 1):
-        out += [(f'{prefix}.spring_stiffness_{i}', s.stiffness, 'N/m'),
-                (f'{prefix}.spring_lp_{i}', s.lp, 'm'),
-                (f'{prefix}.spring_lc_{i}', s.lc, 'm'),
-                (f'{prefix}.spring_direction_x_{i}', float(s.direction[0]), '1'),
-                (f'{prefix}.spring_direction_y_{i}', float(s.direction[1]), '1')]
+    for i, j in enumerate(joints, 1):
+        s = springs.get(j)
+        u = np.zeros(3) if s is None else np.asarray(s.direction, float)
+        out += [(f'{prefix}.spring_stiffness_{i}', 0.0 if s is None else s.stiffness, 'N/m'),
+                (f'{prefix}.spring_lp_{i}', lp(j) if s is None else s.lp, 'm'),
+                (f'{prefix}.spring_lc_{i}', lc(j) if s is None else s.lc, 'm'),
+                (f'{prefix}.spring_direction_x_{i}', float(u[0]), '1'),
+                (f'{prefix}.spring_direction_y_{i}', float(u[1]), '1'),
+                (f'{prefix}.spring_direction_z_{i}', float(u[2]), '1')]
     return out
 
 
-def design_balancer(arm: ArmModel, mechanism: str, design: str = 'physical') -> BalancerDesign:
+def design_balancer(arm: SerialArm, mechanism: str, design: str = 'physical') -> BalancerDesign:
     """Size ``mechanism`` for ``arm``. Parameters are named ``<design>.<name>_<i>``, with i the
-    thesis's link numbering (1 = the first balanced joint)."""
+    number of the balanced joint (1 = the first on the chain; the thesis's link numbering);
+    ``balanced_joints`` names them. The physical design balances the joints of
+    :mod:`.decoupling` from the tip inward; the thesis design needs the description's printed
+    Table 5-6 values and thesis_reading."""
     check_mechanism(mechanism, MECHANISMS, arm.desc.name)
     if design not in DESIGNS:
         raise ValueError(f'unknown design {design!r}: use one of {", ".join(DESIGNS)}')
     if mechanism == 'none':
         return BalancerDesign('none', design)
     bal = arm.desc.balancing
-    joints = bal['joints']
+    joints, explicit = requested_joints(arm)
+    par = bal.get(mechanism) or {}
+    if design == 'physical':
+        if mechanism == 'counterweight':
+            wc = per_joint(arm, par.get('distance'), DEFAULT_SIZE['distance'],
+                           'counterweight distance')
+            masses, notes = cw.physical_counterweights(arm, joints, wc, close=not explicit)
+            return BalancerDesign(
+                mechanism, design, counterweights=tuple(m for m in masses.values() if m),
+                parameters=tuple(_cw_parameters('physical', masses, masses)),
+                balanced_joints=tuple(masses), notes=tuple(notes))
+        lp = per_joint(arm, par.get('lp'), DEFAULT_SIZE['lp'], 'parallelogram lp')
+        lc = per_joint(arm, par.get('lc'), DEFAULT_SIZE['lc'], 'parallelogram lc')
+        springs, notes = pg.physical_springs(arm, joints, lp, lc, close=not explicit)
+        return BalancerDesign(
+            mechanism, design, springs=tuple(s for s in springs.values() if s),
+            parameters=tuple(_spring_parameters('physical', springs, springs, lp, lc)),
+            balanced_joints=tuple(springs), notes=tuple(notes))
+    if not arm.desc.thesis_reading or not explicit:
+        raise ValueError(f'{arm.desc.name}: the thesis design needs Cheng\'s printed Tables 5-6 '
+                         'and thesis_reading in the description (the PUMA 560\'s data file); '
+                         'use the physical design')
+    joints = list(bal['joints'])
     if mechanism == 'counterweight':
-        par = bal['counterweight']
-        if design == 'physical':
-            masses = cw.physical_counterweights(arm, joints, par['distance'])
-            return BalancerDesign(mechanism, design, counterweights=tuple(masses),
-                                  parameters=tuple(_cw_parameters('physical', masses)))
         masses = cw.thesis_counterweights(arm, joints, par['distance'], par['thesis_mass'])
         eq3 = thesis_sizing(arm)['eq3']
-        params = _cw_parameters('thesis', masses) + [
+        params = _cw_parameters('thesis', joints, dict(zip(joints, masses))) + [
             (f'thesis.eq3_counterweight_mass_{i}', v, 'kg') for i, v in enumerate(eq3, 1)]
         return BalancerDesign(mechanism, design, counterweights=tuple(masses), idealised=True,
-                              parameters=tuple(params))
-    par = bal['parallelogram']
-    if design == 'physical':
-        springs = pg.physical_springs(arm, joints, par['lp'], par['lc'])
-        return BalancerDesign(mechanism, design, springs=tuple(springs),
-                              parameters=tuple(_spring_parameters('physical', springs)))
+                              parameters=tuple(params), balanced_joints=tuple(joints))
     springs = pg.thesis_springs(arm, joints, par['lp'], par['lc'], par['thesis_stiffness'])
     k = thesis_sizing(arm)['eq9_10']
-    params = _spring_parameters('thesis', springs) + [
+    params = _spring_parameters('thesis', joints, dict(zip(joints, springs)), None, None) + [
         (f'thesis.eq9_10_spring_stiffness_{i}', v, 'N/m') for i, v in enumerate(k, 1)]
     return BalancerDesign(mechanism, design, springs=tuple(springs), idealised=True,
-                          parameters=tuple(params))
+                          parameters=tuple(params), balanced_joints=tuple(joints))

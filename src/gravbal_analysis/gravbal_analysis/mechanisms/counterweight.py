@@ -1,17 +1,18 @@
 """The counterweight approach (Cheng 2011 sec. 2.1.1, eqs. 1-3; inertia eqs. 52-53; Table 5).
 
 A point counterweight on each balanced link moves the centre of mass of that link and of
-everything it carries onto the joint axis, from the last link to the first (eq. 3). The balanced
-inertia (eqs. 52-53) is not written by hand: the counterweights are point masses of the
-Pinocchio model, whose CRBA gives M_cw (eq. 54). For a point mass cm at distance wc with
-cm wc = m c this is exactly eq. 52's I + (1 + m/cm) m c^2 (tested).
+everything it carries onto the joint axis, from the last link to the first (eq. 3; for any
+serial arm the recursion of :mod:`.decoupling`, Hou 1980). The balanced inertia (eqs. 52-53) is
+not written by hand: the counterweights are point masses of the Pinocchio model, whose CRBA
+gives M_cw (eq. 54). For a point mass cm at distance wc with cm wc = m c this is exactly eq. 52's
+I + (1 + m/cm) m c^2 (tested).
 
 Two designs (see docs/DESIGNS.md):
 
 * physical: sized from the model so that it really balances. The counterweight of link i sits at
-  the distance wc_i of Table 5 from joint axis i, diametrically opposite the in-plane first moment
-  S_i of the link and what it carries (so it also cancels the small off-line centre offsets of
-  Table 4's r_x / r_y), with mass |S_i| / wc_i.
+  the distance wc_i of Table 5 from joint axis i, diametrically opposite the first moment S_i
+  across the axis of the link and what it carries (so it also cancels the small off-line centre
+  offsets of Table 4's r_x / r_y), with mass |S_i| / wc_i.
 * thesis: Table 5's printed masses at wc_i behind the joint on the link's line, and the
   balanced arm's gravity taken as zero, as the thesis does. Eq. 3 with the thesis's reading of
   its tables reproduces the printed forearm mass 18.45 kg but gives 72.69 kg, not the printed
@@ -21,46 +22,76 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..models.serial_arm import ArmModel, ExtraMass, dh_placement
+from ..models.serial_arm import ExtraMass, SerialArm
+from .decoupling import ON_AXIS, proximal_requested
 
 __all__ = ['physical_counterweights', 'thesis_counterweights', 'eq3_counterweight_masses',
            'link_direction']
 
 
-def link_direction(arm: ArmModel, joint: str) -> np.ndarray:
-    """Unit vector, in joint's frame and plane, from joint ``joint`` to the next joint (or end point)."""
-    names = arm.desc.joint_names
-    i = names.index(joint)
-    if i + 1 < len(names):
-        nxt = arm.desc.joints[i + 1]
-        p = dh_placement(nxt.alpha_prev, nxt.a_prev, nxt.d).translation
+def link_direction(arm: SerialArm, joint: str) -> np.ndarray:
+    """Unit vector, in joint's frame, from joint ``joint`` towards the next joint (or the end
+    point), across the joint's axis."""
+    nxt = arm.child_placement(joint)
+    if nxt is not None:
+        p = nxt.translation
     elif arm.end_parent == arm.joint_ids[joint]:
         p = arm.end_placement.translation
     else:
         raise ValueError(f'{joint} carries neither a joint nor the end point')
-    v = np.array([p[0], p[1], 0.0])
+    a = arm.rotation_axes[arm.joint_ids[joint] - 1]
+    v = p - (p @ a) * a
     return v / np.linalg.norm(v)
 
 
-def physical_counterweights(arm: ArmModel, joints, distances):
-    """Point counterweights that put each subtree's centre of mass on its joint axis (eq. 3).
+def physical_counterweights(arm: SerialArm, joints, distance, close: bool = False):
+    """Point counterweights that put each balanced subtree's centre of mass on its joint axis
+    (eq. 3, from the tip inward; :mod:`.decoupling`).
 
-    Sized from the last joint to the first, each including the ones already placed distally.
-    Returns the list of ExtraMass.
+    ``distance(joint)``: wc of the joint's counterweight (m). ``close``: also balance the joints
+    distal to one of ``joints`` whose subtrees would otherwise move (the default set). Returns
+    (counterweights: {joint: ExtraMass or None (centre already on the axis)} of the balanced
+    joints in chain order, notes: why a requested joint is not balanced or an extra one is).
     """
-    placed = []
-    for joint, wc in reversed(list(zip(joints, distances))):
-        model = arm.with_masses(placed)
-        _, S = model.subtree_first_moment(joint)
-        S = np.array([S[0], S[1], 0.0])
-        norm = np.linalg.norm(S)
-        if norm == 0.0:
+    want = set(joints)
+    before = proximal_requested(arm, joints)
+    placed, balanced, notes = [], {}, []
+    blocker = None                 # a distal joint whose subtree's centre moves off its axis
+    for k in reversed(range(arm.nq)):
+        name = arm.joint_names[k]
+        mass, S = (arm.with_masses(placed) if placed else arm).subtree_first_moment(name)
+        if arm.joint_kinds[k] == 'prismatic':
+            if name in want:
+                notes.append(f'{name}: not balanced: a counterweight cannot balance a prismatic '
+                             'joint')
+            if mass > 0.0 and blocker is None:
+                blocker = name
             continue
-        placed.append(ExtraMass(joint, norm / wc, tuple(-wc * S / norm)))
-    return list(reversed(placed))
+        a = arm.rotation_axes[k]
+        S = S - (S @ a) * a                      # the part across the axis
+        norm = float(np.linalg.norm(S))
+        extra = name not in want and close and before[k] and norm > ON_AXIS
+        if name not in want and not extra:
+            if norm > ON_AXIS and blocker is None:
+                blocker = name
+            continue
+        if blocker is not None:
+            if name in want:
+                notes.append(f'{name}: not balanced: what it carries moves with {blocker}, '
+                             'whose subtree\'s centre of mass is off its axis (balance it too)')
+            continue
+        cw = None
+        if norm > ON_AXIS:
+            wc = float(distance(name))
+            cw = ExtraMass(name, norm / wc, tuple(-wc * S / norm))
+            placed.append(cw)
+        balanced[name] = cw
+        if extra:
+            notes.append(f'{name}: balanced too, so that the joints before it are (Hou 1980)')
+    return {n: balanced[n] for n in arm.joint_names if n in balanced}, notes
 
 
-def thesis_counterweights(arm: ArmModel, joints, distances, masses):
+def thesis_counterweights(arm: SerialArm, joints, distances, masses):
     """Table 5: the printed masses, at wc behind each joint on the link's line."""
     return [ExtraMass(j, float(m), tuple(-wc * link_direction(arm, j)))
             for j, wc, m in zip(joints, distances, masses)]

@@ -6,18 +6,22 @@ point at lc_i along link i. Its energy is
 
     V_i = k_i / 2 |lc_i w_i - lp_i z|^2 = k_i / 2 (lc_i^2 + lp_i^2) - k_i lc_i lp_i (z . w_i)
 
-with w_i the world direction of the attachment (link i's frame times a fixed in-plane unit u_i)
-and z the upward vertical (the parallelogram keeps the auxiliary link vertical). The
-generalised force it supplies at joint j <= i is
+with w_i the world direction of the attachment (link i's frame times a fixed unit u_i across
+joint i's axis) and z the upward vertical (the parallelogram keeps the auxiliary link vertical).
+The generalised force it supplies at joint j <= i is
 
-    tau_j = -dV_i/dq_j = k_i lc_i lp_i z . (a_j x w_i),    a_j = world axis of joint j.
+    tau_j = -dV_i/dq_j = k_i lc_i lp_i z . (a_j x w_i),    a_j = world axis of joint j
 
-Balance needs k_i lc_i lp_i u_i = g S_i (S_i the in-plane first moment of link i alone plus the
-links it carries lumped at the next joint), i.e. eqs. 9-10 with the products m l c written as
-S_i. Auxiliary links are massless (thesis sec. 5, item 5), so M is unchanged (eq. 56 with
-m_p = m_h = 0): no inertia is added to the model.
+(zero for a prismatic joint j). Gravity's energy is g z . sum_i R_i S_i + const, S_i the first
+moment of link i alone plus the links it carries lumped at the next joint (``own_first_moment``,
+link i's frame R_i). The part of S_i along joint i's axis does not turn with joint i, so it
+belongs to link i - 1 and is carried inward; what is across the axis, T_i, is balanced by
+k_i lc_i lp_i u_i = g T_i, i.e. eqs. 9-11 with the products m l c written as T_i, from the tip
+inward (:mod:`.decoupling`). For a planar arm (the PUMA's joints 2-3) the carried part never
+crosses an axis and T_i is eqs. 9-10's. Auxiliary links are massless (thesis sec. 5, item 5), so
+M is unchanged (eq. 56 with m_p = m_h = 0): no inertia is added to the model.
 
-Two designs (docs/DESIGNS.md): physical, k_i = g |S_i| / (lp_i lc_i) with u_i along S_i, which
+Two designs (docs/DESIGNS.md): physical, k_i = g |T_i| / (lp_i lc_i) with u_i along T_i, which
 keeps gravity plus spring energy constant (tested); thesis, Table 6's printed k_i with u_i on
 the link's line. Eqs. 9-10 give the printed 1074.34 and 220.42 N/m only with the thesis's
 reading of Table 4 (r_z as along-link centre distances).
@@ -28,8 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..models.serial_arm import ArmModel, dh_placement
+from ..models.serial_arm import SerialArm
 from .counterweight import link_direction
+from .decoupling import ON_AXIS, proximal_requested
 
 __all__ = ['Spring', 'spring_torque', 'spring_energy', 'physical_springs', 'thesis_springs',
            'eq9_eq10_stiffness', 'own_first_moment']
@@ -41,18 +46,19 @@ class Spring:
     stiffness: float           # N/m
     lp: float                  # m
     lc: float                  # m
-    direction: tuple           # unit vector in the joint's frame (x, y, 0)
+    direction: tuple           # unit vector in the joint's frame, across its axis
 
 
-def attachment_directions(arm: ArmModel, springs, Q):
+def attachment_directions(arm: SerialArm, springs, Q):
     """World direction w_i of each spring's attachment and the joint axes, from one FK pass."""
     R = arm.joint_rotations(Q)                                   # (N, n, 3, 3)
+    axes = arm.joint_axes(None, R)                               # (N, n, 3)
     for s in springs:
         k = arm.joint_ids[s.joint] - 1
-        yield s, R[:, k] @ np.asarray(s.direction, float), R[:, :k + 1, :, 2]
+        yield s, R[:, k] @ np.asarray(s.direction, float), axes[:, :k + 1]
 
 
-def spring_torque(arm: ArmModel, springs, Q) -> np.ndarray:
+def spring_torque(arm: SerialArm, springs, Q) -> np.ndarray:
     """Generalised force (N m) the springs supply at every joint, (N, n)."""
     Q = np.atleast_2d(np.asarray(Q, float))
     out = np.zeros((len(Q), arm.nq))
@@ -65,7 +71,7 @@ def spring_torque(arm: ArmModel, springs, Q) -> np.ndarray:
     return out
 
 
-def spring_energy(arm: ArmModel, springs, Q) -> np.ndarray:
+def spring_energy(arm: SerialArm, springs, Q) -> np.ndarray:
     """Elastic energy (J) of the springs, (N,), from the attachment and auxiliary-link points."""
     Q = np.atleast_2d(np.asarray(Q, float))
     out = np.zeros(len(Q))
@@ -75,34 +81,74 @@ def spring_energy(arm: ArmModel, springs, Q) -> np.ndarray:
     return out
 
 
-def own_first_moment(arm: ArmModel, joint: str) -> np.ndarray:
-    """In-plane first moment of link ``joint`` alone with its distal links lumped at the next joint.
+def own_first_moment(arm: SerialArm, joint: str) -> np.ndarray:
+    """First moment of link ``joint`` alone with its distal links lumped at the next joint.
 
     Subtree moment minus the child's subtree moment about the child joint (rotated into this
-    frame at q = 0). Returns (x, y, 0) in kg m.
+    frame at q = 0), in the joint's frame, kg m.
     """
     _, S = arm.subtree_first_moment(joint)
-    names = arm.desc.joint_names
-    i = names.index(joint)
-    if i + 1 < len(names):
-        child = arm.desc.joints[i + 1]
-        _, Sc = arm.subtree_first_moment(child.name)
-        S = S - dh_placement(child.alpha_prev, child.a_prev, child.d).rotation @ Sc
-    return np.array([S[0], S[1], 0.0])
+    child = arm.child_placement(joint)
+    if child is not None:
+        _, Sc = arm.subtree_first_moment(arm.joint_names[arm.joint_ids[joint]])
+        S = S - child.rotation @ Sc
+    return S
 
 
-def physical_springs(arm: ArmModel, joints, lp, lc):
-    """Springs that keep gravity plus elastic energy constant: k_i = g |S_i| / (lp_i lc_i)."""
+def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
+    """Springs that keep gravity plus elastic energy constant, from the tip inward:
+    k_i = g |T_i| / (lp_i lc_i) (see the module doc).
+
+    ``lp(joint)``, ``lc(joint)``: the auxiliary link's height and the attachment distance (m).
+    ``close``: also balance the joints distal to one of ``joints`` whose moment across the axis
+    would otherwise load them (the default set). Returns (springs: {joint: Spring or None
+    (nothing across the axis)} of the balanced joints in chain order, notes).
+    """
     g = float(np.linalg.norm(arm.desc.gravity))
-    springs = []
-    for j, p, c in zip(joints, lp, lc):
-        S = own_first_moment(arm, j)
-        n = np.linalg.norm(S)
-        springs.append(Spring(j, g * n / (p * c), float(p), float(c), tuple(S / n)))
-    return springs
+    want = set(joints)
+    before = proximal_requested(arm, joints)
+    balanced, notes = {}, []
+    carry = np.zeros(3)            # moment along the child's axis, in this link's frame
+    blocker = None                 # a distal joint whose moment across its axis stays
+    for k in reversed(range(arm.nq)):
+        name = arm.joint_names[k]
+        T = own_first_moment(arm, name) + carry
+        X = arm.model.jointPlacements[k + 1].rotation
+        if arm.joint_kinds[k] == 'prismatic':
+            if name in want:
+                notes.append(f'{name}: not balanced: a spring of this kind cannot balance a '
+                             'prismatic joint')
+            if arm.subtree_first_moment(name)[0] > 0.0 and blocker is None:
+                blocker = name
+            carry = X @ T
+            continue
+        a = arm.rotation_axes[k]
+        along = (T @ a) * a
+        carry = X @ along
+        T = T - along
+        norm = float(np.linalg.norm(T))
+        extra = name not in want and close and before[k] and norm > ON_AXIS
+        if name not in want and not extra:
+            if norm > ON_AXIS and blocker is None:
+                blocker = name
+            continue
+        if blocker is not None:
+            if name in want:
+                notes.append(f'{name}: not balanced: what it carries moves with {blocker}, '
+                             'whose links\' weight across its axis is not balanced (balance it '
+                             'too)')
+            continue
+        s = None
+        if norm > ON_AXIS:
+            p, c = float(lp(name)), float(lc(name))
+            s = Spring(name, g * norm / (p * c), p, c, tuple(T / norm))
+        balanced[name] = s
+        if extra:
+            notes.append(f'{name}: balanced too, so that the joints before it are (Hou 1980)')
+    return {n: balanced[n] for n in arm.joint_names if n in balanced}, notes
 
 
-def thesis_springs(arm: ArmModel, joints, lp, lc, stiffness):
+def thesis_springs(arm: SerialArm, joints, lp, lc, stiffness):
     """Table 6: the printed stiffnesses, attachment on the link's line."""
     return [Spring(j, float(k), float(p), float(c), tuple(link_direction(arm, j)))
             for j, p, c, k in zip(joints, lp, lc, stiffness)]
