@@ -2,8 +2,8 @@
 
 Any balanced robot (``Robot.balanced``: :class:`mechanisms.balancer.BalancedArm`,
 :class:`mechanisms.pantograph.PantographBalance`) gives its terms M, c + residual, J and Jd qd;
-:func:`core.acceleration_radius.torque_map` turns them into the shifted torque set and
-:func:`core.acceleration_radius.acceleration_radius` into the radius. The thesis designs are
+:func:`core.acceleration_radius.image_map` turns them into the image of the torque set (any
+number of joints) and :func:`core.acceleration_radius.image_radius` into the radius. The thesis designs are
 idealised (the balanced robot's gravity taken as zero, Cheng's assumption): their standing torque
 is then zero in the radius, while the residual torque reported stays what the mechanism leaves.
 """
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.acceleration_radius import acceleration_radius, torque_map
+from ..core.acceleration_radius import image_map, image_radius
 
 __all__ = ['RadiusResult', 'balanced_radius']
 
@@ -34,6 +34,6 @@ def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None) -> RadiusR
     Q = np.atleast_2d(np.asarray(Q, float))
     t = bal.terms(Q, V)
     static = np.zeros_like(t.g) if bal.design.idealised else t.g
-    W, h, singular = torque_map(t.M, t.J if J is None else J, static,
+    A, a0, singular = image_map(t.M, t.J if J is None else J, static,
                                 velocity_terms=t.nle - t.g, jdqd=t.jdqd, limits=bal.limits)
-    return RadiusResult(acceleration_radius(W, h, bound), singular, t.g, t)
+    return RadiusResult(image_radius(A, a0, bound), singular, t.g, t)

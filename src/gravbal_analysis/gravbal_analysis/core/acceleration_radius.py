@@ -1,36 +1,195 @@
-"""Acceleration radius (Cheng 2011 sec. 2.2, eqs. 12-30), exact, batched.
+"""Acceleration radius (Cheng 2011 sec. 2.2, eqs. 12-30), exact, batched, for any number of
+joints.
 
 With the dynamics tau = M qdd + c + g (eq. 20) and the end-point kinematics xdd = J qdd + Jd qd
-(eq. 19; the thesis prints ``J qd`` in eq. 22, a typo for ``Jd qd``), the normalised torque that
-produces an end-point acceleration a is (eq. 28)
+(eq. 19; the thesis prints ``J qd`` in eq. 22, a typo for ``Jd qd``), the end point's linear
+acceleration for the normalised torque u = L^-1 tau (L = diag of the torque limits) is
 
-    tau_hat = L^-1 tau = W a + h,   W = L^-1 M J^-1,   h = L^-1 (c + g - M J^-1 Jd qd).
+    a = A u + a0,   A = J M^-1 L (3 x n),   a0 = Jd qd - J M^-1 (c + g)
 
-The reachable accelerations are {a : ||W a + h||_2 <= 1} for the ellipsoidal bound of eq. 26 (an
-ellipsoid whose centre is shifted by gravity and velocity terms, eq. 30) and
-{a : |W a + h|_i <= 1} for the box bound |tau_i| <= tau_i^limit of eq. 23. The acceleration
-radius is the radius of the largest ball centred on the origin that fits in that set: the
-acceleration the end point can reach in every direction.
+(``image_map``). The reachable accelerations are the image of the torque set: an ellipsoid
+{A u + a0 : ||u|| <= 1} for the ellipsoidal bound of eq. 26, shifted by gravity and velocity
+terms (eq. 30), and a zonotope {A u + a0 : |u_i| <= 1} for the box bound |tau_i| <= limit_i of
+eq. 23. For n = 3 joints A is invertible and these are eq. 28's {a : ||W a + h|| <= 1},
+W = A^-1 = L^-1 M J^-1, h = -W a0 (``torque_map``); for n > 3 (a redundant arm: UR5, Panda) the
+null space of A adds nothing and the image is still an ellipsoid, resp. a zonotope, in R^3.
+The acceleration radius is the radius of the largest ball centred on the origin that fits in
+the set: the acceleration the end point can reach in every direction.
 
-* The thesis's shortcut r = 1 / sqrt(lambda_max(Q)), Q = W^T W, holds only when h = 0 (no gravity,
-  standing still). Here the exact distance from the origin to the shifted ellipsoid's boundary
-  is computed (a one-dimensional secular equation, solved by bisection for all postures at once).
-* Box: the set is a parallelepiped whose faces are w_i . a = +-1 - h_i (w_i the rows of W), so
-  the radius is min_i (1 - |h_i|) / ||w_i||, in closed form.
-* When the actuators cannot even hold the arm there (||h|| >= 1, resp. max |h_i| >= 1), the
-  origin is outside the set and the radius is 0. Singular postures (J not invertible) also give
-  0 and are flagged.
+* Ellipsoid: with A = U diag(sigma) V^T, the set is {a0 + U diag(sigma) v : ||v|| <= 1}. The
+  thesis's shortcut r = 1 / sqrt(lambda_max(W^T W)) = sigma_min holds only when a0 = 0 (no
+  gravity, standing still). Here the exact distance from the origin to the shifted ellipsoid's
+  boundary is computed: the nearest boundary point solves a one-dimensional secular equation
+  (``_nearest_boundary``), solved by safeguarded Newton iteration, all postures at once.
+* Box: a zonotope's facets are spanned by pairs of its generators A e_i, A e_j (in R^3), so its
+  facet normals are d = (A e_i x A e_j) / |.|, and the radius is
+  min over the pairs of sum_k |d . A e_k| - |d . a0|. For n = 3 (a parallelepiped) this is
+  min_i (1 - |h_i|) / ||w_i||, w_i the rows of W.
+* When the actuators cannot even hold the arm there (the origin is outside the set) the radius is
+  0. Singular postures (J of rank < 3) also give 0 and are flagged.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ['BOUNDS', 'torque_map', 'radius_ellipsoid', 'radius_box', 'acceleration_radius']
+__all__ = ['BOUNDS', 'image_map', 'image_radius', 'radius_ellipsoid_image', 'radius_box_image',
+           'torque_map', 'radius_ellipsoid', 'radius_box', 'acceleration_radius',
+           'singular_postures']
 
 BOUNDS = ('ellipsoid', 'box')
 
-#: J is called singular when |det J| / prod_i ||J e_i|| (Hadamard ratio) is below this.
+#: J is called singular when |det J| / prod_i ||J e_i|| (Hadamard ratio) is below this; for
+#: n != 3, sqrt(det(J J^T)) / prod_r ||J_r|| (its rows' Gram determinant).
 SINGULAR_TOL = 1e-8
+#: the secular equation's iterations stop when |F(u)| is below this (F = 1 - 1/||z(u)||)
+SECULAR_TOL = 1e-15
+#: at most this many iterations (a bisection step when Newton's leaves the bracket)
+SECULAR_ITERATIONS = 80
+
+
+def singular_postures(J, singular_tol: float = SINGULAR_TOL) -> np.ndarray:
+    """(N,) bool: J (N, 3, n) has rank < 3 (Hadamard ratio below ``singular_tol``)."""
+    J = np.asarray(J, float)
+    N, m, n = J.shape
+    if m == n:        # |det J| / prod ||J e_i||, in [0, 1]: 0 exactly at a singularity
+        ratio = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)
+    else:
+        G = J @ np.transpose(J, (0, 2, 1))
+        ratio = np.sqrt(np.clip(np.linalg.det(G), 0.0, None)) / np.prod(
+            np.linalg.norm(J, axis=2), axis=1)
+    return ~(ratio > singular_tol)
+
+
+def image_map(M, J, static, velocity_terms=None, jdqd=None, limits=None,
+              singular_tol: float = SINGULAR_TOL):
+    """A = J M^-1 L and a0 = Jd qd - J M^-1 (c + static) for N postures (see the module doc).
+
+    M (N, n, n), J (N, 3, n), static (N, n) the torque that holds the arm standing still (g(q)
+    unbalanced, the residual with a mechanism), velocity_terms (N, n) c(q, qd), jdqd (N, 3),
+    limits (n,). Returns (A (N, 3, n), a0 (N, 3), singular (N,) bool); A and a0 are zero where
+    singular.
+    """
+    M = np.asarray(M, float)
+    J = np.asarray(J, float)
+    N, n, _ = M.shape
+    if J.shape != (N, 3, n):
+        raise ValueError(f'J must be (N, 3, n) and match M: got {J.shape} for M {M.shape}')
+    singular = singular_postures(J, singular_tol)
+    tau0 = np.array(static, float, copy=True)
+    if velocity_terms is not None:
+        tau0 = tau0 + velocity_terms
+    X = np.linalg.solve(M, np.concatenate([np.transpose(J, (0, 2, 1)), tau0[:, :, None]], 2))
+    A = np.transpose(X[:, :, :3], (0, 2, 1)) * np.asarray(limits, float)[None, None, :]
+    a0 = -np.einsum('kij,kj->ki', J, X[:, :, 3])
+    if jdqd is not None:
+        a0 = a0 + jdqd
+    A[singular] = 0.0
+    a0[singular] = 0.0
+    return A, a0, singular
+
+
+def _nearest_boundary(s, p):
+    """min ||(z - p) / s|| over the unit sphere ||z|| = 1, for ||p|| < 1 (N rows; s (N, 3)
+    positive, descending).
+
+    Lagrange: z_i = p_i / (1 - u rho_i), rho_i = s_i^2 / s_0^2, with u in [0, 1) the root of
+    sum z_i^2 = 1 (increasing in u). Newton's method on F(u) = 1 - 1/||z(u)||, which is nearly
+    linear near the pole u = 1, from u = 0 (F < 0), kept inside the bracket [lo, hi] of the root
+    (a bisection step otherwise), for all rows at once until |F| < SECULAR_TOL. The component
+    along the largest s is then taken from the constraint itself, which also covers the
+    degenerate case p_0 = 0 (the root is u = 1: Moré and Sorensen's "hard case").
+    """
+    N = len(s)
+    rho = (s / s[:, :1]) ** 2
+    lo, hi, u = np.zeros(N), np.ones(N), np.zeros(N)
+    # hard case: nothing along the largest s and the other terms stay inside at the pole
+    top = rho >= 1.0 - 1e-14
+    rest = np.divide(p, 1.0 - rho, out=np.zeros_like(p), where=~top)
+    hard = ~np.any(top & (p != 0.0), axis=1) & (np.einsum('ki,ki->k', rest, rest) <= 1.0)
+    u[hard] = 1.0
+    active = ~hard
+    for _ in range(SECULAR_ITERATIONS):
+        idx = np.flatnonzero(active)
+        if not idx.size:
+            break
+        uu, r, pp = u[idx], rho[idx], p[idx]
+        den = 1.0 - uu[:, None] * r
+        z = np.divide(pp, den, out=np.zeros_like(pp), where=(pp != 0.0) & (den > 0.0))
+        n2 = np.einsum('ki,ki->k', z, z)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            F = 1.0 - 1.0 / np.sqrt(n2)
+            dF = np.einsum('ki,ki->k', z * z, np.divide(r, den, out=np.zeros_like(r),
+                                                        where=den > 0.0)) / n2 ** 1.5
+            step = uu - F / dF
+        neg = ~(F >= 0.0)                       # F < 0, or n2 = 0 (p = 0): left of the root
+        lo[idx] = np.where(neg, uu, lo[idx])
+        hi[idx] = np.where(neg, hi[idx], uu)
+        bad = ~((step > lo[idx]) & (step < hi[idx]))
+        new = np.where(bad, 0.5 * (lo[idx] + hi[idx]), step)
+        done = (np.abs(F) < SECULAR_TOL) | (hi[idx] - lo[idx] <= 4e-16) | (new == uu)
+        u[idx] = np.where(done, uu, new)
+        active[idx] = ~done
+    den = 1.0 - u[:, None] * rho
+    z = np.divide(p, den, out=np.zeros_like(p), where=(p != 0.0) & (den > 0.0))
+    rest = np.einsum('ki,ki->k', z[:, 1:], z[:, 1:])
+    sign0 = np.where(p[:, 0] < 0.0, -1.0, 1.0)
+    z[:, 0] = sign0 * np.sqrt(np.clip(1.0 - rest, 0.0, None))
+    return np.linalg.norm((z - p) / s, axis=1)
+
+
+def radius_ellipsoid_image(A, a0):
+    """Exact radius of {A u + a0 : ||u|| <= 1} (A (N, 3, n), n >= 3): the distance from the
+    origin to its boundary, 0 if the origin is not inside or A has rank < 3.
+
+    With A = U diag(sigma) V^T and c = U^T a0 the set is {b : ||(b - c) / sigma|| <= 1}; in the
+    unit-ball coordinates z = (b - c) / sigma the origin is p = -c / sigma and
+    ||b|| = ||(z - p) / s||, s = 1 / sigma (``_nearest_boundary``).
+    """
+    A = np.asarray(A, float)
+    a0 = np.asarray(a0, float)
+    U, sigma, _ = np.linalg.svd(A, full_matrices=False)
+    sigma = sigma[:, ::-1]                              # ascending: s = 1/sigma descending
+    U = U[:, :, ::-1]
+    c = np.einsum('kji,kj->ki', U, a0)                  # U^T a0
+    ok = sigma[:, 0] > 0.0
+    sig = np.where(ok[:, None], sigma, 1.0)
+    p = -c / sig
+    ok &= np.einsum('ki,ki->k', p, p) < 1.0
+    r = np.zeros(len(A))
+    if np.any(ok):
+        r[ok] = _nearest_boundary(1.0 / sig[ok], p[ok])
+    return r
+
+
+def radius_box_image(A, a0, parallel_tol: float = 1e-12):
+    """Exact radius of the zonotope {A u + a0 : |u_i| <= 1}: the smallest distance from the
+    origin to a facet plane, min over the pairs i < j of generators of
+    sum_k |d . A e_k| - |d . a0|, d = (A e_i x A e_j) / |.|; 0 if the origin is not inside.
+    Pairs of parallel generators (|A e_i x A e_j| <= parallel_tol |A e_i| |A e_j|) span no
+    facet."""
+    A = np.asarray(A, float)
+    a0 = np.asarray(a0, float)
+    n = A.shape[2]
+    i, j = np.triu_indices(n, 1)
+    C = np.cross(A[:, :, i], A[:, :, j], axis=1)                   # (N, 3, pairs)
+    norm = np.linalg.norm(C, axis=1)
+    g = np.linalg.norm(A, axis=1)
+    valid = norm > parallel_tol * g[:, i] * g[:, j]
+    D = C / np.where(valid, norm, 1.0)[:, None, :]
+    support = np.abs(np.einsum('kcp,kcj->kpj', D, A)).sum(axis=2)
+    offset = np.abs(np.einsum('kcp,kc->kp', D, a0))
+    r = np.min(np.where(valid, support - offset, np.inf), axis=1)
+    return np.where(np.isfinite(r) & (r > 0.0), r, 0.0)
+
+
+def image_radius(A, a0, bound: str = 'ellipsoid'):
+    """Radius for the named torque bound ('ellipsoid', eq. 26, or 'box', eq. 23) from
+    ``image_map``'s A and a0."""
+    if bound in ('', 'ellipsoid'):
+        return radius_ellipsoid_image(A, a0)
+    if bound == 'box':
+        return radius_box_image(A, a0)
+    raise ValueError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
 
 
 def torque_map(M, J, static, velocity_terms=None, jdqd=None, limits=None,
@@ -47,9 +206,7 @@ def torque_map(M, J, static, velocity_terms=None, jdqd=None, limits=None,
     N, n, _ = M.shape
     if J.shape != (N, n, n):
         raise ValueError(f'J must be square and match M: got {J.shape} for M {M.shape}')
-    # Hadamard ratio |det J| / prod ||J_col|| in [0, 1]: 0 exactly at a singularity
-    hadamard = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)
-    singular = ~(hadamard > singular_tol)
+    singular = singular_postures(J, singular_tol)
     Jreg = np.where(singular[:, None, None], np.eye(n), J)
     Jinv = np.linalg.inv(Jreg)
     MJinv = M @ Jinv
@@ -76,44 +233,23 @@ def radius_box(W, h):
     return np.where(np.isfinite(r) & (r > 0.0), r, 0.0)
 
 
-def radius_ellipsoid(W, h, iterations: int = 56):
-    """Exact radius for ||L^-1 tau|| <= 1: distance from 0 to the boundary of ||W a + h|| = 1.
+def radius_ellipsoid(W, h):
+    """Exact radius for ||L^-1 tau|| <= 1 in eq. 28's form: distance from 0 to the boundary of
+    ||W a + h|| = 1 (W (N, 3, 3)).
 
     In the singular-value frame of W = U diag(s) V^T, with p = U^T h, the nearest boundary point
-    satisfies z_i = p_i / (1 - u rho_i), rho_i = s_i^2 / s_0^2, where u in [0, 1) is the root of
-    sum z_i^2 = 1 (monotone in u: bisection). The component along the largest singular value is
-    taken from the constraint itself, which also covers the degenerate case p_0 = 0 (u = 1).
-    The distance is ||(z - p) / s||. With h = 0 this is 1/s_0 = 1/sqrt(lambda_max(W^T W)), the
+    is ``_nearest_boundary(s, p)``. With h = 0 this is 1/s_0 = 1/sqrt(lambda_max(W^T W)), the
     thesis's standing-posture formula.
     """
     W = np.asarray(W, float)
     h = np.asarray(h, float)
     U, s, _ = np.linalg.svd(W)
     p = np.einsum('kji,kj->ki', U, h)                  # U^T h
-    inside = np.einsum('ki,ki->k', p, p) < 1.0
-    ok = inside & (s[:, 0] > 0.0) & (s[:, -1] > 0.0)
-    s_safe = np.where(ok[:, None], s, 1.0)
-    rho = (s_safe / s_safe[:, :1]) ** 2
-    lo = np.zeros(len(W))
-    hi = np.ones(len(W))
-
-    def nearest(u):           # z_i(u); a zero p_i stays 0 even where 1 - u rho_i underflows
-        den = 1.0 - u[:, None] * rho
-        return np.divide(p, den, out=np.zeros_like(p), where=(p != 0.0) & (den > 0.0))
-
-    for _ in range(iterations):
-        u = 0.5 * (lo + hi)
-        z = nearest(u)
-        f = np.einsum('ki,ki->k', z, z) - 1.0
-        neg = f < 0.0
-        lo = np.where(neg, u, lo)
-        hi = np.where(neg, hi, u)
-    z = nearest(lo)
-    rest = np.einsum('ki,ki->k', z[:, 1:], z[:, 1:])
-    sign0 = np.where(p[:, 0] < 0.0, -1.0, 1.0)
-    z[:, 0] = sign0 * np.sqrt(np.clip(1.0 - rest, 0.0, None))
-    r = np.linalg.norm((z - p) / s_safe, axis=1)
-    return np.where(ok, r, 0.0)
+    ok = (np.einsum('ki,ki->k', p, p) < 1.0) & (s[:, 0] > 0.0) & (s[:, -1] > 0.0)
+    r = np.zeros(len(W))
+    if np.any(ok):
+        r[ok] = _nearest_boundary(s[ok], p[ok])
+    return r
 
 
 def acceleration_radius(W, h, bound: str = 'ellipsoid'):

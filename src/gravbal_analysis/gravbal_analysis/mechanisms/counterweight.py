@@ -87,7 +87,8 @@ def physical_counterweights(arm: SerialArm, joints, distance, close: bool = Fals
             placed.append(cw)
         balanced[name] = cw
         if extra:
-            notes.append(f'{name}: balanced too, so that the joints before it are (Hou 1980)')
+            notes.append(f'{name}: balanced too: the joints before it are balanced only if '
+                         "its subtree's centre of mass stays on its axis (Hou 1980)")
     return {n: balanced[n] for n in arm.joint_names if n in balanced}, notes
 
 

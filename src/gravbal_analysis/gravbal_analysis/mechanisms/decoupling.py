@@ -28,8 +28,8 @@ __all__ = ['ON_AXIS', 'HORIZONTAL', 'candidate_joints', 'requested_joints', 'per
 
 #: kg m: a first moment across a joint axis below this is zero (torque below ~1e-8 N m)
 ON_AXIS = 1e-9
-#: |axis . up| below this: the axis is horizontal
-HORIZONTAL = 1e-9
+#: |axis . up| below this: the axis is horizontal (1e-3 rad; URDFs round pi/2 to 1.5708)
+HORIZONTAL = 1e-3
 
 
 def candidate_joints(arm) -> list:

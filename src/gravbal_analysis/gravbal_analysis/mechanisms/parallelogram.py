@@ -144,7 +144,8 @@ def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
             s = Spring(name, g * norm / (p * c), p, c, tuple(T / norm))
         balanced[name] = s
         if extra:
-            notes.append(f'{name}: balanced too, so that the joints before it are (Hou 1980)')
+            notes.append(f'{name}: balanced too: the joints before it are balanced only if '
+                         "its links' weight across its axis is balanced (Hou 1980)")
     return {n: balanced[n] for n in arm.joint_names if n in balanced}, notes
 
 

@@ -96,9 +96,10 @@ class UrdfDescription:
     @property
     def options_hint(self) -> str:
         """Where the data a URDF lacks goes (for error messages)."""
-        if self.path and not self.path.startswith('/') or Path(self.path).is_file():
-            return f'{Path(self.path).with_suffix("").name}{OPTIONS_SUFFIX} beside {self.path}'
-        return f'an options file (<name>{OPTIONS_SUFFIX}, see docs/urdf.md)'
+        if self.path and Path(self.path).is_file():
+            return f'{options_path(self.path).name} beside {self.path}'
+        return (f'the options of {self.path} (a <name>{OPTIONS_SUFFIX} file, see '
+                'docs/urdf.md)')
 
 
 @dataclass

@@ -18,7 +18,9 @@ compensation, inverse dynamics, platform force, its design's parameters), sized 
 Capabilities some robots have and others not (None / False otherwise): ``error_model`` (the
 kinematic error, ageing and wear model of Cheng ch. IV, needed for service_years > 0),
 ``analysis_region`` (the default region of workspace maps), ``joint_motion`` (joint motion of a
-Cartesian end-point motion, for Cartesian trajectories).
+Cartesian end-point motion, for Cartesian trajectories), ``position_limits`` ((lower, upper)
+arrays, rad or m, +-inf where unlimited) and ``velocity_limits`` (array; a URDF's ``<limit>``).
+``supply_hint`` says where data the robot lacks (an error model, wear ratios) can be supplied.
 """
 from __future__ import annotations
 
@@ -40,6 +42,8 @@ class Robot:
     error_model = None
     analysis_region = None
     joint_motion = None
+    position_limits = None
+    velocity_limits = None
 
     def __init__(self, desc, model):
         self.desc = desc
@@ -75,8 +79,14 @@ class Robot:
 
     def check_design(self, design: str) -> str:
         if design not in self.designs:
-            raise RequestError(f'unknown design {design!r}: use one of {", ".join(self.designs)}')
+            raise RequestError(f'unknown design {design!r} for {self.name}: use one of '
+                               f'{", ".join(self.designs)}')
         return design
+
+    @property
+    def supply_hint(self) -> str:
+        """Where data this robot lacks can be supplied (for error messages)."""
+        return f'its description ({getattr(self.desc, "path", "")})'
 
     def balanced(self, mechanism: str, design: str = 'physical'):
         """The robot with ``mechanism`` fitted in ``design`` (sized on first use, then cached)."""

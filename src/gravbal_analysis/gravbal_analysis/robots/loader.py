@@ -1,29 +1,66 @@
-"""``load_robot``: the robot of a description name or file, behind the one interface.
+"""``load_robot``: the robot of a description name, file or URDF, behind the one interface.
 
-The description file says what it describes (``kind:``; a serial arm when absent): the one place
-that knows which robot class serves which kind of description.
+A YAML description says what it describes (``kind:``; a serial arm in D-H form when absent); a
+``.urdf`` file (or URDF text, as published on ``/robot_description``) is a serial arm from its
+URDF (:mod:`models.urdf`). This is the one place that knows which robot class serves which kind
+of description.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..core.errors import RequestError
-from ..models.description import load_description
+from ..models.description import data_dir, load_description
+from ..models.urdf import OPTIONS as URDF_OPTIONS, load_urdf
 from .base import Robot
 from .delta import DeltaRobot
-from .serial import SerialRobot
+from .serial import SerialRobot, UrdfRobot
 
-__all__ = ['load_robot', 'ROBOT_KINDS']
+__all__ = ['load_robot', 'robot_from_urdf', 'ROBOT_KINDS', 'URDF_OPTIONS', 'is_urdf']
 
 #: description kind -> (robot class, the options it takes)
 ROBOT_KINDS = {'serial': (SerialRobot, ('counterweight_distances',)),
-               'delta': (DeltaRobot, ())}
+               'delta': (DeltaRobot, ()),
+               'urdf': (UrdfRobot, ('counterweight_distances',))}
 
 
-def load_robot(name_or_path, **options) -> Robot:
-    """The robot of a description (name under data/ or a path). ``options`` a robot kind does
-    not take (``counterweight_distances`` for the Delta) are ignored; an empty value means the
-    data file's. Bad names, files and options raise RequestError naming the problem."""
+def is_urdf(name_or_path) -> bool:
+    """A URDF file name or URDF text (rather than a YAML description name or path)."""
+    return isinstance(name_or_path, str) and (name_or_path.endswith('.urdf')
+                                              or name_or_path.lstrip().startswith('<'))
+
+
+def _urdf_path(name: str) -> Path:
+    p = Path(name)
+    if p.is_file() or p.is_absolute():
+        return p
+    return data_dir() / p
+
+
+def robot_from_urdf(text: str, source: str = '/robot_description', **options) -> Robot:
+    """The robot of URDF text (what robot_state_publisher publishes on /robot_description);
+    ``options`` as for a URDF file (base_link, tip_link, end_point, ...; models.urdf)."""
+    return load_robot(text, _source=source, **options)
+
+
+def load_robot(name_or_path, _source=None, **options) -> Robot:
+    """The robot of a description (name under data/, a YAML or URDF path, URDF text, or an
+    already loaded description or Robot). ``options`` a robot kind does not take
+    (``counterweight_distances`` for the Delta, the URDF options for a YAML description) are
+    ignored; an empty value means the description's. Bad names, files and options raise
+    RequestError naming the problem."""
+    if isinstance(name_or_path, Robot):
+        return name_or_path
+    urdf_opts = {k: options.pop(k) for k in list(options) if k in URDF_OPTIONS}
     try:
-        desc = load_description(name_or_path) if isinstance(name_or_path, str) else name_or_path
+        if is_urdf(name_or_path):
+            text = name_or_path if name_or_path.lstrip().startswith('<') else None
+            source = _source or ('<urdf text>' if text else str(_urdf_path(name_or_path)))
+            desc = load_urdf(source, text, options.pop('options_file', None), **urdf_opts)
+        elif isinstance(name_or_path, str):
+            desc = load_description(name_or_path)
+        else:
+            desc = name_or_path
     except FileNotFoundError as exc:
         raise RequestError(f'unknown robot {name_or_path!r}: {exc}') from exc
     except ValueError as exc:
@@ -33,4 +70,9 @@ def load_robot(name_or_path, **options) -> Robot:
         raise RequestError(f'{desc.name}: unknown description kind {kind!r} (known: '
                            f'{", ".join(ROBOT_KINDS)})')
     cls, takes = ROBOT_KINDS[kind]
-    return cls(desc, **{k: v for k, v in options.items() if k in takes})
+    try:
+        return cls(desc, **{k: v for k, v in options.items() if k in takes})
+    except RequestError:
+        raise
+    except ValueError as exc:
+        raise RequestError(f'{desc.name}: {exc}') from exc

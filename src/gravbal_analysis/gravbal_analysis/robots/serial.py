@@ -1,39 +1,81 @@
-"""Serial arms described in Craig's modified D-H form (data/puma560.yaml): the Pinocchio model of
-:mod:`models.serial_arm` with counterweights and springs with auxiliary parallelograms (Cheng
-2011 ch. II-III), and the kinematic error, ageing and wear model of ch. IV when the data file has
-one."""
+"""Serial arms: the Pinocchio model of :mod:`models.serial_arm` (a D-H description, e.g.
+data/puma560.yaml) or of :mod:`models.urdf` (a URDF) with counterweights and springs with
+auxiliary parallelograms (Cheng 2011 ch. II-III), and the kinematic error, ageing and wear model
+of ch. IV when the description has one."""
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..core.errors import RequestError
 from ..mechanisms.balancer import MECHANISMS, BalancedArm, design_balancer
+from ..mechanisms.decoupling import candidate_joints
 from ..models.serial_arm import ArmModel
+from ..models.urdf import UrdfArm
 from .base import Robot
 
-__all__ = ['SerialRobot']
+__all__ = ['SerialRobot', 'UrdfRobot']
 
 
 class SerialRobot(Robot):
-    """A serial arm; ``counterweight_distances`` replaces the data file's wc_i (Table 5)."""
+    """A serial arm; ``counterweight_distances`` replaces the description's wc_i (Table 5): one
+    per balanced joint of the description, or one for all."""
 
     kind = 'serial'
     mechanisms = MECHANISMS
 
-    def __init__(self, desc, counterweight_distances=None):
+    def __init__(self, desc, counterweight_distances=None, model=None):
         if counterweight_distances:
             d = [float(x) for x in counterweight_distances]
-            n = len(desc.balancing['joints'])
-            if len(d) != n or not all(math.isfinite(x) and x > 0 for x in d):
-                raise RequestError(f'counterweight_distances needs {n} positive numbers, got {d}')
-            desc.balancing['counterweight']['distance'] = d
-        super().__init__(desc, ArmModel(desc))
+            n = len(desc.balancing.get('joints') or ())
+            if len(d) not in (1, n) or not all(math.isfinite(x) and x > 0 for x in d):
+                raise RequestError(f'counterweight_distances needs {n or 1} positive numbers, '
+                                   f'got {d}')
+            desc.balancing.setdefault('counterweight', {})['distance'] = d
+        super().__init__(desc, model or ArmModel(desc))
         self.error_model = desc.error_model or None
         self.analysis_region = desc.analysis_region or None
+        self.position_limits = self.model.position_limits
+        self.velocity_limits = self.model.velocity_limits
 
     @property
-    def base(self) -> ArmModel:
+    def base(self):
         return self.model
+
+    @property
+    def supply_hint(self) -> str:
+        return f'its description ({self.desc.path})'
 
     def _balance(self, mechanism: str, design: str) -> BalancedArm:
         return BalancedArm(self.model, design_balancer(self.model, mechanism, design))
+
+
+class UrdfRobot(SerialRobot):
+    """A serial arm from a URDF (:func:`models.urdf.load_urdf`). Only the physical designs:
+    Cheng's printed Tables 5-6 (the thesis design) belong to the PUMA 560's D-H data file.
+
+    Without an ``analysis_region`` option the workspace maps cover the first two default
+    balanced joints (or the first two joints) over their position limits within [-pi, pi], on
+    a 21 x 21 grid, the other joints at 0.
+    """
+
+    kind = 'urdf'
+    designs = ('physical',)
+
+    def __init__(self, desc, counterweight_distances=None):
+        super().__init__(desc, counterweight_distances, UrdfArm(desc))
+        if not desc.analysis_region and self.nq >= 2:
+            axes = (candidate_joints(self.model) + [j for j in self.joint_names])
+            axes = list(dict.fromkeys(axes))[:2]
+            idx = [self.joint_names.index(a) for a in axes]
+            lo, hi = self.position_limits
+            desc.analysis_region.update(
+                axes=axes, samples=[21, 21],
+                lower=[float(np.clip(lo[i], -np.pi, np.pi)) for i in idx],
+                upper=[float(np.clip(hi[i], -np.pi, np.pi)) for i in idx])
+            self.analysis_region = desc.analysis_region
+
+    @property
+    def supply_hint(self) -> str:
+        return self.desc.options_hint
