@@ -30,6 +30,8 @@ the set: the acceleration the end point can reach in every direction.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ['BOUNDS', 'image_map', 'image_radius', 'radius_ellipsoid_image', 'radius_box_image',
@@ -93,20 +95,27 @@ def _nearest_boundary(s, p):
     positive, descending).
 
     Lagrange: z_i = p_i / (1 - u rho_i), rho_i = s_i^2 / s_0^2, with u in [0, 1) the root of
-    sum z_i^2 = 1 (increasing in u). Newton's method on F(u) = 1 - 1/||z(u)||, which is nearly
-    linear near the pole u = 1, from u = 0 (F < 0), kept inside the bracket [lo, hi] of the root
-    (a bisection step otherwise), for all rows at once until |F| < SECULAR_TOL. The component
-    along the largest s is then taken from the constraint itself, which also covers the
-    degenerate case p_0 = 0 (the root is u = 1: Moré and Sorensen's "hard case").
+    sum z_i^2 = 1 (increasing in u). Newton's method on F(u) = 1 - 1/||z(u)||, which is
+    increasing, convex and nearly linear near the pole u = 1 (the trust-region secular equation
+    of Moré and Sorensen 1983). Started right of the root, at u = 1 - |p_top| where the pole
+    terms alone give ||z|| = 1, Newton's iterates decrease monotonically to it; they are kept
+    inside the bracket [lo, hi] of the root all the same (a bisection step otherwise), for all
+    rows at once until |F| < SECULAR_TOL or the step is below the float spacing at u (typically
+    3-5 steps). The component along the largest
+    s is then taken from the constraint itself, which also covers the degenerate case p_0 = 0
+    where the root is u = 1 (Moré and Sorensen's "hard case").
     """
     N = len(s)
+    if N == 1:                     # one posture (a single request): the same in plain floats
+        return np.array([_nearest_boundary_one(s[0].tolist(), p[0].tolist())])
     rho = (s / s[:, :1]) ** 2
     lo, hi, u = np.zeros(N), np.ones(N), np.zeros(N)
     # hard case: nothing along the largest s and the other terms stay inside at the pole
     top = rho >= 1.0 - 1e-14
     rest = np.divide(p, 1.0 - rho, out=np.zeros_like(p), where=~top)
-    hard = ~np.any(top & (p != 0.0), axis=1) & (np.einsum('ki,ki->k', rest, rest) <= 1.0)
-    u[hard] = 1.0
+    ptop = np.sqrt(np.einsum('ki,ki->k', np.where(top, p, 0.0), np.where(top, p, 0.0)))
+    hard = (ptop == 0.0) & (np.einsum('ki,ki->k', rest, rest) <= 1.0)
+    u = np.where(hard, 1.0, 1.0 - ptop)            # right of the root (F >= 0)
     active = ~hard
     for _ in range(SECULAR_ITERATIONS):
         idx = np.flatnonzero(active)
@@ -124,9 +133,11 @@ def _nearest_boundary(s, p):
         neg = ~(F >= 0.0)                       # F < 0, or n2 = 0 (p = 0): left of the root
         lo[idx] = np.where(neg, uu, lo[idx])
         hi[idx] = np.where(neg, hi[idx], uu)
+        # converged: F at rounding level, or a Newton step below the spacing of floats at u
+        done = ((np.abs(F) < SECULAR_TOL) | (np.abs(step - uu) <= 4e-16)
+                | (hi[idx] - lo[idx] <= 4e-16))
         bad = ~((step > lo[idx]) & (step < hi[idx]))
         new = np.where(bad, 0.5 * (lo[idx] + hi[idx]), step)
-        done = (np.abs(F) < SECULAR_TOL) | (hi[idx] - lo[idx] <= 4e-16) | (new == uu)
         u[idx] = np.where(done, uu, new)
         active[idx] = ~done
     den = 1.0 - u[:, None] * rho
@@ -135,6 +146,45 @@ def _nearest_boundary(s, p):
     sign0 = np.where(p[:, 0] < 0.0, -1.0, 1.0)
     z[:, 0] = sign0 * np.sqrt(np.clip(1.0 - rest, 0.0, None))
     return np.linalg.norm((z - p) / s, axis=1)
+
+
+def _nearest_boundary_one(s, p) -> float:
+    """``_nearest_boundary`` for one row, in Python floats (no array overhead): the same
+    Newton iteration from the same start, the same stopping rules."""
+    rho = [(x / s[0]) ** 2 for x in s]
+    top = [r >= 1.0 - 1e-14 for r in rho]
+    ptop = math.sqrt(sum(x * x for x, t in zip(p, top) if t))
+    rest = sum((x / (1.0 - r)) ** 2 for x, r, t in zip(p, rho, top) if not t and x != 0.0)
+    lo, hi = 0.0, 1.0
+
+    def z_of(u):
+        return [x / (1.0 - u * r) if x != 0.0 and 1.0 - u * r > 0.0 else 0.0
+                for x, r in zip(p, rho)]
+    if ptop == 0.0 and rest <= 1.0:
+        u = 1.0
+    else:
+        u = 1.0 - ptop
+        for _ in range(SECULAR_ITERATIONS):
+            z = z_of(u)
+            n2 = sum(x * x for x in z)
+            if n2 == 0.0:
+                lo = u
+                u = 0.5 * (lo + hi)
+                continue
+            F = 1.0 - 1.0 / math.sqrt(n2)
+            dF = sum(x * x * r / (1.0 - u * r) for x, r in zip(z, rho) if x != 0.0) / n2 ** 1.5
+            step = u - F / dF if dF > 0.0 else math.nan
+            if F < 0.0:
+                lo = u
+            else:
+                hi = u
+            if abs(F) < SECULAR_TOL or abs(step - u) <= 4e-16 or hi - lo <= 4e-16:
+                break
+            u = step if lo < step < hi else 0.5 * (lo + hi)
+    z = z_of(u)
+    rest = sum(x * x for x in z[1:])
+    z[0] = math.copysign(math.sqrt(max(1.0 - rest, 0.0)), -1.0 if p[0] < 0.0 else 1.0)
+    return math.sqrt(sum(((a - b) / c) ** 2 for a, b, c in zip(z, p, s)))
 
 
 def radius_ellipsoid_image(A, a0):
