@@ -92,8 +92,9 @@ class Analyzer:
     def require_error_model(self, what: str):
         if self.robot.error_model is None:
             raise RequestError(f'{what}: {self.name} has no kinematic error, ageing and wear '
-                               'model (the error_model section of a D-H robot description, '
-                               'Cheng ch. IV); use service_years = 0 (as built)')
+                               'model (Cheng ch. IV: a D-H table, ageing and wearing links, as '
+                               'the error_model section of data/puma560.yaml); add one to '
+                               f'{self.robot.supply_hint}, or use service_years = 0 (as built)')
 
     def wear_ratios(self, mechanism: str) -> list:
         """Joint-wear ratio of each wearing link against the unbalanced arm (Archard, eq. 58).
@@ -178,8 +179,8 @@ class Analyzer:
         bound = check_request(mechanism, self.robot.mechanisms, service_years, torque_bound,
                               self.name)
         if self.robot.analysis_region is None:
-            raise RequestError(f'workspace maps: {self.name} has no analysis region (the '
-                               'analysis_region section of its description)')
+            raise RequestError(f'workspace maps: {self.name} has no analysis region (an '
+                               f'analysis_region section: add one to {self.robot.supply_hint})')
         if service_years > 0:
             self.require_error_model('service_years > 0')
         region = make_region(self.desc, lower, upper, samples)

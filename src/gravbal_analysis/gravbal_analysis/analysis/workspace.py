@@ -78,7 +78,7 @@ def grid(desc, region: Region) -> np.ndarray:
     """Postures of the region's grid, row-major (last axis fastest), other joints at 0."""
     idx = [desc.joint_index(a) for a in region.axes]
     mesh = np.meshgrid(*axis_values(region), indexing='ij')
-    Q = np.zeros((region.size, len(desc.joints)))
+    Q = np.zeros((region.size, len(desc.joint_names)))
     for i, m in zip(idx, mesh):
         Q[:, i] = m.ravel()
     return Q

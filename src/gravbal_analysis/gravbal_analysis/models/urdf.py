@@ -77,6 +77,7 @@ class UrdfDescription:
     upper: tuple
     velocity_limits: tuple           # rad/s or m/s; inf where the URDF gives none
     held_joints: tuple               # movable joints off the chain, held at 0
+    end_carried: tuple = ()          # fixed joints whose links hang from the end point
     gravity: tuple = DEFAULT_GRAVITY
     balancing: dict = field(default_factory=dict)
     thesis_reading: dict = field(default_factory=dict)
@@ -312,6 +313,17 @@ def load_urdf(source: str, text: str | None = None, options_file=None,
     if len(gravity) != 3 or not np.linalg.norm(gravity) > 0:
         raise UrdfError(f'{source}: gravity must be 3 numbers, not all zero, got {gravity}')
     end = str(opts.get('end_point') or tip)
+    by_name = {j.name: j for j in joints}
+    end_link = by_name[end].child if end in by_name else end
+    carried, stack = [], [end_link]
+    while stack:                     # links fixed to the end point's link, and below it
+        ln = stack.pop()
+        for j in joints:
+            if j.parent == ln and j.type == 'fixed':
+                carried.append(j.name)
+                stack.append(j.child)
+    if end_link in parent_of and parent_of[end_link].type == 'fixed':
+        carried.append(parent_of[end_link].name)     # the end link's own inertia
     balancing = dict(opts.get('balancing') or {})
     for key in ('counterweight', 'parallelogram'):
         balancing[key] = dict(balancing.get(key) or {})
@@ -322,6 +334,7 @@ def load_urdf(source: str, text: str | None = None, options_file=None,
         joint_types=tuple(j.type for j in chain), torque_limits=tuple(effort),
         lower=tuple(lower), upper=tuple(upper), velocity_limits=tuple(vel),
         held_joints=tuple(j.name for j in joints if j.type in MOVABLE and j.name not in names),
+        end_carried=tuple(carried),
         gravity=gravity, balancing=balancing, error_model=dict(opts.get('error_model') or {}),
         analysis_region=dict(opts.get('analysis_region') or {}), path=str(source),
         options_path=opts_path)
@@ -364,7 +377,9 @@ def _nominal_model(desc: UrdfDescription):
     f = model.frames[model.getFrameId(desc.end_point)]
     end = model.addFrame(pin.Frame('gravbal_end_point', f.parentJoint, 0, f.placement,
                                    pin.FrameType.OP_FRAME))
-    return model, end
+    carried = [k for k, fr in enumerate(model.frames) if fr.type == pin.FrameType.FIXED_JOINT
+               and fr.name in desc.end_carried and fr.parentJoint == f.parentJoint]
+    return model, end, carried
 
 
 class UrdfArm(SerialArm):
@@ -375,10 +390,17 @@ class UrdfArm(SerialArm):
         nominal = _nominal or _nominal_model(desc)
         self._nominal = nominal
         model = pin.Model(nominal[0])
-        end = nominal[1]
+        end, carried = nominal[1], nominal[2]
         if placements is not None:
             for k, X in enumerate(placements[0], 1):
                 model.jointPlacements[k] = X
+            # the links fixed to the end point move with it (as a D-H arm's end-point masses)
+            delta = placements[1] * model.frames[end].placement.inverse()
+            jid = model.frames[end].parentJoint
+            for k in carried:
+                fr = model.frames[k]
+                I = fr.placement.act(fr.inertia)
+                model.inertias[jid] = model.inertias[jid] - I + delta.act(I)
             model.frames[end].placement = placements[1]
         self.extra_masses = tuple(extra_masses)
         self._append_extra_masses(model)
