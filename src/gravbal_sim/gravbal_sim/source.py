@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .joint_cycle import cycle_name, joint_cycle
 from .trajectory import Trajectory, load_trajectories
 
 __all__ = ['JointStateSample', 'JointStateSource', 'make_source', 'default_trajectory', 'MAX_RATE']
@@ -58,6 +59,8 @@ def make_source(robot, name: str, speed_level: str = '', loop: bool = True,
                 trajectories_file: str = '') -> JointStateSource:
     """The source for a robot and a trajectory name of the data file; ValueError if invalid."""
     specs = load_trajectories(trajectories_file or None)
+    if name not in specs and name == cycle_name(robot.name):     # any arm: joint_cycle.py
+        return JointStateSource(robot, joint_cycle(robot), loop)
     if name not in specs:
         mine = [n for n, s in specs.items() if s.robot == robot.name]
         raise ValueError(f'unknown trajectory {name!r}: {robot.name} has {", ".join(mine)}')
@@ -67,8 +70,9 @@ def make_source(robot, name: str, speed_level: str = '', loop: bool = True,
 
 
 def default_trajectory(robot_name: str, trajectories_file: str = '') -> str:
-    """The first trajectory of the data file for a robot."""
+    """The first trajectory of the data file for a robot; for a robot the file does not know
+    (a URDF arm), its joint cycle (joint_cycle.py)."""
     for n, s in load_trajectories(trajectories_file or None).items():
         if s.robot == robot_name:
             return n
-    raise ValueError(f'no trajectory for robot {robot_name!r}')
+    return cycle_name(robot_name)

@@ -1,8 +1,10 @@
 """The checked entry points the ROS services wrap: one analyser per robot, by name.
 
-``make_analyzer`` builds the analyser of a robot description; ``evaluate_posture``,
-``design_parameters``, ``evaluate_workspace`` and ``project_life`` answer the four services'
-requests from a {robot name: analyser} map. Every bad input raises ``RequestError`` with a
+``make_analyzer`` builds the analyser of a robot description (a name, a YAML or URDF file, or
+a loaded Robot such as one from /robot_description); ``Analyzers`` is the {robot name: analyser}
+map a node serves, with the entries that could not be loaded and why. ``evaluate_posture``,
+``design_parameters``, ``balanced_joints``, ``evaluate_workspace`` and ``project_life`` answer
+the four services' requests from that map. Every bad input raises ``RequestError`` with a
 message naming the problem.
 """
 from __future__ import annotations
@@ -12,18 +14,45 @@ from ..robots.loader import load_robot
 from .analyzer import Analyzer
 from .report import PostureReport
 
-__all__ = ['make_analyzer', 'evaluate_posture', 'design_parameters', 'evaluate_workspace',
-           'project_life']
+__all__ = ['make_analyzer', 'Analyzers', 'evaluate_posture', 'design_parameters',
+           'balanced_joints', 'evaluate_workspace', 'project_life']
 
 
-def make_analyzer(robot: str, design: str = 'physical', counterweight_distances=None,
+def make_analyzer(robot, design: str = 'physical', counterweight_distances=None,
                   **options) -> Analyzer:
-    """The analyser of a robot description (by name or path), any robot kind.
+    """The analyser of a robot description (by name or path, or a loaded Robot), any kind.
 
     ``counterweight_distances`` goes to the robots that take it (serial arms); ``options``
     (error_signs, deterioration_method, wear_ratio_override) to the ``Analyzer``."""
     return Analyzer(load_robot(robot, counterweight_distances=counterweight_distances), design,
                     **options)
+
+
+class Analyzers(dict):
+    """{robot name: Analyzer} of the robots a node serves, and ``failed``: {entry: reason} of
+    the entries (names, files, topics) that could not be loaded."""
+
+    def __init__(self):
+        super().__init__()
+        self.failed = {}
+        self.entries = {}
+
+    def load(self, entry: str, make):
+        """Add ``make(entry)``'s analyser (replacing the one loaded from the same entry, e.g. a
+        republished /robot_description); a RequestError is recorded in ``failed`` and
+        returned as a string, else None."""
+        try:
+            an = make(entry)
+            other = self.entries.get(an.name)
+            if an.name in self and other != entry:
+                raise RequestError(f'robot name {an.name!r} is already served (from {other})')
+        except RequestError as exc:
+            self.failed[str(entry)] = str(exc)
+            return str(exc)
+        self.failed.pop(str(entry), None)
+        self[an.name] = an
+        self.entries[an.name] = entry
+        return None
 
 
 def evaluate_posture(analyzers: dict, robot: str, mechanism: str, position, velocity=(),
@@ -51,7 +80,17 @@ def design_parameters(analyzers: dict, robot: str, mechanism: str) -> list:
     return _analyzer(analyzers, robot).design_parameters(mechanism)
 
 
+def balanced_joints(analyzers: dict, robot: str, mechanism: str) -> tuple:
+    """(joints, notes) of the evaluations' design of ``mechanism``: the joints its numbered
+    parameters belong to, and why a requested joint is not balanced or an extra one is."""
+    d = _analyzer(analyzers, robot).balanced(mechanism).design
+    return list(getattr(d, 'balanced_joints', ())), list(getattr(d, 'notes', ()))
+
+
 def _analyzer(analyzers, robot):
     if robot not in analyzers:
-        raise RequestError(f'unknown robot {robot!r}: this analyser serves {", ".join(analyzers)}')
+        failed = getattr(analyzers, 'failed', {})
+        raise RequestError(f'unknown robot {robot!r}: this analyser serves '
+                           f'{", ".join(analyzers) or "no robot"}'
+                           + ''.join(f'; not loaded: {e}: {r}' for e, r in failed.items()))
     return analyzers[robot]

@@ -2,7 +2,9 @@
 /project_service_life over the analysis core.
 
 Parameters (declared with defaults):
-  robots (string[], ['puma560', 'delta'])  robot description names or YAML paths to serve
+  robots (string[], ['puma560', 'delta'])  robot description names, YAML or URDF paths, or
+      topics ('/robot_description', '/topic:options.yaml') whose URDFs to serve; one that
+      cannot be loaded is logged and the others are served
   design (string, 'physical')     which balancer design the evaluations use: physical | thesis
   counterweight_distances (double[], [] = Table 5 of the data file)  wc_i, m
   output_dir (string, 'output')   where /evaluate_workspace writes its plot_path PNGs
@@ -26,10 +28,11 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
                               ProjectServiceLife)
 
-from ..analysis.requests import (design_parameters, evaluate_posture, evaluate_workspace,
-                                 make_analyzer, project_life)
+from ..analysis.requests import (balanced_joints, design_parameters, evaluate_posture,
+                                 evaluate_workspace, make_analyzer, project_life)
 from ..core.errors import RequestError
 from ..analysis.workspace import plot_maps, resolve_plot_path
+from .robot_description import serve_robots
 from .runtime import run_node
 from .service_events import enable_service_introspection
 
@@ -80,10 +83,8 @@ class AnalyserNode(Node):
             deterioration_method=self.get_parameter('deterioration_method').value,
             wear_ratio_override={m: self.get_parameter(f'{m}_wear_ratio').value
                                  for m in ('counterweight', 'parallelogram')})
-        self.analyzers = {}
-        for name in self.get_parameter('robots').value:
-            an = make_analyzer(name, design, cwd, **options)
-            self.analyzers[an.name] = an
+        self.analyzers = serve_robots(self, self.get_parameter('robots').value,
+                                      lambda r: make_analyzer(r, design, cwd, **options))
         self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture)
         self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer)
         self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace)
@@ -116,6 +117,8 @@ class AnalyserNode(Node):
         resp.parameter_names = [p[0] for p in params]
         resp.parameter_values = [float(p[1]) for p in params]
         resp.parameter_units = [p[2] for p in params]
+        resp.balanced_joints, notes = balanced_joints(self.analyzers, req.robot, req.mechanism)
+        resp.message += ''.join(f'; {n}' for n in notes)
 
     @_answers('evaluate_workspace')
     def on_evaluate_workspace(self, req, resp):

@@ -10,7 +10,8 @@ Parameters (declared with defaults; robot, mechanism, design and acceleration ca
 run time through the parameter service, and a change that does not validate is refused; a robot
 whose mechanisms differ needs robot and mechanism set together, with set_parameters_atomically,
 or mechanism 'none' first):
-  robot (string, 'puma560')          robot description name
+  robot (string, 'puma560')          robot description name, YAML or URDF path, or a topic
+                                     ('/robot_description'): the URDF published there
   mechanism (string, 'parallelogram') none | counterweight | parallelogram (| pantograph: Delta)
   design (string, 'physical')        physical | thesis
   acceleration (string, 'effort')    effort | none (see live.stream.ACCELERATION_SOURCES)
@@ -41,7 +42,7 @@ from gravbal_msgs.msg import BalanceTorque
 
 from ..live.joint_state import MalformedState
 from ..live.stream import BalanceStream
-from ..robots.loader import load_robot
+from .robot_description import load_robot
 from .runtime import run_node
 
 __all__ = ['BalancerNode', 'main']
@@ -80,7 +81,7 @@ class BalancerNode(Node):
     # -- configuration --------------------------------------------------------------------------
     @staticmethod
     def _make_stream(cfg, robot=None):
-        if robot is None or robot.name != cfg['robot']:
+        if robot is None or cfg['robot'] not in (robot.name, robot.source):
             robot = load_robot(cfg['robot'])
         return BalanceStream(robot, cfg['mechanism'], cfg['acceleration'], cfg['design'])
 

@@ -44,6 +44,8 @@ class Robot:
     joint_motion = None
     position_limits = None
     velocity_limits = None
+    #: what the robot was loaded from: a description name, a file, a topic (robots.loader)
+    source = ''
 
     def __init__(self, desc, model):
         self.desc = desc

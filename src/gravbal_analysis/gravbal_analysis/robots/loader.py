@@ -71,8 +71,11 @@ def load_robot(name_or_path, _source=None, **options) -> Robot:
                            f'{", ".join(ROBOT_KINDS)})')
     cls, takes = ROBOT_KINDS[kind]
     try:
-        return cls(desc, **{k: v for k, v in options.items() if k in takes})
+        robot = cls(desc, **{k: v for k, v in options.items() if k in takes})
     except RequestError:
         raise
     except ValueError as exc:
         raise RequestError(f'{desc.name}: {exc}') from exc
+    robot.source = _source or (name_or_path if isinstance(name_or_path, str)
+                               and not name_or_path.lstrip().startswith('<') else desc.name)
+    return robot

@@ -1,0 +1,110 @@
+"""Robots from the /robot_description topic, for the analyser and the balancer.
+
+robot_state_publisher publishes the URDF as std_msgs/String on ``/robot_description`` with
+reliable, transient-local QoS (a late subscriber still gets the last one). A robot entry that
+is a topic name (starts with ``/``) names such a topic; ``/topic:options.yaml`` adds an options
+file (models/urdf.py: base_link, tip_link, end_point, balancing, ...). The URDF text becomes a
+Robot through the core's :func:`robots.loader.robot_from_urdf`; this module only subscribes.
+
+* ``serve_robots(node, entries, make)``: the analyser's {name: analyser} map
+  (:class:`analysis.requests.Analyzers`) of names and files, loaded now, and of topics, loaded
+  whenever a URDF arrives (a republished one replaces its robot); a bad entry or URDF is logged
+  and recorded in ``failed``, and the node keeps serving the others.
+* ``load_robot(entry)``: ``robots.loader.load_robot`` that also takes a topic entry, for the
+  balancer: it waits (``DESCRIPTION_TIMEOUT`` s) for the URDF on the topic.
+"""
+from __future__ import annotations
+
+import os
+import time
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from ..analysis.requests import Analyzers
+from ..core.errors import RequestError
+from ..robots import loader
+
+__all__ = ['DESCRIPTION_QOS', 'DESCRIPTION_TIMEOUT', 'is_topic', 'split_entry', 'serve_robots',
+           'load_robot', 'wait_for_description']
+
+#: robot_state_publisher's QoS for /robot_description
+DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: s a node waits for a URDF on a topic before it gives up (GRAVBAL_DESCRIPTION_TIMEOUT)
+DESCRIPTION_TIMEOUT = float(os.environ.get('GRAVBAL_DESCRIPTION_TIMEOUT', '30'))
+
+
+def is_topic(entry) -> bool:
+    return isinstance(entry, str) and entry.startswith('/')
+
+
+def split_entry(entry: str) -> tuple:
+    """'/topic' or '/topic:options.yaml' -> (topic, options file or None)."""
+    topic, _, options = entry.partition(':')
+    return topic, options or None
+
+
+def _robot(text: str, entry: str):
+    topic, options = split_entry(entry)
+    return loader.robot_from_urdf(text, source=topic, options_file=options)
+
+
+def serve_robots(node, entries, make) -> Analyzers:
+    """The analysers of ``entries`` (names, files, topics) by ``make(entry or Robot)``."""
+    analyzers = Analyzers()
+    log = node.get_logger()
+    for entry in entries:
+        if not is_topic(entry):
+            err = analyzers.load(entry, make)
+            if err:
+                log.error(f'not serving {entry}: {err}')
+            continue
+
+        def on_description(msg, entry=entry):
+            names = []
+
+            def build(e):
+                robot = _robot(msg.data, e)
+                names.append(robot.name)
+                return make(robot)
+            err = analyzers.load(entry, build)
+            if err:
+                log.warning(f'URDF on {split_entry(entry)[0]} not served: {err}')
+            else:
+                log.info(f'serving {names[0]} from {split_entry(entry)[0]}')
+        node.create_subscription(String, split_entry(entry)[0], on_description, DESCRIPTION_QOS)
+    return analyzers
+
+
+def wait_for_description(topic: str, timeout: float = DESCRIPTION_TIMEOUT) -> str:
+    """The URDF text published on ``topic`` (a temporary node waits up to ``timeout`` s)."""
+    import rclpy
+    node = rclpy.create_node('gravbal_robot_description_' + str(os.getpid()))
+    got = []
+    node.create_subscription(String, topic, lambda m: got.append(m.data), DESCRIPTION_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    deadline = time.monotonic() + timeout
+    try:
+        while not got and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+    finally:
+        ex.remove_node(node)
+        ex.shutdown()
+        node.destroy_node()
+    if not got:
+        raise RequestError(f'no URDF on {topic} within {timeout:g} s')
+    return got[-1]
+
+
+def load_robot(entry, **options):
+    """``robots.loader.load_robot``, and for a topic entry the robot of the URDF published
+    there (waits for it)."""
+    if is_topic(entry):
+        topic, _ = split_entry(entry)
+        robot = _robot(wait_for_description(topic), entry)
+        robot.source = entry
+        return robot
+    return loader.load_robot(entry, **options)
