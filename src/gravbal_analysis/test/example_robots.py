@@ -44,12 +44,12 @@ def random_postures(robot, rng, n):
 
 
 class FullModel:
-    """Pinocchio's model of the whole URDF (buildModelFromUrdf; continuous joints as (cos, sin)
-    pairs, every joint off the chain at its neutral position 0) and the chain's rows of its M,
-    g, c + g, end-point J and Jd qd."""
+    """Pinocchio's model of the whole URDF (buildModelFromUrdf, or a model given; continuous
+    joints as (cos, sin) pairs, every joint off the chain at its neutral position 0) and the
+    chain's rows of its M, g, c + g, end-point J and Jd qd."""
 
-    def __init__(self, path: str, chain, frame: str):
-        self.model = pin.buildModelFromUrdf(path)
+    def __init__(self, path, chain, frame: str):
+        self.model = pin.buildModelFromUrdf(path) if isinstance(path, str) else path
         self.data = self.model.createData()
         self.joints = [self.model.joints[self.model.getJointId(j)] for j in chain]
         self.frame = self.model.getFrameId(frame)

@@ -118,8 +118,9 @@ class Suite:
 
     def expected_subscribers(self, sim) -> int:
         """Balancers of the sim's robot, plus the recorder."""
-        robot = sim.params.get('robot', 'puma560')
-        return sum(s.name == 'balancer' and s.params.get('robot', 'puma560') == robot
+        from ..robots.loader import robot_name       # a URDF's robot is its <robot name>
+        robot = robot_name(sim.params.get('robot', 'puma560'))
+        return sum(s.name == 'balancer' and robot_name(s.params.get('robot', 'puma560')) == robot
                    for s in self.specs) + any(s.name == 'recorder' for s in self.specs)
 
     def wait_ready(self, node, timeout: float = 60.0) -> list:
@@ -130,10 +131,11 @@ class Suite:
         from std_srvs.srv import Trigger
 
         from ..nodes.client import ServiceCaller
+        from ..robots.loader import robot_name
         recorder = any(s.name == 'recorder' for s in self.specs)
         want = {}
         for sim in self.sims():
-            robot = sim.params.get('robot', 'puma560')
+            robot = robot_name(sim.params.get('robot', 'puma560'))      # a URDF: <robot name>
             want[sim.params.get('topic') or f'/{robot}/joint_states'] = \
                 self.expected_subscribers(sim)
         if recorder:

@@ -53,12 +53,13 @@ def singular_postures(J, singular_tol: float = SINGULAR_TOL) -> np.ndarray:
     """(N,) bool: J (N, 3, n) has rank < 3 (Hadamard ratio below ``singular_tol``)."""
     J = np.asarray(J, float)
     N, m, n = J.shape
-    if m == n:        # |det J| / prod ||J e_i||, in [0, 1]: 0 exactly at a singularity
-        ratio = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)
-    else:
-        G = J @ np.transpose(J, (0, 2, 1))
-        ratio = np.sqrt(np.clip(np.linalg.det(G), 0.0, None)) / np.prod(
-            np.linalg.norm(J, axis=2), axis=1)
+    with np.errstate(divide='ignore', invalid='ignore'):    # a zero column or row: singular
+        if m == n:    # |det J| / prod ||J e_i||, in [0, 1]: 0 exactly at a singularity
+            ratio = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)
+        else:
+            G = J @ np.transpose(J, (0, 2, 1))
+            ratio = np.sqrt(np.clip(np.linalg.det(G), 0.0, None)) / np.prod(
+                np.linalg.norm(J, axis=2), axis=1)
     return ~(ratio > singular_tol)
 
 

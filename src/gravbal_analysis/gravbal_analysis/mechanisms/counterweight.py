@@ -56,7 +56,7 @@ def physical_counterweights(arm: SerialArm, joints, distance, close: bool = Fals
     want = set(joints)
     before = proximal_requested(arm, joints)
     placed, balanced, notes = [], {}, []
-    blocker = None                 # a distal joint whose subtree's centre moves off its axis
+    blockers = []                 # distal joints whose subtree's centre moves off its axis
     for k in reversed(range(arm.nq)):
         name = arm.joint_names[k]
         mass, S = (arm.with_masses(placed) if placed else arm).subtree_first_moment(name)
@@ -64,21 +64,22 @@ def physical_counterweights(arm: SerialArm, joints, distance, close: bool = Fals
             if name in want:
                 notes.append(f'{name}: not balanced: a counterweight cannot balance a prismatic '
                              'joint')
-            if mass > 0.0 and blocker is None:
-                blocker = name
+            if mass > 0.0:
+                blockers.append(name)
             continue
         a = arm.rotation_axes[k]
         S = S - (S @ a) * a                      # the part across the axis
         norm = float(np.linalg.norm(S))
         extra = name not in want and close and before[k] and norm > ON_AXIS
         if name not in want and not extra:
-            if norm > ON_AXIS and blocker is None:
-                blocker = name
+            if norm > ON_AXIS:
+                blockers.append(name)
             continue
-        if blocker is not None:
+        if blockers:
             if name in want:
-                notes.append(f'{name}: not balanced: what it carries moves with {blocker}, '
-                             'whose subtree\'s centre of mass is off its axis (balance it too)')
+                notes.append(f'{name}: not balanced: what it carries moves with '
+                             f'{", ".join(reversed(blockers))}, whose subtrees\' centres of mass '
+                             'are off their axes (prismatic: move along it); balance them too')
             continue
         cw = None
         if norm > ON_AXIS:

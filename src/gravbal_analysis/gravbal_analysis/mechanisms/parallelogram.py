@@ -109,7 +109,7 @@ def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
     before = proximal_requested(arm, joints)
     balanced, notes = {}, []
     carry = np.zeros(3)            # moment along the child's axis, in this link's frame
-    blocker = None                 # a distal joint whose moment across its axis stays
+    blockers = []                 # distal joints whose moment across its axis stays
     for k in reversed(range(arm.nq)):
         name = arm.joint_names[k]
         T = own_first_moment(arm, name) + carry
@@ -118,8 +118,8 @@ def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
             if name in want:
                 notes.append(f'{name}: not balanced: a spring of this kind cannot balance a '
                              'prismatic joint')
-            if arm.subtree_first_moment(name)[0] > 0.0 and blocker is None:
-                blocker = name
+            if arm.subtree_first_moment(name)[0] > 0.0:
+                blockers.append(name)
             carry = X @ T
             continue
         a = arm.rotation_axes[k]
@@ -129,14 +129,14 @@ def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
         norm = float(np.linalg.norm(T))
         extra = name not in want and close and before[k] and norm > ON_AXIS
         if name not in want and not extra:
-            if norm > ON_AXIS and blocker is None:
-                blocker = name
+            if norm > ON_AXIS:
+                blockers.append(name)
             continue
-        if blocker is not None:
+        if blockers:
             if name in want:
-                notes.append(f'{name}: not balanced: what it carries moves with {blocker}, '
-                             'whose links\' weight across its axis is not balanced (balance it '
-                             'too)')
+                notes.append(f'{name}: not balanced: what it carries moves with '
+                             f'{", ".join(reversed(blockers))}, whose links\' weight across '
+                             'their axes is not balanced (prismatic: slides); balance them too')
             continue
         s = None
         if norm > ON_AXIS:

@@ -80,8 +80,8 @@ class SerialArm:
         # each joint's motion axis in its own frame: rotation (revolute) or translation part
         data = model.createData()
         pin.computeJointJacobians(model, data, np.zeros(self.nq))
-        S = np.array([pin.getJointJacobian(model, data, k, pin.LOCAL)[:, k - 1]
-                      for k in range(1, model.njoints)]).reshape(self.nq, 6)
+        S = np.array([np.reshape(pin.getJointJacobian(model, data, k, pin.LOCAL),
+                                 (6, -1))[:, k - 1] for k in range(1, model.njoints)])
         self.rotation_axes = S[:, 3:].copy()          # (n, 3); zero for a prismatic joint
         self.translation_axes = S[:, :3].copy()       # (n, 3); zero for a revolute joint
         self.joint_kinds = tuple('revolute' if np.any(a) else 'prismatic'
@@ -139,9 +139,9 @@ class SerialArm:
         crba, grav, jac = pin.crba, pin.computeGeneralizedGravity, pin.computeFrameJacobian
         for k in range(N):
             q = Q[k]
-            M[k] = crba(m, d, q)
+            M[k] = np.reshape(crba(m, d, q), (n, n))
             g[k] = grav(m, d, q)
-            J[k] = jac(m, d, q, fid, _LWA)[:3]
+            J[k] = np.reshape(jac(m, d, q, fid, _LWA), (6, n))[:3]   # (6,) when n = 1
         # CRBA fills the upper triangle only
         il = np.tril_indices(n, -1)
         M[:, il[0], il[1]] = M[:, il[1], il[0]]

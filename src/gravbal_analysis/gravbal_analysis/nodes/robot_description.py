@@ -2,7 +2,8 @@
 
 robot_state_publisher publishes the URDF as std_msgs/String on ``/robot_description`` with
 reliable, transient-local QoS (a late subscriber still gets the last one). A robot entry that
-is a topic name (starts with ``/``) names such a topic; ``/topic:options.yaml`` adds an options
+that is a topic name (starts with ``/``, no ``.``: files end in .urdf or .yaml) names such a
+topic; ``/topic:options.yaml`` adds an options
 file (models/urdf.py: base_link, tip_link, end_point, balancing, ...). The URDF text becomes a
 Robot through the core's :func:`robots.loader.robot_from_urdf`; this module only subscribes.
 
@@ -37,7 +38,8 @@ DESCRIPTION_TIMEOUT = float(os.environ.get('GRAVBAL_DESCRIPTION_TIMEOUT', '30'))
 
 
 def is_topic(entry) -> bool:
-    return isinstance(entry, str) and entry.startswith('/')
+    """A topic entry: '/name' or '/name:options.yaml' (a topic name has no '.'; a file does)."""
+    return isinstance(entry, str) and entry.startswith('/') and '.' not in entry.partition(':')[0]
 
 
 def split_entry(entry: str) -> tuple:

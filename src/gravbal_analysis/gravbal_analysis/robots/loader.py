@@ -16,7 +16,8 @@ from .base import Robot
 from .delta import DeltaRobot
 from .serial import SerialRobot, UrdfRobot
 
-__all__ = ['load_robot', 'robot_from_urdf', 'ROBOT_KINDS', 'URDF_OPTIONS', 'is_urdf']
+__all__ = ['load_robot', 'robot_from_urdf', 'robot_name', 'ROBOT_KINDS', 'URDF_OPTIONS',
+           'is_urdf']
 
 #: description kind -> (robot class, the options it takes)
 ROBOT_KINDS = {'serial': (SerialRobot, ('counterweight_distances',)),
@@ -35,6 +36,18 @@ def _urdf_path(name: str) -> Path:
     if p.is_file() or p.is_absolute():
         return p
     return data_dir() / p
+
+
+def robot_name(entry: str) -> str:
+    """The robot (service) name of a description name or file, without building its model
+    (for the bring-up, which names topics after robots); the entry itself if it cannot be
+    read."""
+    try:
+        if is_urdf(entry):
+            return load_urdf(str(_urdf_path(entry))).name
+        return load_description(entry).name
+    except (OSError, ValueError):
+        return entry
 
 
 def robot_from_urdf(text: str, source: str = '/robot_description', **options) -> Robot:
