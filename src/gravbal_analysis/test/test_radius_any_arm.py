@@ -152,3 +152,42 @@ def test_batched_and_single_posture_radii_agree(arm, rng):
     batch = radius_ellipsoid_image(A, a0)
     single = [radius_ellipsoid_image(A[k:k + 1], a0[k:k + 1])[0] for k in range(len(Q))]
     assert batch == pytest.approx(single, rel=1e-12, abs=1e-300)
+
+
+def test_planar_task_coordinates(rng):
+    """Two task coordinates (a planar arm's x, z): the same radii from the image in the plane,
+    against the support function over all directions of the plane and the 2-D convex hull."""
+    import itertools
+
+    from scipy.optimize import minimize_scalar
+    from scipy.spatial import ConvexHull
+    ran = 0
+    for n in (2, 3, 5):
+        B = rng.normal(size=(n, n))
+        M = B @ B.T + n * np.eye(n)
+        J = rng.normal(size=(2, n))
+        L = rng.uniform(5.0, 50.0, n)
+        A, _ = image(M, J, np.zeros(n), np.zeros(2), L)
+        bias = rng.normal(size=n)
+        Ag, a0g, singular = image_map(M[None], J[None], bias[None], limits=L)
+        a0 = -J @ np.linalg.solve(M, bias)
+        if np.linalg.norm(np.linalg.solve(A @ A.T, a0) @ a0) >= 0.9:
+            continue
+        assert not singular[0] and a0g[0] == pytest.approx(a0)
+        ran += 1
+
+        def h(t, p):
+            d = np.array([np.cos(t), np.sin(t)])
+            return d @ a0 + np.linalg.norm(A.T @ d, ord=p)
+        ts = np.linspace(0, 2 * np.pi, 20001)
+        for p, radius in ((2, radius_ellipsoid_image), (1, radius_box_image)):
+            k = int(np.argmin([h(t, p) for t in ts]))
+            best = minimize_scalar(h, bounds=(ts[max(k - 1, 0)], ts[min(k + 1, len(ts) - 1)]),
+                                   args=(p,), method='bounded',
+                                   options=dict(xatol=1e-13)).fun
+            assert radius(Ag, a0g)[0] == pytest.approx(best, rel=1e-6)
+        S = np.array(list(itertools.product((-1.0, 1.0), repeat=n)))
+        hull = ConvexHull(S @ A.T + a0)
+        dist = -hull.equations[:, 2] / np.linalg.norm(hull.equations[:, :2], axis=1)
+        assert radius_box_image(Ag, a0g)[0] == pytest.approx(dist.min(), rel=1e-9)
+    assert ran == 3

@@ -80,7 +80,8 @@ class Analyzer:
         """Acceleration radius of the robot with ``mechanism`` fitted, for every posture."""
         if bound not in BOUNDS:
             raise RequestError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
-        return balanced_radius(self.balanced(mechanism, design), Q, V, bound)
+        return balanced_radius(self.balanced(mechanism, design), Q, V, bound,
+                               rows=getattr(self.robot, 'task_rows', None))
 
     def evaluate(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid'):
         """(r_o, r_i, MR_p, balanced RadiusResult, unbalanced RadiusResult) for every posture."""

@@ -26,14 +26,19 @@ class RadiusResult:
     terms: object = None        # the balanced robot's DynamicTerms
 
 
-def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None) -> RadiusResult:
+def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
+                    rows=None) -> RadiusResult:
     """Acceleration radius of a balanced robot for every posture (rows of Q, and of V).
 
     ``J`` replaces the model's end-point Jacobian (the first-order corrected one of Cheng
-    eqs. 39-47)."""
+    eqs. 39-47); ``rows``: the task coordinates (a planar arm's two; None: all three)."""
     Q = np.atleast_2d(np.asarray(Q, float))
     t = bal.terms(Q, V)
     static = np.zeros_like(t.g) if bal.design.idealised else t.g
-    A, a0, singular = image_map(t.M, t.J if J is None else J, static,
-                                velocity_terms=t.nle - t.g, jdqd=t.jdqd, limits=bal.limits)
+    J = t.J if J is None else J
+    jdqd = t.jdqd
+    if rows is not None:
+        J, jdqd = J[:, list(rows)], jdqd[:, list(rows)]
+    A, a0, singular = image_map(t.M, J, static, velocity_terms=t.nle - t.g, jdqd=jdqd,
+                                limits=bal.limits)
     return RadiusResult(image_radius(A, a0, bound), singular, t.g, t)

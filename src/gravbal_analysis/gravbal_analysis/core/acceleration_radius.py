@@ -67,23 +67,26 @@ def image_map(M, J, static, velocity_terms=None, jdqd=None, limits=None,
               singular_tol: float = SINGULAR_TOL):
     """A = J M^-1 L and a0 = Jd qd - J M^-1 (c + static) for N postures (see the module doc).
 
-    M (N, n, n), J (N, 3, n), static (N, n) the torque that holds the arm standing still (g(q)
-    unbalanced, the residual with a mechanism), velocity_terms (N, n) c(q, qd), jdqd (N, 3),
-    limits (n,). Returns (A (N, 3, n), a0 (N, 3), singular (N,) bool); A and a0 are zero where
-    singular.
+    M (N, n, n), J (N, m, n) with m <= n task coordinates (3: the end point's linear
+    acceleration; 2: a planar arm's), static (N, n) the torque that holds the arm standing still
+    (g(q) unbalanced, the residual with a mechanism), velocity_terms (N, n) c(q, qd), jdqd
+    (N, m), limits (n,). Returns (A (N, m, n), a0 (N, m), singular (N,) bool); A and a0 are zero
+    where singular.
     """
     M = np.asarray(M, float)
     J = np.asarray(J, float)
     N, n, _ = M.shape
-    if J.shape != (N, 3, n):
-        raise ValueError(f'J must be (N, 3, n) and match M: got {J.shape} for M {M.shape}')
+    if J.ndim != 3 or J.shape[0] != N or J.shape[2] != n or not 2 <= J.shape[1] <= n:
+        raise ValueError(f'J must be (N, m, n), 2 <= m <= n, and match M: got {J.shape} for M '
+                         f'{M.shape}')
+    m = J.shape[1]
     singular = singular_postures(J, singular_tol)
     tau0 = np.array(static, float, copy=True)
     if velocity_terms is not None:
         tau0 = tau0 + velocity_terms
     X = np.linalg.solve(M, np.concatenate([np.transpose(J, (0, 2, 1)), tau0[:, :, None]], 2))
-    A = np.transpose(X[:, :, :3], (0, 2, 1)) * np.asarray(limits, float)[None, None, :]
-    a0 = -np.einsum('kij,kj->ki', J, X[:, :, 3])
+    A = np.transpose(X[:, :, :m], (0, 2, 1)) * np.asarray(limits, float)[None, None, :]
+    a0 = -np.einsum('kij,kj->ki', J, X[:, :, m])
     if jdqd is not None:
         a0 = a0 + jdqd
     A[singular] = 0.0
@@ -189,8 +192,8 @@ def _nearest_boundary_one(s, p) -> float:
 
 
 def radius_ellipsoid_image(A, a0):
-    """Exact radius of {A u + a0 : ||u|| <= 1} (A (N, 3, n), n >= 3): the distance from the
-    origin to its boundary, 0 if the origin is not inside or A has rank < 3.
+    """Exact radius of {A u + a0 : ||u|| <= 1} (A (N, m, n), n >= m): the distance from the
+    origin to its boundary, 0 if the origin is not inside or A has rank < m.
 
     With A = U diag(sigma) V^T and c = U^T a0 the set is {b : ||(b - c) / sigma|| <= 1}; in the
     unit-ball coordinates z = (b - c) / sigma the origin is p = -c / sigma and
@@ -217,15 +220,22 @@ def radius_box_image(A, a0, parallel_tol: float = 1e-12):
     origin to a facet plane, min over the pairs i < j of generators of
     sum_k |d . A e_k| - |d . a0|, d = (A e_i x A e_j) / |.|; 0 if the origin is not inside.
     Pairs of parallel generators (|A e_i x A e_j| <= parallel_tol |A e_i| |A e_j|) span no
-    facet."""
+    facet. In the plane (A (N, 2, n)) the facets are the generators themselves, d their
+    normals."""
     A = np.asarray(A, float)
     a0 = np.asarray(a0, float)
     n = A.shape[2]
-    i, j = np.triu_indices(n, 1)
-    C = np.cross(A[:, :, i], A[:, :, j], axis=1)                   # (N, 3, pairs)
-    norm = np.linalg.norm(C, axis=1)
     g = np.linalg.norm(A, axis=1)
-    valid = norm > parallel_tol * g[:, i] * g[:, j]
+    if A.shape[1] == 2:
+        C = np.stack([-A[:, 1], A[:, 0]], axis=1)                   # (N, 2, n)
+        norm, valid = g, g > 0.0
+    elif A.shape[1] == 3:
+        i, j = np.triu_indices(n, 1)
+        C = np.cross(A[:, :, i], A[:, :, j], axis=1)               # (N, 3, pairs)
+        norm = np.linalg.norm(C, axis=1)
+        valid = norm > parallel_tol * g[:, i] * g[:, j]
+    else:
+        raise ValueError(f'box radius in {A.shape[1]} task coordinates: 2 or 3 only')
     D = C / np.where(valid, norm, 1.0)[:, None, :]
     support = np.abs(np.einsum('kcp,kcj->kpj', D, A)).sum(axis=2)
     offset = np.abs(np.einsum('kcp,kc->kp', D, a0))
