@@ -121,29 +121,24 @@ def _nearest_boundary(s, p):
     hard = (ptop == 0.0) & (np.einsum('ki,ki->k', rest, rest) <= 1.0)
     u = np.where(hard, 1.0, 1.0 - ptop)            # right of the root (F >= 0)
     active = ~hard
-    for _ in range(SECULAR_ITERATIONS):
-        idx = np.flatnonzero(active)
-        if not idx.size:
-            break
-        uu, r, pp = u[idx], rho[idx], p[idx]
-        den = 1.0 - uu[:, None] * r
-        z = np.divide(pp, den, out=np.zeros_like(pp), where=(pp != 0.0) & (den > 0.0))
-        n2 = np.einsum('ki,ki->k', z, z)
-        with np.errstate(divide='ignore', invalid='ignore'):
+    with np.errstate(divide='ignore', invalid='ignore'):    # rows already done may divide by 0
+        for _ in range(SECULAR_ITERATIONS):
+            if not active.any():
+                break
+            den = 1.0 - u[:, None] * rho
+            z = np.where(p != 0.0, p / den, 0.0)       # a zero p_i stays 0 at the pole too
+            n2 = np.einsum('ki,ki->k', z, z)
             F = 1.0 - 1.0 / np.sqrt(n2)
-            dF = np.einsum('ki,ki->k', z * z, np.divide(r, den, out=np.zeros_like(r),
-                                                        where=den > 0.0)) / n2 ** 1.5
-            step = uu - F / dF
-        neg = ~(F >= 0.0)                       # F < 0, or n2 = 0 (p = 0): left of the root
-        lo[idx] = np.where(neg, uu, lo[idx])
-        hi[idx] = np.where(neg, hi[idx], uu)
-        # converged: F at rounding level, or a Newton step below the spacing of floats at u
-        done = ((np.abs(F) < SECULAR_TOL) | (np.abs(step - uu) <= 4e-16)
-                | (hi[idx] - lo[idx] <= 4e-16))
-        bad = ~((step > lo[idx]) & (step < hi[idx]))
-        new = np.where(bad, 0.5 * (lo[idx] + hi[idx]), step)
-        u[idx] = np.where(done, uu, new)
-        active[idx] = ~done
+            dF = np.einsum('ki,ki->k', z * z, rho / den) / (n2 * np.sqrt(n2))
+            step = u - F / dF
+            neg = ~(F >= 0.0)                   # F < 0, or n2 = 0 (p = 0): left of the root
+            lo = np.where(active & neg, u, lo)
+            hi = np.where(active & ~neg, u, hi)
+            # converged: F at rounding level, or a Newton step below the float spacing at u
+            done = (np.abs(F) < SECULAR_TOL) | (np.abs(step - u) <= 4e-16) | (hi - lo <= 4e-16)
+            inside = (step > lo) & (step < hi)
+            u = np.where(active & ~done, np.where(inside, step, 0.5 * (lo + hi)), u)
+            active &= ~done
     den = 1.0 - u[:, None] * rho
     z = np.divide(p, den, out=np.zeros_like(p), where=(p != 0.0) & (den > 0.0))
     rest = np.einsum('ki,ki->k', z[:, 1:], z[:, 1:])
