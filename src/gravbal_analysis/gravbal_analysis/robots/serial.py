@@ -30,8 +30,10 @@ class SerialRobot(Robot):
             d = [float(x) for x in counterweight_distances]
             n = len(desc.balancing.get('joints') or ())
             if len(d) not in (1, n) or not all(math.isfinite(x) and x > 0 for x in d):
-                raise RequestError(f'counterweight_distances needs {n or 1} positive numbers, '
-                                   f'got {d}')
+                raise RequestError(f'counterweight_distances needs one positive number (m) for '
+                                   'every balanced joint' + (f' or {n}, one per joint of '
+                                                             'balancing.joints' if n > 1 else '')
+                                   + f', got {d}')
             desc.balancing.setdefault('counterweight', {})['distance'] = d
         super().__init__(desc, model or ArmModel(desc))
         self.error_model = desc.error_model or None
