@@ -3,9 +3,10 @@
 Any balanced robot (``Robot.balanced``: :class:`mechanisms.balancer.BalancedArm`,
 :class:`mechanisms.pantograph.PantographBalance`) gives its terms M, c + residual, J and Jd qd;
 :func:`core.acceleration_radius.image_map` turns them into the image of the torque set (any
-number of joints) and :func:`core.acceleration_radius.image_radius` into the radius. The thesis designs are
-idealised (the balanced robot's gravity taken as zero, Cheng's assumption): their standing torque
-is then zero in the radius, while the residual torque reported stays what the mechanism leaves.
+number of joints) and :func:`core.acceleration_radius.image_radius` into the radius. The thesis
+designs are idealised (the balanced robot's gravity taken as zero, Cheng's assumption): their
+standing torque is then zero in the radius, while the residual torque reported stays what the
+mechanism leaves.
 """
 from __future__ import annotations
 
