@@ -39,7 +39,7 @@ def _print_design(caller, srv):
             continue
         print(f'  {mech}: {r.message}')
         for n, v, u in zip(r.parameter_names, r.parameter_values, r.parameter_units):
-            if 'direction' in n or n.endswith(('_x_1', '_x_2', '_y_1', '_y_2')):
+            if 'direction' in n or n.endswith(('_x_1', '_x_2', '_y_1', '_y_2', '_z_1', '_z_2')):
                 continue
             print(f'    {n:<40s} {v:12.4f} {u}')
 
