@@ -130,7 +130,7 @@ def test_ros_args_value_and_descriptors(node, caller):
     (dict(robots=Parameter('robots', Parameter.Type.STRING_ARRAY, [])), 'robots'),
     (dict(robots=['x' * 300]), 'robots'),
     (dict(robots=['puma560', str(PUMA_FILE)]), 'two descriptions of the robot \'puma560\''),
-    (dict(counterweight_distances=[0.3]), 'counterweight_distances'),
+    (dict(counterweight_distances=[0.3, 0.1, 0.2]), 'counterweight_distances'),
     (dict(counterweight_distances=[0.3, 5.0]), 'counterweight_distances'),
     (dict(counterweight_distances=[0.3, math.nan]), 'counterweight_distances'),
     (dict(counterweight_wear_ratio=[1.0]), 'wear ratio'),
@@ -253,7 +253,7 @@ def test_service_introspection_applies(node, caller, ros_node):
 
 
 @pytest.mark.parametrize('args, match', [
-    (['-p', 'counterweight_distances:=[0.3]'], 'counterweight_distances'),
+    (['-p', 'counterweight_distances:=[0.3, 0.1, 0.2]'], 'counterweight_distances'),
     (['-p', 'counterweight_distances:=[1, 2]'], 'counterweight_distances'),
     (['-p', 'design:=bogus'], 'design'),
     (['-p', 'robots:=[nonexistent]'], 'nonexistent'),

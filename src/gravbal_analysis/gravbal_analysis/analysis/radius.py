@@ -2,10 +2,11 @@
 
 Any balanced robot (``Robot.balanced``: :class:`mechanisms.balancer.BalancedArm`,
 :class:`mechanisms.pantograph.PantographBalance`) gives its terms M, c + residual, J and Jd qd;
-:func:`core.acceleration_radius.torque_map` turns them into the shifted torque set and
-:func:`core.acceleration_radius.acceleration_radius` into the radius. The thesis designs are
-idealised (the balanced robot's gravity taken as zero, Cheng's assumption): their standing torque
-is then zero in the radius, while the residual torque reported stays what the mechanism leaves.
+:func:`core.acceleration_radius.image_map` turns them into the image of the torque set (any
+number of joints) and :func:`core.acceleration_radius.image_radius` into the radius. The thesis
+designs are idealised (the balanced robot's gravity taken as zero, Cheng's assumption): their
+standing torque is then zero in the radius, while the residual torque reported stays what the
+mechanism leaves.
 """
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.acceleration_radius import acceleration_radius, torque_map
+from ..core.acceleration_radius import image_map, image_radius
 
 __all__ = ['RadiusResult', 'balanced_radius']
 
@@ -26,14 +27,19 @@ class RadiusResult:
     terms: object = None        # the balanced robot's DynamicTerms
 
 
-def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None) -> RadiusResult:
+def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
+                    rows=None) -> RadiusResult:
     """Acceleration radius of a balanced robot for every posture (rows of Q, and of V).
 
     ``J`` replaces the model's end-point Jacobian (the first-order corrected one of Cheng
-    eqs. 39-47)."""
+    eqs. 39-47); ``rows``: the task coordinates (a planar arm's two; None: all three)."""
     Q = np.atleast_2d(np.asarray(Q, float))
     t = bal.terms(Q, V)
     static = np.zeros_like(t.g) if bal.design.idealised else t.g
-    W, h, singular = torque_map(t.M, t.J if J is None else J, static,
-                                velocity_terms=t.nle - t.g, jdqd=t.jdqd, limits=bal.limits)
-    return RadiusResult(acceleration_radius(W, h, bound), singular, t.g, t)
+    J = t.J if J is None else J
+    jdqd = t.jdqd
+    if rows is not None:
+        J, jdqd = J[:, list(rows)], jdqd[:, list(rows)]
+    A, a0, singular = image_map(t.M, J, static, velocity_terms=t.nle - t.g, jdqd=jdqd,
+                                limits=bal.limits)
+    return RadiusResult(image_radius(A, a0, bound), singular, t.g, t)

@@ -8,6 +8,9 @@ reason) and can be changed at run time: the change is validated by building the 
 would give (unknown robot, a file that does not parse, counterweight distances or wear ratios
 of the wrong count are refused with the reason, and the node keeps its old configuration), and
 applied to every request after it.
+``robots`` entries are description names, YAML or URDF paths, or topics ('/robot_description',
+'/topic:options.yaml') whose URDF is served when it arrives (``nodes.robot_description``; a
+bad URDF there is logged and the other robots are served).
 
 Every bad request gets success=false and a message; every reply is checked against the
 documented ranges (``analysis.limits.check_reply``) before it is sent with success=true; the
@@ -27,13 +30,14 @@ from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace
 from ..analysis.deterioration import METHODS, SIGN_MODES
 from ..analysis.limits import check_reply
 from ..analysis.analyzer import Analyzer
-from ..analysis.requests import (design_parameters, evaluate_posture, evaluate_workspace,
-                                 project_life)
+from ..analysis.requests import (Analyzers, balanced_joints, design_parameters, evaluate_posture,
+                                 evaluate_workspace, project_life)
 from ..analysis.workspace import plot_maps, resolve_plot_path
 from ..core.errors import RequestError, echo
 from ..mechanisms.balancer import DESIGNS
 from ..robots.loader import load_robot
 from .parameters import Param, Parameters
+from .robot_description import is_topic, subscribe_descriptions
 from .runtime import run_node
 from .service_events import INTROSPECTION_STATES, enable_service_introspection
 
@@ -57,8 +61,9 @@ def _check_output_dir(path):
 
 
 PARAMETERS = (
-    Param('robots', ['puma560', 'delta'], 'robot description names (files in the package data/) '
-          'or YAML paths to serve; at least one, each must load', check=_check_robots),
+    Param('robots', ['puma560', 'delta'], 'robots to serve: description names (files in the '
+          'package data/), YAML or URDF paths, or topics whose URDF to serve (/robot_description, '
+          'docs/urdf.md); at least one', check=_check_robots),
     Param('design', 'physical', 'balancer design the evaluations use: physical (sized to balance '
           'the modelled arm) or thesis (Cheng Tables 5-6)', choices=DESIGNS),
     Param('counterweight_distances', [], 'counterweight distance wc_i behind each balanced joint '
@@ -85,31 +90,40 @@ _ANALYSIS = ('robots', 'design', 'counterweight_distances', 'error_signs',
              'deterioration_method', *(f'{m}_wear_ratio' for m in WEAR_MECHANISMS))
 
 
-def build_analyzers(values, robots=None) -> dict:
-    """{robot name: Analyzer} for parameter ``values``; ValueError naming the problem.
+def analyzer_options(values) -> dict:
+    """The Analyzer options of parameter ``values``."""
+    return dict(error_signs=values['error_signs'],
+                deterioration_method=values['deterioration_method'],
+                wear_ratio_override={m: values[f'{m}_wear_ratio'] for m in WEAR_MECHANISMS})
 
+
+def build_analyzers(values, robots=None) -> Analyzers:
+    """{robot name: Analyzer} (an ``Analyzers``) for parameter ``values``; ValueError naming the
+    first entry that cannot be served and why.
+
+    Topic entries are left out (``subscribe_descriptions`` serves them when a URDF arrives).
     ``robots`` ({(name, counterweight distances): Robot}) keeps the robots already loaded, with
     their sized balancers, for a change that does not touch them (design, error options); the
     robots built are added to it."""
     robots = {} if robots is None else robots
-    options = dict(error_signs=values['error_signs'],
-                   deterioration_method=values['deterioration_method'],
-                   wear_ratio_override={m: values[f'{m}_wear_ratio'] for m in WEAR_MECHANISMS})
+    options = analyzer_options(values)
     cwd = tuple(values['counterweight_distances'])
-    analyzers = {}
-    for name in values['robots']:
+
+    def make(name):
         try:
             robot = robots.get((name, cwd)) or load_robot(name, counterweight_distances=cwd)
-            an = Analyzer(robot, values['design'], **options)
         except RequestError:
             raise
-        except Exception as exc:  # noqa: BLE001 - YAML syntax, OS errors: a reason, not a crash
-            raise ValueError(f'robots: cannot load {echo(name)}: {type(exc).__name__}: '
-                             f'{echo(str(exc), 300)}') from exc
-        if an.name in analyzers:
-            raise ValueError(f'robots: two descriptions of the robot {an.name!r}')
-        analyzers[an.name] = an
+        except Exception as exc:  # noqa: BLE001 - a reason, not a crash
+            raise RequestError(f'{type(exc).__name__}: {echo(str(exc), 300)}') from exc
+        an = Analyzer(robot, values['design'], **options)
         robots[(name, cwd)] = robot
+        return an
+    analyzers = Analyzers()
+    for name in (e for e in values['robots'] if not is_topic(e)):
+        err = analyzers.load(name, make)
+        if err:
+            raise ValueError(f'robots: cannot serve {echo(name, 300)}: {err}')
     return analyzers
 
 
@@ -146,6 +160,7 @@ class AnalyserNode(Node):
         self.params = Parameters(self, PARAMETERS, self._prepare)
         self._robots = {}        # (name, counterweight distances) -> Robot, balancers sized
         self.analyzers = build_analyzers(self.params.values, self._robots)
+        self._subscriptions = self._subscribe(self.params.values)
         self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture)
         self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer)
         self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace)
@@ -176,10 +191,21 @@ class AnalyserNode(Node):
                 self.analyzers = analyzers
                 self._robots = {k: r for k, r in robots.items()      # the ones in use
                                 if any(r is a.robot for a in analyzers.values())}
+                for sub in self._subscriptions:
+                    self.destroy_subscription(sub)
+                self._subscriptions = self._subscribe(values)
             if introspection:
                 enable_service_introspection(self)
             self.get_logger().info(f'parameters changed: {", ".join(sorted(changes))}')
         return apply
+
+    def _subscribe(self, values) -> list:
+        """Serve the URDFs published on the topic entries of ``robots`` into the analysers."""
+        topics = [e for e in values['robots'] if is_topic(e)]
+        options = analyzer_options(values)
+        return subscribe_descriptions(
+            self, topics, lambda: self.analyzers,
+            lambda robot: Analyzer(robot, values['design'], **options))
 
     @_answers('EvaluatePosture')
     def on_evaluate_posture(self, req, resp):
@@ -206,6 +232,8 @@ class AnalyserNode(Node):
         resp.parameter_names = [p[0] for p in params]
         resp.parameter_values = [float(p[1]) for p in params]
         resp.parameter_units = [p[2] for p in params]
+        resp.balanced_joints, notes = balanced_joints(self.analyzers, req.robot, req.mechanism)
+        resp.message += ''.join(f'; {n}' for n in notes)
 
     @_answers('EvaluateWorkspace')
     def on_evaluate_workspace(self, req, resp):
