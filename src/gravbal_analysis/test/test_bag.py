@@ -1,25 +1,30 @@
-"""Bags written by gravbal_analysis.bag, read back by independent readers.
+"""Bags written by gravbal_analysis.bag, read back by independent readers, damaged and repaired.
 
 CDR bytes come from rosbags' own serializer (not from the code under test); the bags are read
 with the ``mcap`` reader (chunk CRCs validated) and with rosbags' AnyReader, which parses the
-stored ros2msg schemas, checks them against the recorded RIHS01 type hashes and deserializes
-every message. A killed recorder is simulated by cutting a file in the middle of a chunk; the
-number of messages that must survive is counted by walking the MCAP records by hand.
+stored schemas, checks them against the recorded RIHS01 type hashes and deserializes every
+message by the type name in metadata.yaml. Schema texts are compared with rosbag2 Jazzy's form
+built here from the installed .msg files. Damage is done byte by byte; how many messages must
+survive is derived from the undamaged file with the mcap library's own index (which chunk holds
+which messages), never from the code under test.
 """
+import json
+import os
 import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-import zstandard
+from ament_index_python.packages import get_package_share_directory as share
 from mcap.reader import NonSeekingReader, make_reader
 from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_typestore, get_types_from_idl
 
-from gravbal_analysis.bag.reader import read_bag
+from gravbal_analysis.bag.reader import bag_summary, inspect_bag, read_bag, read_metadata
 from gravbal_analysis.bag.reindex import reindex
-from gravbal_analysis.bag.schema import message_definition, type_hash
+from gravbal_analysis.bag.salvage import scan_file
+from gravbal_analysis.bag.schema import BagError, message_definition, service_event_definition
 from gravbal_analysis.bag.writer import BagWriter, bag_name
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -28,42 +33,169 @@ QOS = [{'history': 'unknown', 'depth': 0, 'reliability': 'reliable', 'durability
         'lifespan': {'sec': 9223372036, 'nsec': 854775807}, 'liveliness': 'automatic',
         'liveliness_lease_duration': {'sec': 9223372036, 'nsec': 854775807},
         'avoid_ros_namespace_conventions': False}]
+SEP = '=' * 80
+JS = '/puma560/joint_states'
+EV = '/evaluate_posture/_service_event'
+T0 = 1_800_000_000 * 10 ** 9
+
+
+def msg_file(pkg, name, ns='msg', ext='msg'):
+    return (Path(share(pkg)) / ns / f'{name}.{ext}').read_text()
 
 
 def joint_state_cdr(k):
-    JS = STORE.types['sensor_msgs/msg/JointState']
+    JSt = STORE.types['sensor_msgs/msg/JointState']
     H = STORE.types['std_msgs/msg/Header']
     T = STORE.types['builtin_interfaces/msg/Time']
-    msg = JS(header=H(stamp=T(sec=k // 1000, nanosec=(k % 1000) * 10 ** 6), frame_id=''),
-             name=['joint_1', 'joint_2', 'joint_3'], position=np.array([0.1 * k, 0.2, 0.3]),
-             velocity=np.array([1.0, 2.0, 3.0]), effort=np.array([k * 1.0, -1.0, 0.5]))
+    msg = JSt(header=H(stamp=T(sec=k // 1000, nanosec=(k % 1000) * 10 ** 6), frame_id=''),
+              name=['joint_1', 'joint_2', 'joint_3'], position=np.array([0.1 * k, 0.2, 0.3]),
+              velocity=np.array([1.0, 2.0, 3.0]), effort=np.array([k * 1.0, -1.0, 0.5]))
     return STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState')
 
 
 def write_bag(path, n=3000, **kw):
     w = BagWriter(path, **kw)
-    w.add_topic('/puma560/joint_states', 'sensor_msgs/msg/JointState', QOS)
-    t0 = 1_800_000_000 * 10 ** 9
+    w.add_topic(JS, 'sensor_msgs/msg/JointState', QOS)
     for k in range(n):
-        w.write('/puma560/joint_states', joint_state_cdr(k), t0 + k * 10 ** 6, t0 + k * 10 ** 6 - 5,
-                sequence=k + 1)
+        w.write(JS, joint_state_cdr(k), T0 + k * 10 ** 6, T0 + k * 10 ** 6 - 5, sequence=k + 1)
     return w
 
 
-def test_message_definitions_carry_their_dependencies():
-    js = message_definition('sensor_msgs/msg/JointState')
-    assert js.splitlines()[0].startswith('#') or 'std_msgs/Header header' in js
-    assert f'{"=" * 80}\nMSG: std_msgs/msg/Header\n' in js
-    assert f'{"=" * 80}\nMSG: builtin_interfaces/msg/Time\n' in js
-    bt = message_definition('gravbal_msgs/msg/BalanceTorque')
-    for dep in ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time', 'geometry_msgs/msg/Vector3'):
-        assert bt.count(f'MSG: {dep}\n') == 1
-    ev = message_definition('gravbal_msgs/srv/EvaluatePosture_Event')
-    assert ev.startswith('service_msgs/msg/ServiceEventInfo info\n')
-    for dep in ('service_msgs/msg/ServiceEventInfo', 'gravbal_msgs/srv/EvaluatePosture_Request',
-                'gravbal_msgs/srv/EvaluatePosture_Response'):
-        assert f'MSG: {dep}\n' in ev
-    assert type_hash('sensor_msgs/msg/JointState').startswith('RIHS01_')
+# ---- schemas ---------------------------------------------------------------------------------
+
+def spelled_field_types(text):
+    """Non-primitive field types of a .msg text as its lines spell them (the test's own parse)."""
+    prim = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
+            'int32', 'uint32', 'int64', 'uint64', 'string'}
+    out = []
+    for line in text.splitlines():
+        line = line.split('#')[0].strip()
+        if line:
+            typ = line.split()[0].split('[')[0]
+            if typ not in prim:
+                out.append(typ)
+    return out
+
+
+def test_schema_texts_are_rosbag2_jazzys_form():
+    """rosbag2 Jazzy (LocalMessageDefinitionSource::get_full_text): the .msg file as it is;
+    then for each dependency, in byte order (a std::set) and depth first, '\\n', 80 '=',
+    'MSG: ' + the name as the field spells it, and that file as it is."""
+    js, header, time = (msg_file('sensor_msgs', 'JointState'), msg_file('std_msgs', 'Header'),
+                        msg_file('builtin_interfaces', 'Time'))
+    vec, bt = msg_file('geometry_msgs', 'Vector3'), msg_file('gravbal_msgs', 'BalanceTorque')
+    # the names the fields spell, read from the files themselves
+    assert spelled_field_types(js) == ['std_msgs/Header']
+    assert spelled_field_types(header) == ['builtin_interfaces/Time']
+    assert spelled_field_types(bt) == ['std_msgs/Header', 'geometry_msgs/Vector3']
+    assert spelled_field_types(vec) == []
+
+    def section(name, text):
+        return f'\n{SEP}\nMSG: {name}\n{text}'
+    assert message_definition('sensor_msgs/msg/JointState') == (
+        js + section('std_msgs/Header', header) + section('builtin_interfaces/Time', time))
+    # geometry_msgs/Vector3 sorts before std_msgs/Header, although the fields come the other way
+    assert message_definition('gravbal_msgs/msg/BalanceTorque') == (
+        bt + section('geometry_msgs/Vector3', vec) + section('std_msgs/Header', header)
+        + section('builtin_interfaces/Time', time))
+
+
+def test_service_event_schema_is_the_rosidl_event_with_its_type_hash():
+    """rosbags parses the ros2idl text, registers the event type under its own name, and its
+    RIHS01 hash of the parsed types equals rosidl's (share/gravbal_msgs/srv/*.json)."""
+    for svc in ('EvaluatePosture', 'DesignBalancer', 'EvaluateWorkspace', 'ProjectServiceLife'):
+        name = f'gravbal_msgs/srv/{svc}_Event'
+        text = service_event_definition(name)
+        sections = text.split(SEP + '\n')[1:]
+        assert [s.split('\n', 1)[0] for s in sections] == [
+            f'IDL: {name}', 'IDL: service_msgs/msg/ServiceEventInfo',
+            'IDL: builtin_interfaces/msg/Time', f'IDL: gravbal_msgs/srv/{svc}']
+        types = {}
+        for s in sections:
+            types.update(get_types_from_idl(s.split('\n', 1)[1]))
+        store = get_typestore(Stores.EMPTY)
+        store.register(types)
+        fields = [f[0] for f in store.fielddefs[name][1]]
+        assert fields == ['info', 'request', 'response']
+        rihs = {h['type_name']: h['hash_string'] for h in json.loads(
+            msg_file('gravbal_msgs', svc, 'srv', 'json'))['type_hashes']}
+        assert store.hash_rihs01(name) == rihs[name]
+        assert store.hash_rihs01(f'gravbal_msgs/srv/{svc}_Request') == rihs[
+            f'gravbal_msgs/srv/{svc}_Request']
+
+
+def event_cdr(store, k):
+    """A REQUEST_RECEIVED or RESPONSE_SENT event of /evaluate_posture, by rosbags."""
+    t = store.types
+    name = 'gravbal_msgs/srv/EvaluatePosture'
+    info = t['service_msgs/msg/ServiceEventInfo'](
+        event_type=1 + k % 2, stamp=t['builtin_interfaces/msg/Time'](sec=k, nanosec=7),
+        client_gid=np.arange(16, dtype=np.uint8), sequence_number=k // 2)
+    req = store.types[f'{name}_Request'](
+        robot='puma560', mechanism='counterweight', position=np.array([0.1 * k, -0.5, 3.0]),
+        velocity=np.zeros(0), service_years=0.0, torque_bound='ellipsoid')
+    fields = dict(store.fielddefs[f'{name}_Response'][1])
+    def value(d):            # (nodetype, details): 1 base (type, bound), 3/4 array/sequence
+        if d[0] in (3, 4):
+            return np.zeros(3)
+        return {'string': 'ok', 'bool': True}.get(d[1][0], 1.5)
+    resp = store.types[f'{name}_Response'](**{f: value(d) for f, d in fields.items()})
+    ev = t[f'{name}_Event'](info=info, request=[req] if k % 2 == 0 else [],
+                           response=[resp] if k % 2 else [])
+    return store.serialize_cdr(ev, f'{name}_Event')
+
+
+def rosbags_typestore_for_events():
+    types = {}
+    for s in service_event_definition('gravbal_msgs/srv/EvaluatePosture_Event').split(
+            SEP + '\n')[1:]:
+        types.update(get_types_from_idl(s.split('\n', 1)[1]))
+    store = get_typestore(Stores.EMPTY)
+    store.register(types)
+    return store
+
+
+def test_one_schema_per_type_hashes_everywhere_rosbags_reads_by_metadata_type(tmp_path):
+    path = tmp_path / 'bag'
+    w = BagWriter(path, chunk_size=4000)
+    w.add_topic(JS, 'sensor_msgs/msg/JointState', QOS)
+    w.add_topic('/delta/joint_states', 'sensor_msgs/msg/JointState', QOS)
+    w.add_topic(EV, 'gravbal_msgs/srv/EvaluatePosture_Event', QOS)
+    store = rosbags_typestore_for_events()
+    for k in range(200):
+        w.write(JS, joint_state_cdr(k), T0 + 3 * k)
+        w.write('/delta/joint_states', joint_state_cdr(k + 1), T0 + 3 * k + 1)
+        if k % 20 == 0:
+            w.write(EV, event_cdr(store, k // 20), T0 + 3 * k + 2)
+    w.close()
+    (fp,) = path.glob('*.mcap')
+    with open(fp, 'rb') as f:
+        summary = make_reader(f, validate_crcs=True).get_summary()
+    assert sorted(s.name for s in summary.schemas.values()) == [
+        'gravbal_msgs/srv/EvaluatePosture_Event', 'sensor_msgs/msg/JointState']
+    assert {s.name: s.encoding for s in summary.schemas.values()} == {
+        'gravbal_msgs/srv/EvaluatePosture_Event': 'ros2idl',
+        'sensor_msgs/msg/JointState': 'ros2msg'}
+    js_hash = next(h['hash_string'] for h in json.loads(
+        msg_file('sensor_msgs', 'JointState', ext='json'))['type_hashes']
+        if h['type_name'] == 'sensor_msgs/msg/JointState')
+    ev_hash = next(h['hash_string'] for h in json.loads(
+        msg_file('gravbal_msgs', 'EvaluatePosture', 'srv', 'json'))['type_hashes']
+        if h['type_name'] == 'gravbal_msgs/srv/EvaluatePosture_Event')
+    want = {JS: js_hash, '/delta/joint_states': js_hash, EV: ev_hash}
+    assert {c.topic: c.metadata['topic_type_hash'] for c in summary.channels.values()} == want
+    info = read_metadata(path)
+    assert {t['topic_metadata']['name']: t['topic_metadata']['type_description_hash']
+            for t in info['topics_with_message_count']} == want
+    # rosbags: every message by the type name of metadata.yaml (and the hashes are checked)
+    got = {}
+    with AnyReader([path]) as r:
+        for conn, _, raw in r.messages():
+            got.setdefault(conn.topic, []).append(r.deserialize(raw, conn.msgtype))
+    assert {t: len(v) for t, v in got.items()} == {JS: 200, '/delta/joint_states': 200, EV: 10}
+    assert [e.request[0].position[0] for e in got[EV] if e.info.event_type == 1] == \
+        pytest.approx([0.1 * k for k in range(0, 10, 2)])
+    assert [m.effort[0] for m in got['/delta/joint_states']] == [k + 1.0 for k in range(200)]
 
 
 def test_bag_reads_back_with_mcap_and_rosbags(tmp_path):
@@ -87,7 +219,7 @@ def test_bag_reads_back_with_mcap_and_rosbags(tmp_path):
     assert seq == list(range(1, 3001))
     with open(files[0], 'rb') as f:     # the whole data section, every chunk CRC checked
         assert sum(1 for _ in NonSeekingReader(f, validate_crcs=True).iter_messages()) == 3000
-    meta = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    meta = read_metadata(path)
     assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
     assert meta['message_count'] == 3000
     assert meta['duration']['nanoseconds'] == 2999 * 10 ** 6
@@ -97,6 +229,8 @@ def test_bag_reads_back_with_mcap_and_rosbags(tmp_path):
         got = [r.deserialize(raw, conn.msgtype) for conn, _, raw in r.messages()]
     assert [m.effort[0] for m in got] == [float(k) for k in range(3000)]
     assert got[7].name == ['joint_1', 'joint_2', 'joint_3']
+    report = inspect_bag(path)
+    assert report.closed and report.topics == {JS: ('sensor_msgs/msg/JointState', 3000)}
 
 
 def test_split_by_size_and_by_duration(tmp_path):
@@ -115,63 +249,206 @@ def test_split_by_size_and_by_duration(tmp_path):
         assert [m.sequence for m in read_bag(tmp_path / bag)] == list(range(1, 3001))
 
 
-def complete_chunk_messages(data: bytes) -> int:
-    """Messages (opcode 0x05) inside the chunks (0x06) that are wholly in ``data``, by hand."""
-    assert data[:8] == b'\x89MCAP0\r\n'
-    pos, n = 8, 0
-    while pos + 9 <= len(data):
-        op, length = data[pos], struct.unpack_from('<Q', data, pos + 1)[0]
-        body = data[pos + 9: pos + 9 + length]
-        if len(body) < length:
-            break
-        if op == 0x06:
-            # start u64, end u64, uncompressed size u64, crc u32, compression string, records
-            off = 28
-            clen = struct.unpack_from('<I', body, off)[0]
-            comp = body[off + 4: off + 4 + clen].decode()
-            off += 4 + clen
-            rlen = struct.unpack_from('<Q', body, off)[0]
-            recs = body[off + 8: off + 8 + rlen]
-            usize = struct.unpack_from('<Q', body, 16)[0]
-            recs = zstandard.ZstdDecompressor().decompress(recs, max_output_size=usize) \
-                if comp == 'zstd' else recs
-            p = 0
-            while p < len(recs):
-                n += recs[p] == 0x05
-                p += 9 + struct.unpack_from('<Q', recs, p + 1)[0]
-        pos += 9 + length
-    return n
+# ---- damage and repair -----------------------------------------------------------------------
 
-
-def test_a_cut_file_is_repaired_up_to_its_last_complete_chunk(tmp_path):
-    path = tmp_path / 'killed'
-    w = write_bag(path, chunk_size=20_000)
-    w.flush()
-    # the recorder dies here: the file on disk stops somewhere in the middle of the next chunk
-    fp = w.files[-1].path
-    w._stream.flush()
-    data = fp.read_bytes()
-    cut = len(data) - 700
-    fp.write_bytes(data[:cut])
-    expected = complete_chunk_messages(data[:cut])
-    assert 0 < expected < 3000
-    assert sum(1 for _ in read_bag(path)) == expected     # readable as it is, up to the cut
-    report = reindex(path)
-    assert report == {fp.name: (expected, 'repaired')}
+def chunk_layout(fp):
+    """[(start offset, length, sequence numbers)] of the chunks of an intact file, from the mcap
+    library's own chunk and message indexes."""
     with open(fp, 'rb') as f:
         reader = make_reader(f, validate_crcs=True)
-        assert reader.get_summary().statistics.message_count == expected
-        assert [m.sequence for _, _, m in reader.iter_messages()] == list(range(1, expected + 1))
+        summary = reader.get_summary()
+        out = []
+        for ci in summary.chunk_indexes:
+            f.seek(ci.chunk_start_offset)
+            out.append([ci.chunk_start_offset, ci.chunk_length, []])
+        for _, _, m in reader.iter_messages():
+            pass
+    # the sequence numbers of each chunk: by time range (the file's messages are in time order)
+    with open(fp, 'rb') as f:
+        summary = make_reader(f).get_summary()
+    seqs = {}
+    with open(fp, 'rb') as f:
+        for _, _, m in make_reader(f).iter_messages():
+            seqs[m.log_time] = m.sequence
+    for c, ci in zip(out, summary.chunk_indexes):
+        c[2] = [s for t, s in sorted(seqs.items())
+                if ci.message_start_time <= t <= ci.message_end_time]
+    return out, summary
+
+
+@pytest.fixture
+def closed_bag(tmp_path):
+    path = tmp_path / 'bag'
+    write_bag(path, n=1200, chunk_size=6000).close()
+    (fp,) = path.glob('*.mcap')
+    layout, summary = chunk_layout(fp)
+    assert len(layout) >= 6 and sum(len(c[2]) for c in layout) == 1200
+    return path, fp, layout, summary
+
+
+def flip(fp, offset):
+    data = bytearray(fp.read_bytes())
+    data[offset] ^= 0xFF
+    fp.write_bytes(bytes(data))
+
+
+def check_repair(path, fp, want_seq, kept_original):
+    """Readable before = after = want_seq; the repaired file is closed and reads back with the
+    mcap reader (CRCs) and with rosbags; no .tmp left behind."""
+    assert [m.sequence for m in read_bag(path)] == want_seq      # readable as it is
+    report = reindex(path)
+    (res,) = report.values()
+    assert (res.state, res.before, res.after) == ('repaired', len(want_seq), len(want_seq))
+    with open(fp, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert reader.get_summary().statistics.message_count == len(want_seq)
+        assert [m.sequence for _, _, m in reader.iter_messages()] == want_seq
     with AnyReader([path]) as r:
-        assert sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype)) == expected
-    # a second re-index keeps the complete file as it is
-    assert reindex(path) == {fp.name: (expected, 'complete')}
+        assert [r.deserialize(raw, c.msgtype).effort[0] for c, _, raw in r.messages()] == [
+            float(s - 1) for s in want_seq]
+    assert bag_summary(path)[JS][1] == len(want_seq)
+    assert not list(path.glob('*.tmp'))
+    assert (fp.with_name(fp.name + '.damaged')).exists() == kept_original
+    assert reindex(path)[fp.name].state == 'complete'      # a second pass keeps it
+    return res
 
 
-def test_service_event_schema_parses_in_rosbags(tmp_path):
-    from rosbags.typesys import get_types_from_msg
-    types = get_types_from_msg(message_definition('gravbal_msgs/srv/DesignBalancer_Event'),
-                               'gravbal_msgs/srv/DesignBalancer_Event')
-    fields = dict(types['gravbal_msgs/srv/msg/DesignBalancer_Event'][1])
-    assert set(fields) == {'info', 'request', 'response'}
-    assert Path(tmp_path).is_dir()
+def test_header_byte_damaged(closed_bag):
+    path, fp, layout, _ = closed_bag
+    for offset in (0, 9):            # the magic, then the Header record's length
+        flip(fp, offset)
+        res = check_repair(path, fp, list(range(1, 1201)), kept_original=True)
+        assert 'header damaged' in res.notes[0]
+        fp.with_name(fp.name + '.damaged').unlink()
+
+
+def test_chunk_byte_damaged(closed_bag):
+    path, fp, layout, _ = closed_bag
+    start, length, lost = layout[3]
+    flip(fp, start + length // 2)     # inside the compressed records of the fourth chunk
+    want = [s for c in layout if c is not layout[3] for s in c[2]]
+    res = check_repair(path, fp, want, kept_original=True)
+    assert f'at {start}' in res.notes[0] and len(want) == 1200 - len(lost)
+
+
+def test_chunk_length_damaged(closed_bag):
+    """A damaged chunk length: the chunks behind it are found again (none lost but that one)."""
+    path, fp, layout, _ = closed_bag
+    start, _, lost = layout[2]
+    flip(fp, start + 1 + 2)           # the third byte of the chunk's uint64 length
+    want = [s for c in layout if c is not layout[2] for s in c[2]]
+    check_repair(path, fp, want, kept_original=True)
+
+
+def test_summary_byte_damaged(closed_bag):
+    path, fp, _, summary = closed_bag
+    data = fp.read_bytes()
+    footer = len(data) - 8 - 29
+    summary_start = struct.unpack_from('<Q', data, footer + 9)[0]
+    flip(fp, (summary_start + footer) // 2)
+    data = fp.read_bytes()        # the summary CRC (MCAP spec: summary start .. footer fields)
+    import zlib
+    assert zlib.crc32(data[summary_start:footer + 25]) != struct.unpack_from(
+        '<I', data, footer + 25)[0]
+    res = check_repair(path, fp, list(range(1, 1201)), kept_original=False)
+    assert 'not indexed' in res.notes[0]
+
+
+def test_cut_file_is_repaired_up_to_its_last_complete_chunk(closed_bag):
+    path, fp, layout, _ = closed_bag
+    start, length, _ = layout[4]
+    data = fp.read_bytes()
+    fp.write_bytes(data[:start + length // 3])       # the recorder died writing chunk 5
+    want = [s for c in layout[:4] for s in c[2]]
+    res = check_repair(path, fp, want, kept_original=False)
+    assert 'cut off' in res.notes[0]
+    assert not inspect_bag(path).notes
+
+
+def test_files_it_cannot_read_are_refused_and_left_alone(tmp_path):
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    rng = np.random.default_rng(5)
+    cases = {'empty': b'', 'five': b'\x89MCAP', 'random': rng.bytes(20000),
+             'garbage_after_magic': b'\x89MCAP0\r\n' + rng.bytes(5000)}
+    for name, data in cases.items():
+        fp = bag / f'{name}.mcap'
+        fp.write_bytes(data)
+        res = reindex(fp)[fp.name]
+        assert res.state == 'refused', (name, res)
+        assert fp.read_bytes() == data and len(list(bag.iterdir())) == 1
+        fp.unlink()
+    os.mkfifo(bag / 'fifo.mcap')         # a FIFO is never opened (it would block the reader)
+    with pytest.raises(BagError, match='not a regular file'):
+        reindex(bag / 'fifo.mcap')
+    write_bag(tmp_path / 'good', n=10).close()
+    os.mkfifo(tmp_path / 'good' / 'good_1.mcap')      # beside a good file in a bag
+    res = reindex(tmp_path / 'good')
+    assert res['good_1.mcap'].state == 'refused' and res['good_0.mcap'].state == 'complete'
+    assert bag_summary(tmp_path / 'good')[JS][1] == 10
+    os.unlink(bag / 'fifo.mcap')
+    (bag / 'dir.mcap').mkdir()
+    with pytest.raises(BagError, match='directory'):
+        scan_file(bag / 'dir.mcap')
+    with pytest.raises(BagError, match='no such bag'):
+        reindex(tmp_path / 'nothing')
+
+
+def test_broken_metadata_is_reported_and_the_files_still_read(tmp_path):
+    path = tmp_path / 'bag'
+    write_bag(path, n=50).close()
+    for text in ('', ': : :\n\t-', 'rosbag2_bagfile_information: 7\n',
+                 'rosbag2_bagfile_information:\n  topics_with_message_count: 3\n', '\xff'):
+        (path / 'metadata.yaml').write_text(text, encoding='latin-1')
+        with pytest.raises(BagError, match='metadata.yaml'):
+            read_metadata(path)
+        report = inspect_bag(path)
+        assert report.topics == {JS: ('sensor_msgs/msg/JointState', 50)}
+        assert report.metadata is None and 'metadata.yaml' in report.notes[0]
+        assert not report.closed
+        assert sum(1 for _ in read_bag(path)) == 50
+    reindex(path)                    # rewrites it from the files
+    assert bag_summary(path) == {JS: ('sensor_msgs/msg/JointState', 50)}
+
+
+def test_writer_keeps_metadata_at_the_last_flush_and_schemas_outside_chunks(tmp_path):
+    """After an abrupt end metadata.yaml holds what the completed chunks hold."""
+    path = tmp_path / 'bag'
+    w = write_bag(path, n=500, chunk_size=1 << 30)
+    w.flush()                                # 500 in a completed chunk
+    for k in range(500, 700):
+        w.write(JS, joint_state_cdr(k), T0 + k * 10 ** 6)
+    w._writer.flush()                        # these reach the file, but no flush() of ours
+    assert bag_summary(path)[JS][1] == 500
+    report = inspect_bag(path)
+    assert report.topics[JS][1] == 700 and not report.closed
+    # the schema and channel records are also outside the chunks: a damaged first chunk
+    (fp,) = path.glob('*.mcap')
+    layout_first = fp.read_bytes().find(b'\x06', 8)
+    data = fp.read_bytes()
+    pos = 8
+    ops = []
+    while pos < len(data):
+        ops.append(data[pos])
+        if data[pos] == 6:
+            break
+        pos += 9 + struct.unpack_from('<Q', data, pos + 1)[0]
+    assert ops[:3] == [1, 3, 4] and layout_first >= pos
+
+
+def test_full_disk_leaves_no_tmp(tmp_path, monkeypatch):
+    """Writing the repaired file fails: the original stays, nothing else is left."""
+    path = tmp_path / 'bag'
+    write_bag(path, n=300, chunk_size=3000).close()
+    (fp,) = path.glob('*.mcap')
+    fp.write_bytes(fp.read_bytes()[:-200])
+    before = fp.read_bytes()
+    import gravbal_analysis.bag.reindex as ri
+
+    def no_space(*a, **k):
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(ri, '_verify', no_space)
+    res = reindex(path)[fp.name]
+    assert res.state == 'refused' and 'No space left' in res.notes[-1]
+    assert fp.read_bytes() == before
+    assert sorted(x.name for x in path.iterdir()) == sorted([fp.name, 'metadata.yaml'])

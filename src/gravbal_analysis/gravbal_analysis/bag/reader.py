@@ -1,37 +1,77 @@
-"""Reading rosbag2-layout MCAP bags: the files of a bag, its messages in order, its summary.
+"""Reading rosbag2-layout MCAP bags: the files of a bag, its messages in order, its state.
 
-A file cut short by an abrupt end (the recorder was killed) is read up to its last complete
-chunk; chunk CRCs are validated.
+Every file is read with the salvage reader (:mod:`.salvage`): every chunk whose CRC holds, also
+from a file the recorder did not close (killed, full disk) or that is damaged; ``inspect_bag``
+says what the files hold against what metadata.yaml says, and what is wrong with them.
+A bag is a directory (metadata.yaml and .mcap files) or a single .mcap file.
 """
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import CRCValidationError, StreamReader
 
+from .salvage import check_regular_file, scan_file
 from .schema import BagError
 
-__all__ = ['bag_files', 'BagMessage', 'iter_records', 'decode_qos', 'read_bag',
-           'bag_summary']
+__all__ = ['bag_files', 'BagMessage', 'decode_qos', 'read_bag', 'read_metadata', 'bag_summary',
+           'BagReport', 'inspect_bag']
 
 
-def bag_files(path) -> list:
-    """The .mcap files of a bag directory (metadata.yaml's order), or [path] for a file."""
+def read_metadata(path) -> dict:
+    """``rosbag2_bagfile_information`` of a bag directory's metadata.yaml; BagError saying what
+    is wrong with it (missing, not YAML, not rosbag2's layout)."""
+    meta = Path(path) / 'metadata.yaml'
+    try:
+        text = check_regular_file(meta).read_text(encoding='utf-8')
+    except UnicodeDecodeError as exc:
+        raise BagError(f'{meta}: not text ({exc.reason})') from exc
+    except OSError as exc:
+        raise BagError(f'{meta}: {exc.strerror}') from exc
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise BagError(f'{meta}: not valid YAML ({str(exc).splitlines()[0]})') from exc
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f'{meta}: no rosbag2_bagfile_information mapping')
+    topics = info.get('topics_with_message_count', [])
+    files = info.get('relative_file_paths', [])
+    ok = isinstance(topics, list) and isinstance(files, list) and all(
+        isinstance(t, dict) and isinstance(t.get('topic_metadata'), dict)
+        and isinstance(t['topic_metadata'].get('name'), str)
+        and isinstance(t['topic_metadata'].get('type'), str)
+        and isinstance(t.get('message_count', 0), int) for t in topics) and all(
+        isinstance(f, str) for f in files)
+    if not ok:
+        raise BagError(f'{meta}: topics_with_message_count or relative_file_paths is not '
+                       "rosbag2's layout")
+    return info
+
+
+def bag_files(path, notes: list | None = None) -> list:
+    """The .mcap files of a bag: [path] for a file; for a directory metadata.yaml's files that
+    exist, then any other ``*.mcap`` in it (a split the metadata does not list yet). With a
+    broken metadata.yaml the directory's ``*.mcap`` files, and the reason appended to notes."""
     p = Path(path)
-    if p.is_file():
-        return [p]
-    meta = p / 'metadata.yaml'
-    if meta.is_file():
-        info = yaml.safe_load(meta.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
-        return [p / Path(x).name for x in info['relative_file_paths']]
-    files = sorted(p.glob('*.mcap'), key=lambda x: (len(x.name), x.name))
+    if not p.exists():
+        raise BagError(f'{p}: no such bag (directory or .mcap file)')
+    if not p.is_dir():
+        return [check_regular_file(p)]
+    listed = []
+    try:
+        listed = [p / Path(x).name for x in read_metadata(p).get('relative_file_paths', [])]
+    except BagError as exc:
+        if notes is not None:
+            notes.append(f'{exc}; reading the .mcap files of the directory')
+    found = sorted((x for x in p.glob('*.mcap')), key=lambda x: (len(x.name), x.name))
+    files = [x for x in listed if x.exists()] + [x for x in found if x not in listed]
+    if notes is not None:
+        notes.extend(f'{x.name} is listed in metadata.yaml but missing' for x in listed
+                     if not x.exists())
     if not files:
-        raise BagError(f'{p}: no metadata.yaml and no .mcap files')
+        raise BagError(f'{p}: no .mcap files')
     return files
 
 
@@ -46,20 +86,6 @@ class BagMessage:
     qos: list = field(default_factory=list)
 
 
-def iter_records(path: Path, state: dict):
-    """Records of an MCAP file in order, chunk CRCs validated, up to the end or a truncation.
-
-    ``state['complete']`` is False afterwards when the file ends in the middle of a record (an
-    abrupt end) or a chunk fails its CRC: everything before it has been yielded."""
-    state['complete'] = False
-    with open(path, 'rb') as f:
-        try:
-            yield from StreamReader(f, validate_crcs=True).records
-        except (McapError, CRCValidationError, EOFError, ValueError, OSError, struct.error):
-            return
-    state['complete'] = True
-
-
 def decode_qos(meta: dict) -> list:
     text = meta.get('offered_qos_profiles', '')
     try:
@@ -69,27 +95,84 @@ def decode_qos(meta: dict) -> list:
     return q if isinstance(q, list) else []
 
 
-def read_bag(path, topics=None):
-    """Messages of a bag (directory or .mcap), file by file in the order they were written.
+def _messages(scan, topics=None):
+    for r in scan.messages:
+        ch = scan.channels.get(r.channel_id)
+        if ch is None or (topics is not None and ch.topic not in topics):
+            continue
+        schema = scan.schemas.get(ch.schema_id)
+        yield BagMessage(ch.topic, schema.name if schema else '', r.data, r.log_time,
+                         r.publish_time, r.sequence, decode_qos(ch.metadata))
 
-    A truncated file (the recorder was killed) is read up to its last complete chunk."""
+
+def read_bag(path, topics=None):
+    """Messages of a bag (directory or .mcap), file by file in the order they were written:
+    every intact chunk, also of a file that was not closed or is damaged."""
     for fp in bag_files(path):
-        schemas, channels = {}, {}
-        for r in iter_records(fp, {}):
-            if isinstance(r, Schema):
-                schemas[r.id] = r
-            elif isinstance(r, Channel):
-                if r.id not in channels:
-                    channels[r.id] = (r.topic, schemas[r.schema_id].name, decode_qos(r.metadata))
-            elif isinstance(r, Message):
-                topic, typ, qos = channels[r.channel_id]
-                if topics is not None and topic not in topics:
-                    continue
-                yield BagMessage(topic, typ, r.data, r.log_time, r.publish_time, r.sequence, qos)
+        yield from _messages(scan_file(fp), topics)
 
 
 def bag_summary(path) -> dict:
-    """{topic: (type, message count)} of a bag, from metadata.yaml."""
-    info = yaml.safe_load((Path(path) / 'metadata.yaml').read_text(encoding='utf-8'))
-    return {t['topic_metadata']['name']: (t['topic_metadata']['type'], t['message_count'])
-            for t in info['rosbag2_bagfile_information']['topics_with_message_count']}
+    """{topic: (type, message count)} of a bag directory, from metadata.yaml."""
+    info = read_metadata(path)
+    return {t['topic_metadata']['name']: (t['topic_metadata']['type'], t.get('message_count', 0))
+            for t in info.get('topics_with_message_count', [])}
+
+
+@dataclass
+class BagReport:
+    """What a bag's files hold (``inspect_bag``)."""
+    path: Path
+    scans: list                         # salvage.FileScan per file
+    topics: dict                        # {topic: (type, messages readable in the files)}
+    metadata: dict | None               # {topic: (type, count)} of metadata.yaml, None if bad
+    notes: list                         # problems found, one line each
+
+    @property
+    def closed(self) -> bool:
+        """Every file closed by its writer and intact, metadata.yaml agrees with the files."""
+        return (all(s.closed for s in self.scans) and self.metadata is not None
+                and {t: n for t, (_, n) in self.metadata.items() if n}
+                == {t: n for t, (_, n) in self.topics.items() if n})
+
+    @property
+    def messages(self) -> int:
+        return sum(n for _, n in self.topics.values())
+
+    @property
+    def orphans(self) -> int:
+        """Messages whose channel record is lost (they cannot be attributed to a topic)."""
+        return sum(sum(1 for m in s.messages if m.channel_id not in s.channels)
+                   for s in self.scans)
+
+
+def inspect_bag(path) -> BagReport:
+    """Scan every file of a bag; BagError if it has none that can be read at all."""
+    p = Path(path)
+    notes = []
+    files = bag_files(p, notes)
+    scans, topics = [], {}
+    for fp in files:
+        try:
+            s = scan_file(fp)
+        except BagError as exc:
+            notes.append(str(exc))
+            continue
+        scans.append(s)
+        for m in _messages(s):
+            typ, n = topics.get(m.topic, (m.type, 0))
+            topics[m.topic] = (typ, n + 1)
+        for ch in s.channels.values():
+            if ch.topic not in topics:
+                sch = s.schemas.get(ch.schema_id)
+                topics[ch.topic] = (sch.name if sch else '', 0)
+    if not scans:
+        raise BagError(f'{p}: no readable .mcap file (' + '; '.join(notes) + ')')
+    metadata = None
+    if p.is_dir():
+        try:
+            metadata = bag_summary(p)
+        except BagError as exc:
+            if not any(str(exc) in n for n in notes):
+                notes.append(str(exc))
+    return BagReport(p, scans, topics, metadata, notes)

@@ -1,8 +1,50 @@
-"""Type definitions for bags: rosbag2's ros2msg schema text, RIHS01 type hashes and the QoS form.
+"""Type definitions for bags: MCAP schema texts, RIHS01 type hashes and the QoS form.
 
-From the installed interface files (share/<pkg>/msg|srv): ``message_definition`` builds the
-"complete message definition" rosbag2 writes as an MCAP schema, ``type_hash`` reads a type's
-RIHS01 hash, ``qos_dict`` gives rosbag2 Jazzy's YAML form of an rclpy QoS profile.
+From the installed interface files (``share/<pkg>/msg|srv``):
+
+* ``message_definition`` builds the "complete message definition" that rosbag2 Jazzy writes as
+  a ``ros2msg`` schema (``rosbag2_cpp`` LocalMessageDefinitionSource::get_full_text): the
+  type's .msg file as it is, then for each dependency not yet written a line of 80 ``=``,
+  ``MSG: <name>`` with the name **exactly as the field spells it** (``std_msgs/Header`` for a
+  field ``std_msgs/Header header``; a bare ``Foo`` is ``<pkg>/Foo``) and that type's text,
+  depth first. The dependencies of one text are a sorted set of names (rosbag2 keeps them in a
+  ``std::set<std::string>``), so siblings come in byte order, and each appears once.
+* ``service_event_definition`` builds the schema of a service-introspection topic
+  (``<service>/_service_event``, type ``pkg/srv/Svc_Event``) in the form that most readers
+  read, encoding ``ros2idl``; ``schema_for`` picks the right one of the two for a type.
+* ``type_hash`` reads a type's RIHS01 hash from its .json type description (also the
+  ``_Event``, ``_Request`` and ``_Response`` types of a service).
+* ``qos_dict`` gives rosbag2 Jazzy's YAML form of an rclpy QoS profile.
+
+Service events: rosbag2 Jazzy writes ``SRV: pkg/srv/Svc`` and the .srv text (then the .srv's
+dependencies), schema encoding ``ros2msg``. Compared on the readers (test_bag.py reproduces it):
+
+==========================  ========================  ==========================  ============
+reader                      rosbag2's ``SRV:`` form   an ``_Event`` .msg text     ``ros2idl``
+==========================  ========================  ==========================  ============
+Foxglove (@foxglove/rosmsg  rejected: "Could not      decodes                     decodes (its
+or ros2idl-parser, then     parse line 'SRV: ...'"                                ros2idl
+rosmsg2-serialization)                                                            parser)
+rosbags 0.11.9 AnyReader    the whole bag fails to    registered as               decodes by
+                            open ("Could not parse")  ``pkg/srv/msg/Svc_Event``:  the type name
+                                                      KeyError by the type name;  and checks
+                                                      with the type hash in       the RIHS01
+                                                      metadata.yaml the whole     hash
+                                                      bag fails to open
+mcap_ros2 0.6.0 decoder     fails                     fails: ``Svc_Event`` is     no ros2idl
+                                                      not a valid message name    decoder
+rosbag2 (``ros2 bag``)      its own form              plays by the type name      plays by the
+                                                      (installed type support)    type name
+==========================  ========================  ==========================  ============
+
+So gravbal writes the ``ros2idl`` form, laid out as rosbag2 lays out IDL definitions: for the
+event type, a line of 80 ``=``, ``IDL: pkg/srv/Svc_Event`` and an IDL module with the event
+struct rosidl generates (``service_msgs::msg::ServiceEventInfo info``, ``sequence<Svc_Request,
+1> request``, ``sequence<Svc_Response, 1> response``); then, each once, the installed .idl of
+``service_msgs/msg/ServiceEventInfo``, of ``builtin_interfaces/msg/Time`` and of the service
+(its request and response structs). The ``#include`` lines are left out: every definition is in
+the text, and rosbags' IDL parser does not take preprocessor lines. The event struct comes
+first because Foxglove's reader takes the first struct as the message's type.
 """
 from __future__ import annotations
 
@@ -10,14 +52,18 @@ import json
 import re
 from pathlib import Path
 
-__all__ = ['BagError', 'message_definition', 'type_hash', 'qos_dict']
+__all__ = ['BagError', 'message_definition', 'service_event_definition', 'schema_for',
+           'is_service_event_type', 'type_hash', 'qos_dict', 'SEPARATOR']
 
-_SEP = '=' * 80
-_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+SEPARATOR = '=' * 80
+#: rosbag2 Jazzy's primitive types (LocalMessageDefinitionSource; ``wstring`` is not in its list)
+_PRIMITIVES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
+                         'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string'})
+#: a field type at the start of a line of a .msg text ("foo_msgs/Bar" in "foo_msgs/Bar[] bar")
+_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+_TYPE_NAME = re.compile(r'^([a-zA-Z0-9_]+)/(?:(msg|srv)/)?([a-zA-Z0-9_]+)$')
 #: rmw's infinite duration, as rosbag2 writes it
 _INFINITE = {'sec': 9223372036, 'nsec': 854775807}
-
 
 
 class BagError(ValueError):
@@ -25,88 +71,111 @@ class BagError(ValueError):
 
 
 def _share(pkg: str) -> Path:
-    from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory(pkg))
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    try:
+        return Path(get_package_share_directory(pkg))
+    except (PackageNotFoundError, ValueError) as exc:
+        raise BagError(f'package {pkg!r} is not installed') from exc
 
 
-def _split_type(name: str):
-    parts = name.split('/')
-    if len(parts) == 2:
-        return parts[0], 'msg', parts[1]
-    if len(parts) == 3:
-        return tuple(parts)
-    raise BagError(f'not a ROS 2 type name: {name!r}')
+def _split(name: str):
+    """('pkg', 'msg' | 'srv' | None, 'Type') of ``pkg/Type`` or ``pkg/msg|srv/Type``."""
+    m = _TYPE_NAME.match(name)
+    if not m:
+        raise BagError(f'not a ROS 2 type name: {name!r}')
+    return m.group(1), m.group(2), m.group(3)
 
 
-def _field_types(text: str, pkg: str):
-    """Full names of the non-primitive field types of a .msg text (rosbag2's rule)."""
-    out = []
-    for line in text.splitlines():
-        line = line.split('#', 1)[0].strip()
-        if not line:
-            continue
-        typ = re.sub(r'\[.*\]$', '', line.split()[0])
-        typ = re.sub(r'<=\d+$', '', typ)            # bounded strings
-        if typ in _PRIMITIVES:
-            continue
-        if '/' not in typ:
-            typ = 'std_msgs/Header' if typ == 'Header' else f'{pkg}/{typ}'
-        p, ns, t = _split_type(typ)
-        out.append(f'{p}/{ns}/{t}')
-    return out
-
-
-def _srv_parts(pkg: str, srv: str):
-    text = (_share(pkg) / 'srv' / f'{srv}.srv').read_text(encoding='utf-8')
-    parts = re.split(r'^---\s*$', text, maxsplit=1, flags=re.M)
-    if len(parts) != 2:
-        raise BagError(f'{pkg}/srv/{srv}.srv has no --- separator')
-    return parts[0].strip('\n') + '\n', parts[1].strip('\n') + '\n'
-
-
-def _definition_text(full: str) -> str:
-    pkg, ns, t = _split_type(full)
-    if ns == 'srv':
-        for suffix, k in (('_Request', 0), ('_Response', 1)):
-            if t.endswith(suffix):
-                return _srv_parts(pkg, t[:-len(suffix)])[k]
-        if t.endswith('_Event'):
-            s = t[:-len('_Event')]
-            return (f'service_msgs/msg/ServiceEventInfo info\n'
-                    f'{pkg}/srv/{s}_Request[<=1] request\n'
-                    f'{pkg}/srv/{s}_Response[<=1] response\n')
-    path = _share(pkg) / ns / f'{t}.msg'
+def _read(path: Path, name: str) -> str:
     if not path.is_file():
-        raise BagError(f'no definition of {full} ({path})')
+        raise BagError(f'no definition of {name} ({path})')
     return path.read_text(encoding='utf-8')
 
 
-def message_definition(type_name: str) -> str:
-    """rosbag2's ros2msg "complete message definition" of a type, dependencies depth first."""
-    root = '/'.join(_split_type(type_name))
-    seen = {root}
+def _dependencies(text: str, pkg: str) -> list:
+    """The non-primitive field types of a .msg text as spelled, ``pkg/`` prefixed when bare,
+    sorted (rosbag2's std::set)."""
+    deps = set()
+    for m in _FIELD_TYPE.finditer(text):
+        typ = m.group(1)
+        if typ not in _PRIMITIVES:
+            deps.add(typ if '/' in typ else f'{pkg}/{typ}')
+    return sorted(deps)
 
-    def expand(full):
-        text = _definition_text(full).rstrip('\n')
-        parts = [text]
-        for dep in _field_types(text, _split_type(full)[0]):
+
+def message_definition(type_name: str) -> str:
+    """rosbag2 Jazzy's ``ros2msg`` "complete message definition" of a message type."""
+    seen = set()
+
+    def expand(name: str) -> str:
+        pkg, _, typ = _split(name)
+        text = _read(_share(pkg) / 'msg' / f'{typ}.msg', name)
+        out = text
+        for dep in _dependencies(text, pkg):
             if dep not in seen:
                 seen.add(dep)
-                parts.append(f'{_SEP}\nMSG: {dep}\n' + expand(dep))
-        return '\n'.join(parts)
-    return expand(root) + '\n'
+                out += f'\n{SEPARATOR}\nMSG: {dep}\n' + expand(dep)
+        return out
+    return expand(type_name)
+
+
+def is_service_event_type(type_name: str) -> bool:
+    """``pkg/srv/Svc_Event``: the type of a service-introspection topic (rosbag2's rule)."""
+    return '/srv/' in type_name and type_name.endswith('_Event')
+
+
+def _idl_without_includes(text: str) -> str:
+    return ''.join(line for line in text.splitlines(True) if not line.startswith('#include'))
+
+
+def service_event_definition(type_name: str) -> str:
+    """The ``ros2idl`` schema of a service event type ``pkg/srv/Svc_Event`` (module doc)."""
+    if not is_service_event_type(type_name):
+        raise BagError(f'not a service event type: {type_name!r}')
+    pkg, _, typ = _split(type_name)
+    svc = typ[:-len('_Event')]
+    event = (f'module {pkg} {{\n'
+             f'  module srv {{\n'
+             f'    struct {svc}_Event {{\n'
+             f'      service_msgs::msg::ServiceEventInfo info;\n'
+             f'      sequence<{pkg}::srv::{svc}_Request, 1> request;\n'
+             f'      sequence<{pkg}::srv::{svc}_Response, 1> response;\n'
+             f'    }};\n'
+             f'  }};\n'
+             f'}};\n')
+    sections = [(type_name, event)]
+    for name, path in (
+            ('service_msgs/msg/ServiceEventInfo',
+             _share('service_msgs') / 'msg' / 'ServiceEventInfo.idl'),
+            ('builtin_interfaces/msg/Time', _share('builtin_interfaces') / 'msg' / 'Time.idl'),
+            (f'{pkg}/srv/{svc}', _share(pkg) / 'srv' / f'{svc}.idl')):
+        sections.append((name, _idl_without_includes(_read(path, name))))
+    return '\n'.join(f'{SEPARATOR}\nIDL: {name}\n{text}' for name, text in sections)
+
+
+def schema_for(type_name: str):
+    """(schema encoding, schema text) that gravbal writes for a type."""
+    if is_service_event_type(type_name):
+        return 'ros2idl', service_event_definition(type_name)
+    return 'ros2msg', message_definition(type_name)
 
 
 def type_hash(type_name: str) -> str:
-    """RIHS01 hash of a message type from its .json type description; '' if unknown."""
-    pkg, ns, t = _split_type(type_name)
+    """RIHS01 hash of a type from its .json type description; '' if it has none.
+
+    ``pkg/srv/Svc_Event`` (and ``_Request``, ``_Response``) are read from the service's
+    ``srv/Svc.json``."""
     try:
-        path = _share(pkg) / ns / f'{t}.json'
+        pkg, ns, typ = _split(type_name)
+        stem = typ
+        if ns == 'srv':
+            stem = re.sub(r'_(Event|Request|Response)$', '', typ)
+        path = _share(pkg) / (ns or 'msg') / f'{stem}.json'
         for h in json.loads(path.read_text(encoding='utf-8'))['type_hashes']:
-            if h['type_name'] == f'{pkg}/{ns}/{t}':
+            if h['type_name'] == f'{pkg}/{ns or "msg"}/{typ}':
                 return h['hash_string']
-    except Exception:  # noqa: BLE001 - no hash is acceptable (the field is optional)
-        pass
+    except (BagError, OSError, ValueError, KeyError, TypeError):
+        pass            # no hash is acceptable: rosbag2 then writes ''
     return ''
 
 

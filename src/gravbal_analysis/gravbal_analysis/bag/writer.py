@@ -3,17 +3,26 @@
 
 A bag is a directory holding ``metadata.yaml`` (rosbag2 version 9) and ``<bag>_<k>.mcap`` files:
 
-* MCAP profile ``ros2``; one schema per type, encoding ``ros2msg``: the type's .msg text, then for
-  each nested type a line of 80 ``=``, ``MSG: pkg/msg/Dep`` and its text (rosbag2's
-  "complete message definition"); service events (``pkg/srv/Svc_Event``, the topics rclpy
-  service introspection publishes) get the equivalent definition built from the .srv file;
+* MCAP profile ``ros2``; one schema record per type (rosbag2 Jazzy's): for messages encoding
+  ``ros2msg``, the type's .msg text, then for each dependency a line of 80 ``=``,
+  ``MSG: <dependency as the field spells it>`` and its text (``schema.message_definition``);
+  service events (``pkg/srv/Svc_Event``, the topics rclpy service introspection publishes) in
+  the ``ros2idl`` form that Foxglove and rosbags read (``schema.service_event_definition``);
+* schema and channel records are written outside the chunks too (before the first chunk that
+  uses them), so that a reader of a damaged file finds them without that chunk;
 * channels with message encoding ``cdr`` and metadata ``offered_qos_profiles`` (YAML, rosbag2
-  Jazzy's form) and, for message types, ``topic_type_hash`` (RIHS01, from the type's .json);
+  Jazzy's form) and ``topic_type_hash`` (RIHS01, from the type's .json; rosbag2 always writes
+  the key), the same hash as ``type_description_hash`` in metadata.yaml;
 * messages as the CDR bytes received, log time = reception, publish time = the source timestamp,
   sequence = the publisher's sequence number;
 * zstd (or lz4) compressed chunks. ``BagWriter.flush`` completes the chunk in progress and hands
   it to the operating system, so after an abrupt end (SIGKILL) every completed chunk is on disk;
-  ``reindex`` turns such a file back into a complete, indexed MCAP and rewrites metadata.yaml.
+  metadata.yaml is rewritten after every flush with what the completed chunks hold, so it is
+  at most one flush behind the files after an abrupt end; ``reindex`` turns such a file back
+  into a complete, indexed MCAP and rewrites metadata.yaml.
+* a write that fails (a full disk: ENOSPC) marks the writer failed: ``close`` then closes the
+  file without the footer it cannot write and leaves metadata.yaml as the last flush wrote it
+  (or rewrites it, space permitting); ``recovery_hint`` says how to finish the bag.
 * split into a new file when a file reaches ``max_bag_size`` bytes or ``max_bag_duration`` s.
 """
 from __future__ import annotations
@@ -24,14 +33,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from mcap.data_stream import RecordBuilder
+from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
 
-from .schema import BagError, message_definition, type_hash
+from .schema import BagError, schema_for, type_hash
 
 __all__ = ['BagWriter', 'TopicInfo', 'bag_name', 'write_metadata', 'COMPRESSIONS',
            'ROSBAG2_VERSION']
 
 ROSBAG2_VERSION = 9
+_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
 COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE}
 
@@ -76,7 +88,10 @@ class BagWriter:
         self.custom_data = dict(custom_data or {})
         self.topics: dict[str, TopicInfo] = {}
         self.files: list[_File] = []
+        self.failed: OSError | None = None    # the write error that stopped the writer
         self._pending = 0              # bytes in the chunk in progress
+        self._definitions = {}         # type -> (encoding, text)
+        self._durable = None           # (topic counts, file entries) at the last flush
         self._open_file()
 
     # files
@@ -87,35 +102,47 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=1 << 62,
                               compression=COMPRESSIONS[self.compression])
         self._writer.start(profile='ros2', library='gravbal recorder')
-        self._channels = {}
+        self._channels, self._schemas = {}, {}
         self.files.append(f)
         for t in self.topics.values():
             self._register(t)
         self._stream.flush()
-        self.write_metadata()
+        self._mark_durable()
 
     def _register(self, t: TopicInfo):
-        schema = self._writer.register_schema(t.type, 'ros2msg',
-                                              message_definition(t.type).encode('utf-8'))
-        meta = {'offered_qos_profiles': yaml.safe_dump(t.qos, sort_keys=False) if t.qos else ''}
-        if t.hash:
-            meta['topic_type_hash'] = t.hash
-        self._channels[t.name] = self._writer.register_channel(t.name, 'cdr', schema, meta)
+        """Schema (once per type) and channel of a topic, outside the chunks and in them."""
+        self._writer.flush()           # complete the chunk in progress: records go after it
+        if t.type not in self._definitions:
+            self._definitions[t.type] = schema_for(t.type)
+        encoding, text = self._definitions[t.type]
+        out = RecordBuilder()
+        if t.type not in self._schemas:
+            sid = self._writer.register_schema(t.type, encoding, text.encode('utf-8'))
+            self._schemas[t.type] = sid
+            Schema(id=sid, name=t.type, encoding=encoding, data=text.encode('utf-8')).write(out)
+        meta = {'offered_qos_profiles': yaml.safe_dump(t.qos, sort_keys=False) if t.qos else '',
+                'topic_type_hash': t.hash}
+        cid = self._writer.register_channel(t.name, 'cdr', self._schemas[t.type], meta)
+        Channel(id=cid, topic=t.name, message_encoding='cdr', schema_id=self._schemas[t.type],
+                metadata=meta).write(out)
+        self._stream.write(out.end())
+        self._channels[t.name] = cid
 
     def add_topic(self, name: str, type_name: str, qos_profiles=()):
         """Declare a topic (before its first message); qos_profiles: dicts of ``qos_dict``."""
         if name in self.topics:
             return
-        h = '' if type_name.endswith('_Event') and '/srv/' in type_name else type_hash(type_name)
-        t = TopicInfo(name, type_name, list(qos_profiles), h)
-        self._register(t)
+        self._check()
+        t = TopicInfo(name, type_name, list(qos_profiles), type_hash(type_name))
+        self._guard(self._register, t)
         self.topics[name] = t
 
     def write(self, topic: str, data: bytes, log_time: int, publish_time: int = 0,
               sequence: int = 0):
+        self._check()
         f = self.files[-1]
         if f.count and self._should_split(f, log_time):
-            self.split()
+            self._guard(self.split)
             f = self.files[-1]
         self._writer.add_message(self._channels[topic], log_time, bytes(data),
                                  publish_time or log_time, sequence & 0xFFFFFFFF)
@@ -133,10 +160,30 @@ class BagWriter:
             return True
         return bool(self.max_bag_size and self._stream.tell() + self._pending >= self.max_bag_size)
 
+    def _check(self):
+        if self.failed is not None:
+            raise BagError(f'{self.path}: writing failed earlier ({self.failed.strerror}); '
+                           + self.recovery_hint())
+
+    def _guard(self, fn, *args):
+        try:
+            return fn(*args)
+        except OSError as exc:
+            self.failed = exc
+            raise
+
     def flush(self):
-        """Complete the chunk in progress and pass it to the OS (survives the process's end)."""
-        self._writer.flush()
+        """Complete the chunk in progress and pass it to the OS (survives the process's end);
+        then metadata.yaml says what the completed chunks hold."""
+        self._check()
+        self._guard(self._writer.flush)
         self._pending = 0
+        self._mark_durable()
+
+    def _mark_durable(self):
+        self._durable = ({n: t.count for n, t in self.topics.items()},
+                         [(f.path.name, f.start, f.end, f.count) for f in self.files])
+        self._guard(self.write_metadata)
 
     def split(self):
         self._close_file()
@@ -147,17 +194,45 @@ class BagWriter:
         self._stream.close()
 
     def close(self):
-        self._close_file()
-        self.write_metadata()
+        """Finish the file and metadata.yaml. After a write error: close the file as it is
+        (no footer: ``gravbal bag reindex`` finishes it) and keep metadata.yaml at what the
+        completed chunks held (rewritten if space permits)."""
+        if self.failed is None:
+            try:
+                self._close_file()
+                self.write_metadata()
+                return
+            except OSError as exc:
+                self.failed = exc
+        try:
+            self._stream.close()
+        except OSError:
+            pass                      # the buffered tail cannot be written either
+        try:
+            self.write_metadata(durable=True)
+        except OSError:
+            pass                      # metadata.yaml stays as the last flush wrote it
+
+    def recovery_hint(self) -> str:
+        n = sum(self._durable[0].values()) if self._durable else 0
+        return (f'the completed chunks on disk hold at least {n} messages (metadata.yaml says '
+                f'so); free some space and run `gravbal bag reindex {self.path}` to finish '
+                'the bag')
 
     @property
     def message_count(self) -> int:
         return sum(t.count for t in self.topics.values())
 
-    def write_metadata(self):
-        write_metadata(self.path, list(self.topics.values()),
-                        [(f.path.name, f.start, f.end, f.count) for f in self.files],
-                        self.compression, self.custom_data)
+    def write_metadata(self, durable: bool = False):
+        """metadata.yaml of every message written (or, durable=True, of the last flush)."""
+        if durable and self._durable is not None:
+            counts, files = self._durable
+            topics = [TopicInfo(t.name, t.type, t.qos, t.hash, counts.get(n, 0))
+                      for n, t in self.topics.items()]
+        else:
+            topics = list(self.topics.values())
+            files = [(f.path.name, f.start, f.end, f.count) for f in self.files]
+        write_metadata(self.path, topics, files, self.compression, self.custom_data)
 
 
 def write_metadata(path: Path, topics, files, compression: str, custom_data=None):
@@ -186,8 +261,12 @@ def write_metadata(path: Path, topics, files, compression: str, custom_data=None
         'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
     }
     tmp = path / 'metadata.yaml.tmp'
-    tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False),
-                   encoding='utf-8')
-    os.replace(tmp, path / 'metadata.yaml')
+    try:
+        tmp.write_text(yaml.dump({'rosbag2_bagfile_information': info}, sort_keys=False,
+                                 Dumper=_DUMPER), encoding='utf-8')
+        os.replace(tmp, path / 'metadata.yaml')
+    except OSError:
+        tmp.unlink(missing_ok=True)    # never leave a .tmp behind (a full disk)
+        raise
 
 

@@ -1,0 +1,336 @@
+"""Reading what is intact in an MCAP file, whatever happened to it (the salvage reader).
+
+An MCAP file is the magic ``\\x89MCAP0\\r\\n``, then records, each an opcode byte, a uint64
+little-endian length and that many bytes of body, then the magic again. Messages live inside
+Chunk records (opcode 0x06), whose body carries the CRC-32 of its uncompressed records, so a
+chunk is either provably intact or skipped. A file that the recorder did not close (SIGKILL, a
+full disk) ends in the middle of a record and has no footer; one byte damaged anywhere breaks
+the readers that check the header, the footer or the summary.
+
+``scan_file`` walks the records from the front and keeps every Schema, Channel and Message of
+the data section and of every chunk whose CRC holds. Where a record cannot be read (a damaged
+length, an unknown opcode, a chunk whose CRC or decompression fails) it searches forward for the
+next intact chunk (a chunk at an offset whose fields are consistent, whose compression is known,
+and whose records decompress to the size and CRC the chunk states), so one damaged chunk costs
+its own messages and no others. The summary section is read when the footer and the summary
+CRC are valid; it only adds Schemas and Channels (messages are counted from the chunks).
+
+The result says what the file holds and what was lost: damaged regions (offset, bytes,
+reason), a cut-off tail, whether the header and the footer/summary are intact.
+"""
+from __future__ import annotations
+
+import io
+import os
+import stat
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mcap.data_stream import ReadDataStream
+from mcap.records import Channel, Message, Schema
+
+from .schema import BagError
+
+__all__ = ['MAGIC', 'FileScan', 'scan_file', 'check_regular_file']
+
+MAGIC = b'\x89MCAP0\r\n'
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
+OP_STATISTICS, OP_DATA_END = 0x0B, 0x0F
+_KNOWN_OPS = frozenset(range(1, 0x10))
+_FOOTER_LEN = 1 + 8 + 20 + len(MAGIC)      # opcode, length, body, magic
+#: a record length beyond this is damage, not data (chunks are ~1 MiB; 4 GiB is generous)
+_MAX_RECORD = 1 << 32
+_COMPRESSIONS = ('', 'zstd', 'lz4')
+
+
+def check_regular_file(path) -> Path:
+    """The path if it is a regular file; BagError saying what it is otherwise (a FIFO or a
+    device would block a reader, a directory is not a file)."""
+    p = Path(path)
+    try:
+        mode = os.stat(p).st_mode
+    except OSError as exc:
+        raise BagError(f'{p}: {exc.strerror}') from exc
+    if stat.S_ISDIR(mode):
+        raise BagError(f'{p} is a directory, not an .mcap file')
+    if not stat.S_ISREG(mode):
+        raise BagError(f'{p} is not a regular file (a FIFO, socket or device): not read')
+    return p
+
+
+@dataclass
+class FileScan:
+    """What ``scan_file`` found in one file."""
+    path: Path
+    size: int = 0
+    header_ok: bool = False           # magic and Header record intact
+    library: str = ''
+    footer_ok: bool = False           # footer, summary and their CRC intact (an indexed file)
+    summary_messages: int | None = None   # the Statistics record's count, when footer_ok
+    schemas: dict = field(default_factory=dict)     # id -> Schema
+    channels: dict = field(default_factory=dict)    # id -> Channel
+    messages: list = field(default_factory=list)    # Message records, in file order
+    chunks: int = 0                   # intact chunks read
+    damaged: list = field(default_factory=list)     # (offset, bytes, reason) skipped
+    truncated_at: int | None = None   # offset of a record the file ends in
+    data_end: bool = False            # the DataEnd record was reached (the recorder closed it)
+
+    @property
+    def closed(self) -> bool:
+        """Written to the end and indexed: the recorder closed it and nothing is damaged."""
+        return self.footer_ok and self.header_ok and not self.damaged
+
+    @property
+    def lost_bytes(self) -> int:
+        return sum(n for _, n, _ in self.damaged)
+
+    def describe(self) -> str:
+        """One line: what the file holds and what is wrong with it."""
+        parts = [f'{len(self.messages)} messages in {self.chunks} intact chunks']
+        if not self.header_ok:
+            parts.append('header damaged')
+        if self.damaged:
+            parts.append(f'{len(self.damaged)} damaged region(s), {self.lost_bytes} bytes '
+                         'skipped (' + '; '.join(f'at {o}: {r}' for o, _, r in self.damaged[:3])
+                         + (' ...' if len(self.damaged) > 3 else '') + ')')
+        if self.truncated_at is not None:
+            parts.append(f'cut off at byte {self.truncated_at} of a record (not closed)')
+        elif not self.data_end:
+            parts.append('no end of data (not closed)')
+        if self.data_end and not self.footer_ok:
+            parts.append('footer or summary damaged (not indexed)')
+        return ', '.join(parts)
+
+
+def _parse(cls, body: bytes):
+    return cls.read(ReadDataStream(io.BytesIO(body)))
+
+
+def _record_at(data: bytes, pos: int, end: int):
+    """(opcode, body start, body end) of a plausible record at pos, or None."""
+    if pos + 9 > end:
+        return None
+    op = data[pos]
+    (length,) = struct.unpack_from('<Q', data, pos + 1)
+    if op not in _KNOWN_OPS or length > _MAX_RECORD:
+        return None
+    return op, pos + 9, pos + 9 + length
+
+
+def _decompress(compression: str, payload: bytes, size: int) -> bytes:
+    if compression == '':
+        return payload
+    if compression == 'zstd':
+        import zstandard
+        return zstandard.ZstdDecompressor().decompress(payload, max_output_size=size)
+    import lz4.frame
+    return lz4.frame.decompress(payload)
+
+
+def _chunk_records(body: bytes):
+    """The uncompressed records of a Chunk body; raises ValueError when it is not intact."""
+    if len(body) < 8 * 3 + 4 + 4:
+        raise ValueError('chunk too short')
+    _, _, usize, crc, clen = struct.unpack_from('<QQQII', body, 0)
+    if clen > 8:
+        raise ValueError('bad compression name length')
+    off = 32
+    compression = body[off:off + clen].decode('ascii', errors='replace')
+    if compression not in _COMPRESSIONS:
+        raise ValueError(f'unknown compression {compression!r}')
+    off += clen
+    if off + 8 > len(body):
+        raise ValueError('chunk too short')
+    (rlen,) = struct.unpack_from('<Q', body, off)
+    off += 8
+    if off + rlen != len(body) or usize > _MAX_RECORD:
+        raise ValueError('chunk lengths disagree')
+    try:
+        records = _decompress(compression, body[off:], usize)
+    except Exception as exc:     # noqa: BLE001 - any decompression failure is damage
+        raise ValueError(f'{compression} decompression failed ({exc})') from exc
+    if len(records) != usize:
+        raise ValueError(f'uncompressed size {len(records)} != {usize}')
+    if crc and zlib.crc32(records) != crc:
+        raise ValueError('CRC mismatch')
+    return records
+
+
+class _Scanner:
+    def __init__(self, scan: FileScan, data: bytes):
+        self.s, self.data = scan, data
+        self.failed = set()           # offsets of records that failed: never tried again
+
+    def take(self, op: int, body: bytes, in_chunk: bool) -> None:
+        s = self.s
+        if op == OP_SCHEMA:
+            r = _parse(Schema, body)
+            s.schemas.setdefault(r.id, r)
+        elif op == OP_CHANNEL:
+            r = _parse(Channel, body)
+            s.channels.setdefault(r.id, r)
+        elif op == OP_MESSAGE:
+            if len(body) < 22:
+                raise ValueError('message record too short')
+            s.messages.append(Message.read(ReadDataStream(io.BytesIO(body)), len(body)))
+
+    def chunk(self, body: bytes) -> None:
+        """Take the records of an intact chunk (ValueError if it is not)."""
+        records = _chunk_records(body)
+        found, p = [], 0
+        while p < len(records):
+            rec = _record_at(records, p, len(records))
+            if rec is None or rec[2] > len(records):
+                raise ValueError('malformed records inside the chunk')
+            found.append((rec[0], records[rec[1]:rec[2]]))
+            p = rec[2]
+        for op, b in found:
+            self.take(op, b, True)
+        self.s.chunks += 1
+
+    def next_chunk(self, start: int, end: int):
+        """Offset of the next intact chunk at or after start, or None."""
+        data = self.data
+        p = data.find(b'\x06', start, end)
+        while p != -1:
+            rec = _record_at(data, p, end)
+            if rec is not None and rec[2] <= end and p not in self.failed:
+                try:
+                    _chunk_records(data[rec[1]:rec[2]])
+                    return p
+                except ValueError:
+                    pass
+            p = data.find(b'\x06', p + 1, end)
+        return None
+
+    def walk(self, pos: int, end: int, indexed: bool) -> None:
+        """Records from pos to end. After a failure the search for the next intact chunk
+        starts at the end of the last intact chunk (``anchor``), so that a damaged length that
+        jumped over intact chunks does not lose them."""
+        s, data = self.s, self.data
+        anchor = pos
+        while pos < end:
+            rec = _record_at(data, pos, end)
+            reason = None
+            if rec is None:
+                if end - pos < 9 and not indexed:
+                    s.truncated_at = pos
+                    return
+                reason = 'unreadable record'
+            elif rec[2] > end:
+                reason = 'record length runs past the end of the data'
+            else:
+                op, b0, b1 = rec
+                try:
+                    if op == OP_CHUNK:
+                        self.chunk(data[b0:b1])
+                        anchor = b1
+                    elif op == OP_DATA_END:
+                        s.data_end = True
+                        return
+                    elif op in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
+                        self.take(op, data[b0:b1], False)
+                    elif op == OP_HEADER and pos == len(MAGIC):
+                        rs = ReadDataStream(io.BytesIO(data[b0:b1]))
+                        rs.read_prefixed_string()
+                        s.library = rs.read_prefixed_string()
+                except Exception as exc:      # noqa: BLE001 - a damaged record of any kind
+                    why = exc.args[0] if isinstance(exc, ValueError) and exc.args else repr(exc)
+                    reason = f'record {op:#04x}: {why}'
+            if reason is None:
+                pos = rec[2]
+                continue
+            self.failed.add(pos)
+            nxt = self.next_chunk(anchor, end)
+            if nxt is None:
+                if rec is not None and rec[2] > end and not indexed:
+                    s.truncated_at = pos         # the file was cut in this record
+                else:
+                    s.damaged.append((pos, end - pos, reason))
+                return
+            if nxt > pos:
+                s.damaged.append((pos, nxt - pos, reason))
+            else:
+                s.damaged.append((pos, 0, reason + '; an earlier record length was damaged'))
+            pos = nxt
+
+
+def _read_summary(scan: FileScan, data: bytes):
+    """Footer and summary, when intact: adds their schemas and channels; returns the offset the
+    data section ends at (the summary's start), or None."""
+    n = len(data)
+    if n < len(MAGIC) + _FOOTER_LEN or data[-len(MAGIC):] != MAGIC:
+        return None
+    f = n - _FOOTER_LEN
+    if data[f] != OP_FOOTER or struct.unpack_from('<Q', data, f + 1)[0] != 20:
+        return None
+    summary_start, offsets_start, crc = struct.unpack_from('<QQI', data, f + 9)
+    if summary_start == 0:
+        return None
+    if not (len(MAGIC) < summary_start <= f) or (offsets_start and not
+                                                 summary_start <= offsets_start <= f):
+        return None
+    if crc and zlib.crc32(data[summary_start:f + 9 + 16]) != crc:
+        return None
+    pos, stats = summary_start, None
+    found = []
+    while pos < f:
+        rec = _record_at(data, pos, f)
+        if rec is None or rec[2] > f:
+            return None
+        found.append((rec[0], data[rec[1]:rec[2]]))
+        pos = rec[2]
+    try:
+        for op, body in found:
+            if op == OP_SCHEMA:
+                r = _parse(Schema, body)
+                scan.schemas.setdefault(r.id, r)
+            elif op == OP_CHANNEL:
+                r = _parse(Channel, body)
+                scan.channels.setdefault(r.id, r)
+            elif op == OP_STATISTICS:
+                stats = struct.unpack_from('<Q', body, 0)[0]
+    except Exception:      # noqa: BLE001 - a summary that does not parse is not intact
+        return None
+    scan.footer_ok = True
+    scan.summary_messages = stats
+    return summary_start
+
+
+def _header_ok(data: bytes, end: int) -> bool:
+    """The Header record right after the magic: two strings that fill its body exactly."""
+    rec = _record_at(data, len(MAGIC), end)
+    if rec is None or rec[0] != OP_HEADER or rec[2] > end or rec[2] - rec[1] < 8:
+        return False
+    (n1,) = struct.unpack_from('<I', data, rec[1])
+    if rec[1] + 4 + n1 + 4 > rec[2]:
+        return False
+    (n2,) = struct.unpack_from('<I', data, rec[1] + 4 + n1)
+    return rec[1] + 8 + n1 + n2 == rec[2]
+
+
+def scan_file(path) -> FileScan:
+    """Everything intact in an MCAP file (module doc). BagError if it is not a regular file or
+    holds nothing recognisable as MCAP."""
+    p = check_regular_file(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise BagError(f'{p}: {exc.strerror}') from exc
+    scan = FileScan(p, len(data))
+    data_stop = _read_summary(scan, data)
+    end = len(data) if data_stop is None else data_stop
+    magic = data[:len(MAGIC)] == MAGIC
+    walker = _Scanner(scan, data)
+    start = len(MAGIC)
+    scan.header_ok = magic and _header_ok(data, end)
+    if len(data) <= len(MAGIC):
+        raise BagError(f'{p}: {len(data)} bytes, not an MCAP file')
+    if not magic:
+        scan.damaged.append((0, len(MAGIC), 'magic bytes damaged'))
+    walker.walk(start, end, data_stop is not None)
+    if not (magic or scan.chunks or scan.messages or scan.footer_ok):
+        raise BagError(f'{p}: not an MCAP file (no MCAP magic and no intact record)')
+    return scan
