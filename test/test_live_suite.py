@@ -68,15 +68,12 @@ def wait_for_bag(path, count, timeout=300.0):
 
 
 def rosbags_read_all(path):
-    """Every message of the bag deserialized by rosbags, per topic."""
+    """Every message of the bag deserialized by rosbags by the type name in metadata.yaml (the
+    types come from the bag's schemas, checked against their RIHS01 hashes), per topic."""
     out = {}
     with AnyReader([path]) as r:
         for conn, _, raw in r.messages():
-            name = conn.msgtype
-            if '/srv/' in name:          # rosbags names service types pkg/srv/msg/Type
-                pkg, _, typ = name.split('/')
-                name = f'{pkg}/srv/msg/{typ}'
-            out.setdefault(conn.topic, []).append(r.typestore.deserialize_cdr(raw, name))
+            out.setdefault(conn.topic, []).append(r.deserialize(raw, conn.msgtype))
     return out
 
 
@@ -146,8 +143,9 @@ def test_bag_reads_back_with_mcap_crc_validation(run):
             per_topic[ch.topic] = per_topic.get(ch.topic, 0) + 1
         assert {s.name: s.encoding for s in summary.schemas.values()} == {
             'sensor_msgs/msg/JointState': 'ros2msg', 'gravbal_msgs/msg/BalanceTorque': 'ros2msg',
-            'gravbal_msgs/srv/EvaluatePosture_Event': 'ros2msg'}
+            'gravbal_msgs/srv/EvaluatePosture_Event': 'ros2idl'}
         assert all(c.message_encoding == 'cdr' and 'offered_qos_profiles' in c.metadata
+                   and c.metadata['topic_type_hash'].startswith('RIHS01_')
                    for c in summary.channels.values())
         assert {c.compression for c in summary.chunk_indexes} == {'zstd'}
     with open(fp, 'rb') as f:
@@ -233,6 +231,12 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_completes(run, processes, ca
     seq = [m.sequence for m in read_bag(bag)]
     assert len(seq) > 0
     assert seq == list(range(seq[0], seq[0] + len(seq)))
+    # bag info says it was not closed, what the files hold and how to finish it
+    cmd = executable('gravbal_analysis', 'gravbal') + ['bag', 'info', str(bag)]
+    res = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert 'NOT CLOSED' in res.stdout and 'gravbal bag reindex' in res.stdout
+    assert re.search(rf'{JS}\s+{len(seq)}\s', res.stdout), res.stdout
     # the re-index command makes it a complete, indexed bag with the same messages
     cmd = executable('gravbal_analysis', 'gravbal') + ['bag', 'reindex', str(bag)]
     res = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=120)

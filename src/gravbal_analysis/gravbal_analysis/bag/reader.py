@@ -139,6 +139,28 @@ class BagReport:
     def messages(self) -> int:
         return sum(n for _, n in self.topics.values())
 
+    def messages_of(self, topics=None):
+        """The messages of the files read, file by file in the order they were written."""
+        for scan in self.scans:
+            yield from _messages(scan, topics)
+
+    def problems(self) -> list:
+        """What is wrong with the bag, one line each (empty for a closed, intact bag)."""
+        out = list(self.notes)
+        for s in self.scans:
+            if not s.closed:
+                out.append(f'{s.path.name}: {s.describe()}')
+        if self.orphans:
+            out.append(f'{self.orphans} messages whose channel record is lost are not counted')
+        if self.metadata is not None:
+            meta = {t: n for t, (_, n) in self.metadata.items()}
+            files = {t: n for t, (_, n) in self.topics.items()}
+            diff = [f'{t} {meta.get(t, 0)} (files: {files.get(t, 0)})'
+                    for t in sorted(set(meta) | set(files)) if meta.get(t, 0) != files.get(t, 0)]
+            if diff:
+                out.append('metadata.yaml lists ' + ', '.join(diff))
+        return out
+
     @property
     def orphans(self) -> int:
         """Messages whose channel record is lost (they cannot be attributed to a topic)."""

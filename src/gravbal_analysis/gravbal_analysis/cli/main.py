@@ -63,24 +63,34 @@ def cmd_up(args) -> int:
         codes = suite.stop()
         print('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()), flush=True)
         rc = rc or int(any(v not in (0, -signal.SIGTERM) for v in codes.values()))
-    if suite.bag_path and (suite.bag_path / 'metadata.yaml').is_file():
-        print_recorded(suite.bag_path)
+    if suite.bag_path and suite.bag_path.is_dir():
+        from ..bag.schema import BagError
+        try:
+            print_recorded(suite.bag_path)
+        except BagError as exc:
+            print(f'bag: {suite.bag_path}: {exc}', flush=True)
+            rc = rc or 1
     return rc
 
 
 def cmd_bag(args) -> int:
+    """``info``: what the bag holds (and whether it was closed); ``reindex``: finish or repair
+    every file (bag.reindex), then the same. Exit code 1 when the bag cannot be read or a file
+    was refused."""
     from ..bag.reindex import reindex
     from ..bag.schema import BagError
-    if args.action == 'reindex':
-        try:
-            report = reindex(args.bag)
-        except BagError as exc:
-            print(f'gravbal bag reindex: {exc}', file=sys.stderr)
-            return 1
-        for name, (n, state) in report.items():
-            print(f'{name}: {n} messages ({state})')
-    print_recorded(Path(args.bag))
-    return 0
+    rc = 0
+    try:
+        if args.action == 'reindex':
+            results = reindex(args.bag)
+            for r in results.values():
+                print(r.line())
+            rc = int(any(r.state == 'refused' for r in results.values()))
+        print_recorded(Path(args.bag))
+    except (BagError, OSError) as exc:
+        print(f'gravbal bag {args.action}: {exc}', file=sys.stderr)
+        return 1
+    return rc
 
 
 def main(argv=None) -> int:
@@ -100,7 +110,7 @@ def main(argv=None) -> int:
     sub.add_parser('demo', help='the demo (gravbal demo --help)')
     bag = sub.add_parser('bag', help='inspect or repair a bag')
     bag.add_argument('action', choices=('info', 'reindex'))
-    bag.add_argument('bag', help='bag directory')
+    bag.add_argument('bag', help='bag directory (or one .mcap file)')
     args = ap.parse_args(argv)
     if args.command == 'up':
         return cmd_up(args)

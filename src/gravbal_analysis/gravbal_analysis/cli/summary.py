@@ -5,13 +5,29 @@ from __future__ import annotations
 __all__ = ['print_recorded', 'torque_reductions', 'print_live_summary']
 
 
-def print_recorded(bag_path):
-    from ..bag.reader import bag_summary
-    summary = bag_summary(bag_path)
+def print_recorded(bag_path, report=None):
+    """Messages per topic that the bag's files hold, and, when the bag was not closed or is
+    damaged, what is wrong, what the files hold and how to finish it. Returns the
+    ``bag.reader.BagReport`` (BagError if the bag cannot be read at all)."""
+    from ..bag.reader import inspect_bag
+    report = report or inspect_bag(bag_path)
+    meta = report.metadata or {}
     print(f'bag: {bag_path}')
-    for topic, (typ, n) in sorted(summary.items()):
-        print(f'  {topic:<40s} {n:8d}  {typ}')
-    return summary
+    for topic, (typ, n) in sorted(report.topics.items()):
+        m = meta.get(topic, (typ, n))[1]
+        note = '' if report.metadata is None or m == n else f'  (metadata.yaml: {m})'
+        print(f'  {topic:<40s} {n:8d}  {typ}{note}')
+    if report.closed:
+        return report
+    print('  NOT CLOSED or damaged: the recorder did not finish this bag (it was killed, or '
+          'its disk\n  filled up), or bytes of it are damaged. What the files hold:')
+    for line in report.problems():
+        print(f'    {line}')
+    print(f'  The counts above are the messages of the intact chunks. `gravbal bag reindex '
+          f'{bag_path}`\n  finalises it (index, footer, metadata.yaml; a damaged original is '
+          'kept beside it);\n  that is needed before opening it in Foxglove, whose reader '
+          'needs the index.')
+    return report
 
 
 def torque_reductions(bag_path) -> dict:

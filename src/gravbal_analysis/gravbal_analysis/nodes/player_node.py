@@ -4,6 +4,12 @@ Messages go out in the order they were recorded, spaced by their recorded recept
 divided by ``rate`` (or back to back with ``rate`` = 0: as fast as possible), from a thread of
 their own so that timing does not depend on the executor.
 
+The bag is read with the salvage reader: a bag that was not closed (the recorder was killed or
+its disk filled up) or that is damaged plays every message of its intact chunks, and the node
+logs what it recovered and that ``gravbal bag reindex`` finalises the bag. A bag that cannot be
+read at all (not MCAP, a FIFO, a directory that is no bag), an unknown topic or nothing to play
+is a start-up error (exit code 2) with the reason.
+
 Parameters (declared with defaults):
   bag (string, '')                   bag directory (or .mcap file); required
   topics (string[], unset)           topics to play; unset = every topic except service events
@@ -31,7 +37,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 
-from ..bag.reader import bag_summary, read_bag
+from ..bag.reader import inspect_bag
 from ..bag.schema import BagError
 from .runtime import run_node
 from .recorder_node import message_class
@@ -70,15 +76,24 @@ class PlayerNode(Node):
             raise ValueError(f'rate must be >= 0, got {rate}')
         topics = [t for t in p['topics'] if t]
         try:
-            summary = bag_summary(p['bag'])
-        except (OSError, KeyError, BagError) as exc:
+            report = inspect_bag(p['bag'])
+        except (OSError, BagError) as exc:
             raise ValueError(f'cannot read bag {p["bag"]}: {exc}') from exc
-        missing = set(topics) - set(summary)
+        missing = set(topics) - set(report.topics)
         if missing:
             raise ValueError(f'topics not in the bag: {", ".join(sorted(missing))}')
-        play = set(topics) or {t for t in summary if not t.endswith('/_service_event')}
+        play = set(topics) or {t for t in report.topics if not t.endswith('/_service_event')}
         # in order of reception, as recorded (stable: a topic keeps its own order)
-        self.messages = sorted(read_bag(p['bag'], play), key=lambda m: m.log_time)
+        self.messages = sorted(report.messages_of(play), key=lambda m: m.log_time)
+        if not self.messages:
+            raise ValueError(f'nothing to play: the bag {p["bag"]} holds no messages on '
+                             + (', '.join(sorted(play)) or 'any topic'))
+        for line in report.problems():
+            self.get_logger().warning(line)
+        if not report.closed:
+            self.get_logger().warning(
+                f'{p["bag"]} was not closed or is damaged: playing the {len(self.messages)} '
+                f'messages of its intact chunks; `gravbal bag reindex {p["bag"]}` finalises it')
         self.schedule = playback_schedule([m.log_time for m in self.messages], rate)
         self.pubs = {}
         for m in self.messages:
@@ -91,13 +106,26 @@ class PlayerNode(Node):
                                  else ReliabilityPolicy.RELIABLE),
                     durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
                                 else DurabilityPolicy.VOLATILE))
-                self.pubs[m.topic] = self.create_publisher(message_class(m.type), m.topic, qos)
+                try:
+                    cls = message_class(m.type)
+                except (ImportError, AttributeError, ValueError) as exc:
+                    raise ValueError(f'cannot play {m.topic}: type {m.type!r} is not '
+                                     f'installed ({exc})') from exc
+                self.pubs[m.topic] = self.create_publisher(cls, m.topic, qos)
         self.played = {t: 0 for t in self.pubs}
         self.opts = p
         self.get_logger().info(f'playing {len(self.messages)} messages of {p["bag"]} '
                                f'at rate {rate:g}' + (' (as fast as possible)' if rate == 0 else ''))
+        # playing starts once the executor spins the node (a timer's first call), so that the
+        # end of a short playback cannot shut rclpy down before the executor exists
+        self._spinning = threading.Event()
+        self._start_timer = self.create_timer(0.01, self._on_spinning)
         self.thread = threading.Thread(target=self._play, daemon=True)
         self.thread.start()
+
+    def _on_spinning(self):
+        self._start_timer.cancel()
+        self._spinning.set()
 
     def _wait_for_subscribers(self):
         n, deadline = int(self.opts['wait_for_subscribers']), time.monotonic() + float(
@@ -109,6 +137,9 @@ class PlayerNode(Node):
 
     def _play(self):
         try:
+            while not self._spinning.wait(0.1):
+                if not rclpy.ok():
+                    return
             self._wait_for_subscribers()
             start = time.monotonic()
             for m, due in zip(self.messages, self.schedule):

@@ -8,7 +8,8 @@ analyser enables them; see ``service_events``).
 
 Parameters (declared with defaults):
   output_dir (string, 'bags')        where the bag directory goes (relative: to the working dir)
-  bag_name (string, '')              '' = gravbal_YYYY_MM_DD-HH_MM_SS (local time)
+  bag_name (string, '')              '' = gravbal_YYYY_MM_DD-HH_MM_SS (local time); a directory
+                                     name inside output_dir (no '/', not '..')
   topics (string[])                  /balance_torque, /puma560/joint_states, /delta/joint_states
   services (string[])                /evaluate_posture, /design_balancer, /evaluate_workspace,
                                      /project_service_life
@@ -24,7 +25,12 @@ Parameters (declared with defaults):
   discovery_period (double, 0.2)     s between graph checks for new topics
 
 On SIGINT/SIGTERM the bag is closed (footer, index, metadata.yaml). After a SIGKILL every
-completed chunk is on disk: ``gravbal bag reindex <bag>`` repairs the last file and metadata.yaml.
+completed chunk is on disk and metadata.yaml says what they hold (it is rewritten at every
+flush): ``gravbal bag reindex <bag>`` finishes the last file and metadata.yaml.
+
+A write that fails (a full disk) stops the recording: the node logs the error and how to
+recover (free space, ``gravbal bag reindex <bag>``), closes the file as it is, keeps
+metadata.yaml at what the completed chunks hold and exits with code 1.
 """
 from __future__ import annotations
 
@@ -33,10 +39,11 @@ import sys
 import time
 from pathlib import Path
 
+import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from ..bag.schema import qos_dict
+from ..bag.schema import BagError, qos_dict
 from ..bag.writer import BagWriter, bag_name
 from .runtime import run_node
 from .service_events import event_topic
@@ -64,7 +71,17 @@ def _wanted_by_discovery(name: str, types) -> bool:
     return len(parts) == 2 and parts[1] == 'joint_states' and 'sensor_msgs/msg/JointState' in types
 
 
+def check_bag_name(name: str) -> str:
+    """A bag name is one directory name: the bag stays inside output_dir."""
+    if name and (Path(name).name != name or name in ('.', '..') or '\\' in name):
+        raise ValueError(f'bag_name must be a directory name inside output_dir (no path '
+                         f'separators, not "." or ".."), got {name!r}')
+    return name
+
+
 class RecorderNode(Node):
+    #: the write error that stopped a recorder of this process (the exit code is then 1)
+    write_error = None
 
     def __init__(self, **kwargs):
         super().__init__('recorder', **kwargs)
@@ -77,7 +94,7 @@ class RecorderNode(Node):
         self.wanted = set(p['topics'] or []) | {event_topic(s) for s in p['services'] or []}
         self.discover = bool(p['discover_gravbal'])
         self.depth = int(p['qos_depth'])
-        path = Path(p['output_dir']).expanduser() / (p['bag_name'] or bag_name())
+        path = Path(p['output_dir']).expanduser() / (check_bag_name(p['bag_name']) or bag_name())
         self.writer = BagWriter(path, int(p['chunk_size']), p['compression'],
                                 int(p['max_bag_size']), float(p['max_bag_duration']),
                                 custom_data={'recorded_by': 'gravbal recorder'})
@@ -114,6 +131,9 @@ class RecorderNode(Node):
         try:
             cls = message_class(type_name)
             self.writer.add_topic(name, type_name, [qos_dict(q) for q in offered])
+        except OSError as exc:
+            self.on_write_error(exc)
+            return
         except Exception as exc:  # noqa: BLE001 - an unrecordable topic must not stop the others
             self.get_logger().warning(f'not recording {name} ({type_name}): {exc}')
             self.subs[name] = None
@@ -124,24 +144,50 @@ class RecorderNode(Node):
         self.get_logger().info(f'recording {name} ({type_name})')
 
     def on_message(self, topic, data, info):
-        self.writer.write(topic, data, info['received_timestamp'], info['source_timestamp'],
-                          info['publication_sequence_number'] or 0)
+        if self.writer.failed is not None:
+            return
+        try:
+            self.writer.write(topic, data, info['received_timestamp'],
+                              info['source_timestamp'], info['publication_sequence_number'] or 0)
+        except (OSError, BagError) as exc:
+            self.on_write_error(exc)
 
     def on_flush_timer(self):
         now = time.monotonic()
-        if now - self._last_flush >= self.flush_interval:
-            self.writer.flush()
+        if now - self._last_flush >= self.flush_interval and self.writer.failed is None:
+            try:
+                self.writer.flush()
+            except (OSError, BagError) as exc:
+                self.on_write_error(exc)
             self._last_flush = now
+
+    def on_write_error(self, exc):
+        """Stop recording, say how to recover, and end the process (exit code 1)."""
+        if RecorderNode.write_error is None:
+            RecorderNode.write_error = exc
+            self.get_logger().error(f'writing {self.path} failed ({exc}); recording stopped: '
+                                    + self.writer.recovery_hint())
+            for sub in self.subs.values():
+                if sub is not None:
+                    self.destroy_subscription(sub)
+            self.subs = {k: None for k in self.subs}
+            rclpy.try_shutdown()
 
     def destroy_node(self):
         self.writer.close()
         counts = {n: t.count for n, t in self.writer.topics.items()}
-        self.get_logger().info(f'closed {self.path}: {counts}')
+        if self.writer.failed is None:
+            self.get_logger().info(f'closed {self.path}: {counts}')
+        else:
+            print(f'recorder: {self.path} is not closed (writing failed: '
+                  f'{self.writer.failed.strerror}); ' + self.writer.recovery_hint(),
+                  file=sys.stderr, flush=True)
         return super().destroy_node()
 
 
 def main(args=None):
-    return run_node(RecorderNode, args, startup_errors=(ValueError, FileNotFoundError, OSError))
+    rc = run_node(RecorderNode, args, startup_errors=(ValueError, FileNotFoundError, OSError))
+    return 1 if RecorderNode.write_error is not None else rc
 
 
 if __name__ == '__main__':
