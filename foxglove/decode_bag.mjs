@@ -13,8 +13,9 @@
 //   node foxglove/decode_bag.mjs [--every N] FILE.mcap...
 //
 // Prints one JSON object: per file, whether the indexed reader opened it (and why not), and per
-// topic the schema, the messages read, how many decoded, how many left trailing bytes (schema
-// and payload disagree), the first error, a per-topic sum over every numeric leaf of every
+// topic the schema, the messages read, how many decoded, how many left trailing bytes and the
+// most bytes left (more than CDR's 0-3 bytes of padding: schema and payload disagree), the
+// first error, a per-topic sum over every numeric leaf of every
 // decoded message (in field order), and every N-th decoded message (index 0, N, 2N, ... and
 // the last) as JSON, for a comparison with the Python readers. Exit code 0 when the output was
 // written, whatever it says; 2 on bad arguments.
@@ -89,6 +90,7 @@ class Topics {
       messages: 0,
       decoded: 0,
       trailing_bytes: 0,
+      max_trailing: 0,
       error: null,
       sum: 0,
       samples: [],
@@ -130,6 +132,7 @@ class Topics {
     }
     if (r.reader.lastReadHadTrailingBytes()) {
       t.trailing_bytes += 1;
+      t.max_trailing = Math.max(t.max_trailing, data.byteLength - r.reader.lastReadByteLength());
     }
     if (t.decoded % this.every === 0) {
       t.samples.push([t.messages - 1, msg]);

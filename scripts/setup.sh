@@ -39,6 +39,26 @@ else
   say "requirements unchanged"
 fi
 
+# 2b. Foxglove's parsers for the bag tests (package.json / package-lock.json, node_modules/),
+#     with `npm ci` only when the lock file changed; skipped with a note when node is missing
+NPM_STAMP="$ROOT/node_modules/.gravbal-lock.sha256"
+if [ -f package-lock.json ]; then
+  if command -v npm >/dev/null && command -v node >/dev/null; then
+    want_npm="$( { node --version; cat package-lock.json; } | sha256sum | cut -d' ' -f1)"
+    if [ "$want_npm" != "$(cat "$NPM_STAMP" 2>/dev/null || true)" ]; then
+      say "npm ci (Foxglove's MCAP and ROS 2 parsers, package-lock.json)"
+      t=$SECONDS
+      npm ci --no-audit --no-fund --loglevel=error
+      echo "$want_npm" > "$NPM_STAMP"
+      say "node packages installed in $((SECONDS - t)) s"
+    else
+      say "node packages unchanged"
+    fi
+  else
+    say "note: node/npm not found: the Foxglove-parser bag tests will fail (install Node.js >= 18)"
+  fi
+fi
+
 # 3. make the venv a ROS 2 underlay: local_setup.{sh,bash} in its prefix export the prefix paths
 #    (colcon then chains the venv into install/setup.bash), and activate sources local_setup.sh.
 write_if_changed() {  # path, content on stdin

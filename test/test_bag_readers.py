@@ -1,0 +1,277 @@
+"""Bags of the real suite open in every reader (issue 15's acceptance).
+
+Two bags: one from ``gravbal up`` with the default suite (both robots; the test calls the
+analyser during the run so that service events are recorded) and one from ``gravbal demo``.
+For each, every message of every topic is decoded
+
+* with Foxglove's own parsers (``foxglove/decode_bag.mjs``: @mcap/core's indexed reader,
+  @foxglove/rosmsg or ros2idl-parser, rosmsg2-serialization, as the viewer's parseChannel):
+  counts equal metadata.yaml's, nothing is left over but CDR padding, and the values (a sample
+  of whole messages and a sum over every numeric leaf of every message) equal rosbags';
+* with rosbags, by the type name in metadata.yaml (the types come from the bag's schemas and
+  are checked against their RIHS01 hashes);
+* with the Python mcap reader's ROS 2 decoder (mcap_ros2), which decodes the message topics
+  and has no decoder for the service events' ros2idl schema (bag/schema.py: no form of them is
+  readable by it).
+
+The shipped Foxglove layout's message paths resolve on the demo's bag.
+"""
+import dataclasses
+import json
+import os
+import re
+import select
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.exceptions import DecoderNotFoundError
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from gravbal_analysis.bag.reader import bag_summary
+from gravbal_analysis.nodes.client import ServiceCaller, executable
+from gravbal_msgs.srv import EvaluatePosture
+
+ROOT = Path(__file__).resolve().parents[1]
+DECODE = ROOT / 'foxglove' / 'decode_bag.mjs'
+LAYOUT = ROOT / 'foxglove' / 'gravbal_layout.json'
+EVERY = 500
+
+
+def foxglove_decode(bag: Path) -> dict:
+    if shutil.which('node') is None or not (ROOT / 'node_modules' / '@mcap' / 'core').is_dir():
+        pytest.fail('node or node_modules missing: scripts/setup.sh runs `npm ci`')
+    files = sorted(str(p) for p in bag.glob('*.mcap'))
+    res = subprocess.run(['node', str(DECODE), '--every', str(EVERY), *files], cwd=ROOT,
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout)
+
+
+def plain(x):
+    """rosbags' message as the JSON the node script prints."""
+    if dataclasses.is_dataclass(x):        # fields only, not the constants (UPPER_SNAKE)
+        return {f.name: plain(getattr(x, f.name)) for f in dataclasses.fields(x)
+                if f.name != '__msgtype__' and not f.name.isupper()}
+    if isinstance(x, np.ndarray):
+        return [plain(v) for v in x.tolist()]
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    if isinstance(x, (np.integer, np.floating, np.bool_)):
+        return x.item()
+    return x
+
+
+def leaf_sum(x):
+    """The node script's leafSum, in the same order (so the same float operations)."""
+    if isinstance(x, bool):
+        return 1 if x else 0
+    if isinstance(x, (int, float)):
+        return x if np.isfinite(x) else 0
+    if isinstance(x, str):
+        return len(x)
+    if isinstance(x, list):
+        s = 0
+        for v in x:
+            s += leaf_sum(v)
+        return s
+    if isinstance(x, dict):
+        s = 0
+        for v in x.values():
+            s += leaf_sum(v)
+        return s
+    return 0
+
+
+def same(a, b, path=''):
+    """a (rosbags) equals b (Foxglove); Foxglove's ros2idl reader names Time's nanosec nsec."""
+    if isinstance(a, dict):
+        b = {('nanosec' if k == 'nsec' else k): v for k, v in b.items()}
+        assert list(a) == list(b), path
+        for k in a:
+            same(a[k], b[k], f'{path}.{k}')
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for k, (x, y) in enumerate(zip(a, b)):
+            same(x, y, f'{path}[{k}]')
+    elif isinstance(a, float):
+        assert a == b or (np.isnan(a) and b is None), (path, a, b)
+    else:
+        assert a == b, (path, a, b)
+
+
+def check_every_reader(bag: Path, events_expected: bool):
+    meta = {t: n for t, (_, n) in bag_summary(bag).items()}
+    types = {t: typ for t, (typ, _) in bag_summary(bag).items()}
+    fox = foxglove_decode(bag)
+    topics = {}
+    for f in fox['files']:
+        assert f['indexed'], f['indexed_error']        # the viewer's indexed reader opens it
+        for t, v in f['topics'].items():
+            assert v['error'] is None, (t, v['error'])
+            assert v['decoded'] == v['messages'], t
+            assert v['max_trailing'] <= 3, t             # CDR padding, nothing more
+            d = topics.setdefault(t, dict(messages=0, sum=0.0, samples={}))
+            d['messages'] += v['messages']
+            d['sum'] += v['sum']
+            d['samples'].update({k: m for k, m in v['samples']})
+    assert {t: d['messages'] for t, d in topics.items()} == meta
+    assert all(n > 0 for t, n in meta.items() if not t.endswith('_service_event')), meta
+    if events_expected:
+        assert sum(n for t, n in meta.items() if t.endswith('_service_event')) > 0, meta
+    # rosbags, by the type name of metadata.yaml, every message; values equal Foxglove's
+    got = {t: dict(n=0, sum=0) for t in meta}
+    with AnyReader([bag]) as r:
+        for conn, _, raw in r.messages():
+            assert conn.msgtype == types[conn.topic]
+            msg = plain(r.deserialize(raw, conn.msgtype))
+            g = got[conn.topic]
+            if g['n'] in topics[conn.topic]['samples']:
+                same(msg, topics[conn.topic]['samples'][g['n']], conn.topic)
+            g['n'] += 1
+            g['sum'] += leaf_sum(msg)
+    assert {t: g['n'] for t, g in got.items()} == meta
+    for t, g in got.items():
+        assert g['sum'] == pytest.approx(topics[t]['sum'], rel=1e-12, abs=1e-9), t
+    # the Python mcap reader's ROS 2 decoder: every message topic; no decoder for the events
+    decoded, refused = {}, set()
+    for fp in sorted(bag.glob('*.mcap')):
+        with open(fp, 'rb') as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            summary = reader.get_summary()
+            for ch in summary.channels.values():
+                with open(fp, 'rb') as g:
+                    it = make_reader(g, decoder_factories=[DecoderFactory()])
+                    try:
+                        n = sum(1 for _ in it.iter_decoded_messages(topics=[ch.topic]))
+                        decoded[ch.topic] = decoded.get(ch.topic, 0) + n
+                    except DecoderNotFoundError:
+                        refused.add(ch.topic)
+    assert refused == {t for t in meta if t.endswith('/_service_event') and meta[t]}
+    assert decoded == {t: n for t, n in meta.items() if t not in refused}
+    print(f'{bag.name}: ' + ', '.join(f'{t} {n}' for t, n in sorted(meta.items())))
+    return topics
+
+
+def run_up(out: Path, ros_node, duration=8.0):
+    cmd = executable('gravbal_analysis', 'gravbal') + [
+        'up', '--output-dir', str(out), '--log-dir', str(out / 'logs'),
+        '--duration', str(duration)]
+    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not any(x.startswith('running:') for x in lines):
+            if select.select([proc.stdout], [], [], 1.0)[0]:
+                line = proc.stdout.readline()
+                if not line:
+                    break
+                lines.append(line)
+        assert any(x.startswith('running:') for x in lines), ''.join(lines)
+        caller = ServiceCaller(ros_node)
+        for k in range(3):
+            r = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560',
+                            mechanism='counterweight', position=[0.1 * k, -0.5, 3.0])
+            assert r.success, r.message
+        rest, _ = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, ''.join(lines) + rest
+    (bag,) = [p for p in out.glob('gravbal_*') if p.is_dir()]
+    return bag, ''.join(lines) + rest
+
+
+@pytest.fixture(scope='module')
+def up_bag(tmp_path_factory, ros_node):
+    bag, out = run_up(tmp_path_factory.mktemp('up'), ros_node)
+    assert 'NOT CLOSED' not in out, out
+    return bag
+
+
+@pytest.fixture(scope='module')
+def demo_bag(tmp_path_factory):
+    out = tmp_path_factory.mktemp('demo')
+    cmd = executable('gravbal_analysis', 'gravbal') + ['demo', '--output-dir', str(out)]
+    res = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True,
+                         timeout=900)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    (bag,) = [p for p in out.glob('gravbal_*') if p.is_dir()]
+    return bag
+
+
+def test_up_bag_of_both_robots_decodes_in_every_reader(up_bag):
+    topics = check_every_reader(up_bag, events_expected=True)
+    assert {'/puma560/joint_states', '/delta/joint_states', '/balance_torque',
+            '/evaluate_posture/_service_event'} <= set(topics)
+    robots = {m['robot'] for m in topics['/balance_torque']['samples'].values()}
+    assert robots <= {'puma560', 'delta'} and topics['/evaluate_posture/_service_event'][
+        'messages'] == 6        # a request and a reply event per call
+
+
+def test_demo_bag_decodes_in_every_reader(demo_bag):
+    check_every_reader(demo_bag, events_expected=True)
+
+
+PATH = re.compile(r'^(?P<topic>/[A-Za-z0-9_/]+?)(?:\{(?P<field>\w+)=="(?P<value>[^"]*)"\})?'
+                  r'(?P<rest>(?:\.\w+|\[\d+\])*)$')
+
+
+def resolve(msg, rest):
+    for name, index in re.findall(r'\.(\w+)|\[(\d+)\]', rest):
+        msg = msg[name] if name else msg[int(index)]
+    return msg
+
+
+def layout_paths(node):
+    """Every message path and topic of a Foxglove layout's panel configurations."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            if k in ('value', 'topicPath') and isinstance(v, str) and v.startswith('/'):
+                yield v
+            else:
+                yield from layout_paths(v)
+    elif isinstance(node, list):
+        for v in node:
+            yield from layout_paths(v)
+
+
+def panel_ids(tree):
+    if isinstance(tree, str):
+        yield tree
+    elif isinstance(tree, dict):
+        for k in ('first', 'second'):
+            if k in tree:
+                yield from panel_ids(tree[k])
+
+
+def test_foxglove_layout_paths_resolve_on_the_demo_bag(demo_bag):
+    layout = json.loads(LAYOUT.read_text())
+    ids = set(panel_ids(layout['layout']))
+    for cfg in layout['configById'].values():          # tabs hold layouts of their own
+        for tab in cfg.get('tabs', []):
+            ids |= set(panel_ids(tab['layout']))
+    assert ids <= set(layout['configById'])
+    samples = {}
+    fox = foxglove_decode(demo_bag)
+    for f in fox['files']:
+        for t, v in f['topics'].items():
+            samples.setdefault(t, []).extend(m for _, m in v['samples'])
+    paths = list(layout_paths(layout['configById']))
+    assert len(paths) >= 20
+    for p in paths:
+        m = PATH.match(p)
+        assert m, p
+        msgs = samples[m['topic']]
+        if m['field']:
+            msgs = [x for x in msgs if x[m['field']] == m['value']]
+        assert msgs, p
+        value = resolve(msgs[0], m['rest'])
+        assert m['rest'] == '' or isinstance(value, (int, float)), p
