@@ -6,17 +6,18 @@
 //     file); when that fails the reason is reported and the file is read again with the
 //     McapStreamReader (the viewer falls back to it only for "File is not indexed");
 //   * chunks are decompressed by @mcap/support's loadDecompressHandlers (@foxglove/wasm-zstd);
-//   * a channel with message encoding `cdr` and schema encoding `ros2msg` is parsed as in the
-//     viewer's parseChannel: @foxglove/rosmsg parse(text, {ros2: true}), then
-//     @foxglove/rosmsg2-serialization's MessageReader reads every message.
+//   * a channel with message encoding `cdr` is parsed as in the viewer's parseChannel: schema
+//     encoding `ros2msg` with @foxglove/rosmsg parse(text, {ros2: true}), `ros2idl` (gravbal's
+//     service events) with @foxglove/ros2idl-parser; then @foxglove/rosmsg2-serialization's
+//     MessageReader reads every message.
 //
 //   node foxglove/decode_bag.mjs [--every N] FILE.mcap...
 //
 // Prints one JSON object: per file, whether the indexed reader opened it (and why not), and per
 // topic the schema, the messages read, how many decoded, how many left trailing bytes and the
 // most bytes left (more than CDR's 0-3 bytes of padding: schema and payload disagree), the
-// first error, a per-topic sum over every numeric leaf of every
-// decoded message (in field order), and every N-th decoded message (index 0, N, 2N, ... and
+// first error, a per-topic sum over every numeric leaf of every decoded message (in field
+// order), and every N-th decoded message (index 0, N, 2N, ... and
 // the last) as JSON, for a comparison with the Python readers. Exit code 0 when the output was
 // written, whatever it says; 2 on bad arguments.
 import { open } from "node:fs/promises";
@@ -101,13 +102,15 @@ class Topics {
     }
     try {
       const encoding = schema?.encoding;
-      if (channel.messageEncoding !== "cdr" || (encoding !== "ros2msg" && encoding !== "ros2idl")) {
+      const ros2 = encoding === "ros2msg" || encoding === "ros2idl";
+      if (channel.messageEncoding !== "cdr" || !ros2) {
         throw new Error(
           `not a ROS 2 channel: ${channel.messageEncoding} / ${schema?.encoding ?? "no schema"}`,
         );
       }
       const text = new TextDecoder().decode(schema.data);
-      const definitions = encoding === "ros2idl" ? parseRos2idl(text) : parse(text, { ros2: true });
+      const definitions =
+        encoding === "ros2idl" ? parseRos2idl(text) : parse(text, { ros2: true });
       this.readers.set(channel.id, { reader: new MessageReader(definitions) });
     } catch (err) {
       const error = `schema parse: ${err.message}`;

@@ -186,7 +186,9 @@ def qos_dict(qos) -> dict:
 
     def dur(d):
         ns = d.nanoseconds
-        return dict(_INFINITE) if ns >= 2 ** 63 - 1 else {'sec': ns // 10 ** 9, 'nsec': ns % 10 ** 9}
+        if ns >= 2 ** 63 - 1:
+            return dict(_INFINITE)
+        return {'sec': ns // 10 ** 9, 'nsec': ns % 10 ** 9}
     return {'history': name(qos.history), 'depth': int(qos.depth),
             'reliability': name(qos.reliability), 'durability': name(qos.durability),
             'deadline': dur(qos.deadline), 'lifespan': dur(qos.lifespan),

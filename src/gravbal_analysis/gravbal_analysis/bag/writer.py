@@ -76,7 +76,8 @@ class BagWriter:
     def __init__(self, path, chunk_size: int = 1 << 20, compression: str = 'zstd',
                  max_bag_size: int = 0, max_bag_duration: float = 0.0, custom_data=None):
         if compression not in COMPRESSIONS:
-            raise BagError(f'unknown compression {compression!r}: use one of {", ".join(COMPRESSIONS)}')
+            raise BagError(f'unknown compression {compression!r}: use one of '
+                           + ', '.join(COMPRESSIONS))
         if chunk_size <= 0 or max_bag_size < 0 or max_bag_duration < 0:
             raise BagError('chunk_size must be > 0, max_bag_size and max_bag_duration >= 0')
         self.path = Path(path)

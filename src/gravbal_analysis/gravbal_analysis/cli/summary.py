@@ -98,6 +98,7 @@ def print_live_summary(bag_path, plots_dir=None):
             print(f'{"":<23s} ({d["states"]} states balanced of {d["recorded"]} recorded: the '
                   'balancer fell behind the stream and dropped the rest)')
     print(f'\nbag: {bag_path}\n  (gravbal bag info {bag_path}; on a full ROS 2 install: '
-          f'ros2 bag play {bag_path})')
+          f'ros2 bag play {bag_path};\n  Foxglove: open its .mcap file with the layout '
+          'foxglove/gravbal_layout.json)')
     if plots_dir:
         print(f'plots and node logs: {plots_dir}')

@@ -115,7 +115,8 @@ class PlayerNode(Node):
         self.played = {t: 0 for t in self.pubs}
         self.opts = p
         self.get_logger().info(f'playing {len(self.messages)} messages of {p["bag"]} '
-                               f'at rate {rate:g}' + (' (as fast as possible)' if rate == 0 else ''))
+                               f'at rate {rate:g}'
+                               + (' (as fast as possible)' if rate == 0 else ''))
         # playing starts once the executor spins the node (a timer's first call), so that the
         # end of a short playback cannot shut rclpy down before the executor exists
         self._spinning = threading.Event()
