@@ -12,6 +12,7 @@ when it cannot be mounted).
 """
 import os
 import re
+import select
 import shutil
 import signal
 import struct
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+import yaml
 from mcap.reader import make_reader
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -259,7 +261,61 @@ def test_full_disk_keeps_metadata_honest_and_reindex_never_loses(
         subprocess.run(['umount', '-l', str(disk)], capture_output=True)
 
 
-def test_killed_recorder_then_up_summary_says_so(processes, caller, ros_node, sim, tmp_path):
+def children(pid):
+    """Processes whose parent is pid (from /proc), with their command lines."""
+    out = {}
+    for d in Path('/proc').iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1])
+                if ppid == pid:
+                    out[int(d.name)] = (d / 'cmdline').read_bytes().replace(b'\0', b' ').decode()
+            except (OSError, ValueError, IndexError):
+                pass
+    return out
+
+
+def test_up_summary_after_the_recorder_was_killed(tmp_path):
+    """gravbal up notices the recorder's death, stops, and its summary says the bag was not
+    closed, what the files hold and that reindex finishes it."""
+    params = tmp_path / 'suite.yaml'
+    params.write_text(yaml.safe_dump({
+        '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},
+        '/puma560/balancer': {'ros__parameters': {'robot': 'puma560'}},
+        '/recorder': {'ros__parameters': {'flush_interval': 0.3}}}))
+    cmd = executable('gravbal_analysis', 'gravbal') + [
+        'up', '--params', str(params), '--output-dir', str(tmp_path / 'out')]
+    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not any(x.startswith('running:') for x in lines):
+            if select.select([proc.stdout], [], [], 1.0)[0]:
+                line = proc.stdout.readline()
+                if not line:
+                    break
+                lines.append(line)
+        assert any(x.startswith('running:') for x in lines), ''.join(lines)
+        time.sleep(2.0)
+        (rec,) = [p for p, c in children(proc.pid).items() if 'recorder' in c]
+        os.kill(rec, signal.SIGKILL)
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    out = ''.join(lines) + rest
+    assert proc.returncode == 1, out                     # a node died: not a clean run
+    assert 'nodes exited early' in out
+    (bag,) = (tmp_path / 'out').glob('gravbal_*')
+    readable = sum(1 for m in read_bag(bag) if m.topic == JS)
+    assert readable > 0
+    assert 'NOT CLOSED' in out and f'gravbal bag reindex {bag}' in out, out
+    assert re.search(rf'{JS}\s+{readable}\s', out), out
+
+
+def test_killed_recorder_bag_info_says_so(processes, caller, ros_node, sim, tmp_path):
     rec = record(processes, caller, ros_node, tmp_path, 'killed', 0, flush_interval=0.3)
     wait_subscribers(ros_node, JS, 1)
     run_stream(caller, 2.0)
@@ -270,6 +326,8 @@ def test_killed_recorder_then_up_summary_says_so(processes, caller, ros_node, si
     listed = bag_summary(bag)[JS][1]
     assert 0 < listed <= readable                  # metadata.yaml at the last flush
     info = gravbal('bag', 'info', str(bag))
-    assert 'NOT CLOSED' in info.stdout and f'metadata.yaml: {listed}' in info.stdout \
-        if listed != readable else 'NOT CLOSED' in info.stdout, info.stdout
-    assert 'Foxglove' in info.stdout
+    assert info.returncode == 0, info.stderr
+    assert 'NOT CLOSED' in info.stdout and 'Foxglove' in info.stdout, info.stdout
+    assert re.search(rf'{JS}\s+{readable}\s', info.stdout), info.stdout
+    if listed != readable:
+        assert f'(metadata.yaml: {listed})' in info.stdout, info.stdout

@@ -33,7 +33,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
-from gravbal_analysis.bag.reader import bag_summary
+from gravbal_analysis.bag.reader import bag_summary, read_metadata
 from gravbal_analysis.nodes.client import ServiceCaller, executable
 from gravbal_msgs.srv import EvaluatePosture
 
@@ -107,6 +107,9 @@ def same(a, b, path=''):
 
 def check_every_reader(bag: Path, events_expected: bool):
     meta = {t: n for t, (_, n) in bag_summary(bag).items()}
+    info = read_metadata(bag)      # rosbag2 Jazzy writes every topic's type hash
+    assert all(t['topic_metadata']['type_description_hash'].startswith('RIHS01_')
+               for t in info['topics_with_message_count'])
     types = {t: typ for t, (typ, _) in bag_summary(bag).items()}
     fox = foxglove_decode(bag)
     topics = {}
