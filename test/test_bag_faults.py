@@ -31,6 +31,7 @@ from std_srvs.srv import Trigger
 
 from gravbal_analysis.bag.reader import bag_summary, read_bag
 from gravbal_analysis.nodes.client import executable, start_node, stop_process
+from test_bag_readers import foxglove_decode
 
 JS = '/puma560/joint_states'
 QUEUE = 20000
@@ -331,3 +332,13 @@ def test_killed_recorder_bag_info_says_so(processes, caller, ros_node, sim, tmp_
     assert re.search(rf'{JS}\s+{readable}\s', info.stdout), info.stdout
     if listed != readable:
         assert f'(metadata.yaml: {listed})' in info.stdout, info.stdout
+    # Foxglove's indexed reader cannot open it (no footer); after reindex it can, and decodes all
+    (fp,) = bag.glob('*.mcap')
+    fox = foxglove_decode(bag)['files'][0]
+    assert not fox['indexed'] and 'File is not indexed' not in fox['indexed_error']
+    print(f'Foxglove on the unclosed bag: {fox["indexed_error"]}')
+    res = gravbal('bag', 'reindex', str(bag))
+    assert res.returncode == 0 and 'repaired' in res.stdout, res.stdout + res.stderr
+    fox = foxglove_decode(bag)['files'][0]
+    assert fox['indexed'], fox['indexed_error']
+    assert fox['topics'][JS]['decoded'] == readable

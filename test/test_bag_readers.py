@@ -278,3 +278,114 @@ def test_foxglove_layout_paths_resolve_on_the_demo_bag(demo_bag):
         assert msgs, p
         value = resolve(msgs[0], m['rest'])
         assert m['rest'] == '' or isinstance(value, (int, float)), p
+
+
+SEP = '=' * 80
+
+
+def rosbag2_srv_form(event_type):
+    """rosbag2 Jazzy's schema of a service event (get_full_text of the service type: 'SRV: '
+    section with the .srv text; gravbal's services have no non-primitive fields)."""
+    from ament_index_python.packages import get_package_share_directory
+    pkg, _, name = event_type.split('/')
+    svc = name[:-len('_Event')]
+    text = (Path(get_package_share_directory(pkg)) / 'srv' / f'{svc}.srv').read_text()
+    return 'ros2msg', f'{SEP}\nSRV: {pkg}/srv/{svc}\n{text}'
+
+
+def event_msg_form(event_type):
+    """The event as a .msg text with MSG: sections (what gravbal wrote before)."""
+    from ament_index_python.packages import get_package_share_directory as share
+    pkg, _, name = event_type.split('/')
+    svc = name[:-len('_Event')]
+    text = (Path(share(pkg)) / 'srv' / f'{svc}.srv').read_text()
+    req, rep = re.split(r'^---\s*$', text, maxsplit=1, flags=re.M)
+    info = (Path(share('service_msgs')) / 'msg' / 'ServiceEventInfo.msg').read_text()
+    time_ = (Path(share('builtin_interfaces')) / 'msg' / 'Time.msg').read_text()
+    return 'ros2msg', (
+        f'service_msgs/msg/ServiceEventInfo info\n{pkg}/srv/{svc}_Request[<=1] request\n'
+        f'{pkg}/srv/{svc}_Response[<=1] response\n'
+        f'{SEP}\nMSG: service_msgs/msg/ServiceEventInfo\n{info}\n'
+        f'{SEP}\nMSG: builtin_interfaces/Time\n{time_}\n'
+        f'{SEP}\nMSG: {pkg}/srv/{svc}_Request\n{req}\n{SEP}\nMSG: {pkg}/srv/{svc}_Response\n{rep}')
+
+
+def with_event_schemas(src: Path, dst: Path, form):
+    """A copy of the bag whose service-event schemas are in another form."""
+    from mcap.writer import Writer
+    shutil.copytree(src, dst)
+    for fp in dst.glob('*.mcap'):
+        with open(fp, 'rb') as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            out = open(fp.with_suffix('.new'), 'wb')
+            w = Writer(out)
+            w.start(profile='ros2', library='test')
+            sid, cid = {}, {}
+            for s in summary.schemas.values():
+                enc, data = (form(s.name) if '/srv/' in s.name
+                             else (s.encoding, s.data.decode()))
+                sid[s.id] = w.register_schema(s.name, enc, data.encode())
+            for c in summary.channels.values():
+                cid[c.id] = w.register_channel(c.topic, 'cdr', sid[c.schema_id], c.metadata)
+            for _, ch, m in reader.iter_messages():
+                w.add_message(cid[ch.id], m.log_time, m.data, m.publish_time, m.sequence)
+            w.finish()
+            out.close()
+        fp.with_suffix('.new').replace(fp)
+
+
+def event_outcomes(bag: Path):
+    """What Foxglove, rosbags and mcap_ros2 do with the bag's service events."""
+    events = [t for t, (_, n) in bag_summary(bag).items() if t.endswith('_service_event') and n]
+    fox = {}
+    for f in foxglove_decode(bag)['files']:
+        for t in events:
+            v = f['topics'][t]
+            fox[t] = 'decodes' if v['decoded'] == v['messages'] else v['error']
+    try:
+        with AnyReader([bag]) as r:
+            ros = {}
+            for conn, _, raw in r.messages():
+                if conn.topic in events:
+                    try:
+                        r.deserialize(raw, conn.msgtype)
+                        ros.setdefault(conn.topic, 'decodes')
+                    except KeyError as exc:
+                        ros[conn.topic] = f'KeyError {exc}'
+    except Exception as exc:     # noqa: BLE001 - the outcome is what the test reports
+        ros = {t: f'bag does not open: {type(exc).__name__}' for t in events}
+    m2 = {}
+    for fp in bag.glob('*.mcap'):
+        for t in events:
+            with open(fp, 'rb') as f:
+                try:
+                    for _ in make_reader(f, decoder_factories=[DecoderFactory()]
+                                         ).iter_decoded_messages(topics=[t]):
+                        pass
+                    m2[t] = 'decodes'
+                except Exception as exc:     # noqa: BLE001
+                    m2[t] = type(exc).__name__
+    return events, fox, ros, m2
+
+
+def test_service_event_forms_compared_on_every_reader(demo_bag, tmp_path):
+    """The comparison of bag/schema.py's table, on the demo's bag: gravbal's ros2idl form is
+    read by Foxglove and rosbags; rosbag2's SRV form by neither; a .msg text by Foxglove only;
+    mcap_ros2 reads none."""
+    events, fox, ros, m2 = event_outcomes(demo_bag)
+    assert len(events) == 4
+    assert set(fox.values()) == {'decodes'} and set(ros.values()) == {'decodes'}
+    assert set(m2.values()) == {'DecoderNotFoundError'}
+    with_event_schemas(demo_bag, tmp_path / 'srv', rosbag2_srv_form)
+    _, fox, ros, m2 = event_outcomes(tmp_path / 'srv')
+    assert all("Could not parse line: 'SRV: gravbal_msgs/srv/" in v for v in fox.values()), fox
+    assert all(v.startswith('bag does not open') for v in ros.values()), ros
+    assert 'decodes' not in m2.values()
+    with_event_schemas(demo_bag, tmp_path / 'msg', event_msg_form)
+    _, fox, ros, m2 = event_outcomes(tmp_path / 'msg')
+    assert set(fox.values()) == {'decodes'}
+    # rosbags registers pkg/srv/msg/X_Event; with the type hash in metadata.yaml (as rosbag2
+    # writes it) its hash check fails at open
+    assert all(v.startswith('bag does not open') for v in ros.values()), ros
+    assert 'decodes' not in m2.values()
