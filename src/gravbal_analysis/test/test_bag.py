@@ -340,6 +340,22 @@ def test_chunk_length_damaged(closed_bag):
     check_repair(path, fp, want, kept_original=True)
 
 
+def test_schema_copy_outside_the_chunks_damaged(closed_bag):
+    """The Schema record after the header is not covered by a CRC: a damaged byte in its text
+    is found against the chunk's copy, and the repaired file carries the intact text."""
+    path, fp, _, _ = closed_bag
+    with open(fp, 'rb') as f:
+        (schema,) = make_reader(f).get_summary().schemas.values()
+    data = fp.read_bytes()
+    pos = 8 + 9 + struct.unpack_from('<Q', data, 9)[0]       # the record after the Header
+    assert data[pos] == 0x03                                  # a Schema record
+    flip(fp, pos + 200)
+    check_repair(path, fp, list(range(1, 1201)), kept_original=True)
+    with open(fp, 'rb') as f:
+        (repaired,) = make_reader(f).get_summary().schemas.values()
+    assert repaired.data == schema.data
+
+
 def test_summary_byte_damaged(closed_bag):
     path, fp, _, summary = closed_bag
     data = fp.read_bytes()

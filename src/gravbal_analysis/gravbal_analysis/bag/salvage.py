@@ -162,15 +162,19 @@ class _Scanner:
     def __init__(self, scan: FileScan, data: bytes):
         self.s, self.data = scan, data
         self.failed = set()           # offsets of records that failed: never tried again
+        self.loose = ({}, {})         # schemas, channels outside chunks (no CRC covers them)
 
-    def take(self, op: int, body: bytes, in_chunk: bool) -> None:
+    def take(self, op: int, body: bytes, in_chunk: bool, where: int = 0) -> None:
+        """Keep a record; schemas and channels from a chunk (CRC-checked) win over the copies
+        outside the chunks, which are used only for ids no chunk or summary has."""
         s = self.s
-        if op == OP_SCHEMA:
-            r = _parse(Schema, body)
-            s.schemas.setdefault(r.id, r)
-        elif op == OP_CHANNEL:
-            r = _parse(Channel, body)
-            s.channels.setdefault(r.id, r)
+        if op in (OP_SCHEMA, OP_CHANNEL):
+            r = _parse(Schema if op == OP_SCHEMA else Channel, body)
+            verified = s.schemas if op == OP_SCHEMA else s.channels
+            if in_chunk:
+                verified.setdefault(r.id, r)
+            else:
+                self.loose[op == OP_CHANNEL].setdefault(r.id, (r, where, len(body) + 9))
         elif op == OP_MESSAGE:
             if len(body) < 22:
                 raise ValueError('message record too short')
@@ -231,7 +235,7 @@ class _Scanner:
                         s.data_end = True
                         return
                     elif op in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
-                        self.take(op, data[b0:b1], False)
+                        self.take(op, data[b0:b1], False, pos)
                     elif op == OP_HEADER and pos == len(MAGIC):
                         rs = ReadDataStream(io.BytesIO(data[b0:b1]))
                         rs.read_prefixed_string()
@@ -331,6 +335,12 @@ def scan_file(path) -> FileScan:
     if not magic:
         scan.damaged.append((0, len(MAGIC), 'magic bytes damaged'))
     walker.walk(start, end, data_stop is not None)
+    for verified, loose in zip((scan.schemas, scan.channels), walker.loose):
+        for k, (r, where, size) in loose.items():
+            if k in verified and verified[k] != r:
+                scan.damaged.append((where, size, f'the {type(r).__name__} record {k} outside '
+                                     'the chunks differs from its CRC-checked copy'))
+            verified.setdefault(k, r)
     if not (magic or scan.chunks or scan.messages or scan.footer_ok):
         raise BagError(f'{p}: not an MCAP file (no MCAP magic and no intact record)')
     return scan
