@@ -49,17 +49,33 @@ def wait_subscribers(node, topic, n, timeout=60.0):
         rclpy.spin_once(node, timeout_sec=0.1)
 
 
-def record(processes, caller, ros_node, out, name, seconds, **params):
-    """A recorder of the PUMA stream; returns (recorder process, sim process)."""
-    rec = processes('gravbal_analysis', 'recorder', params={
+@pytest.fixture(scope='module')
+def procs():
+    """Node processes of this module, all stopped at its end (the session's ``processes``
+    would leave the simulator running into the next modules)."""
+    started = []
+
+    def start(package, name, params=None, ns=None):
+        proc = start_node(executable(package, name), env=dict(os.environ), params=params,
+                          ns=ns)
+        started.append(proc)
+        return proc
+    yield start
+    for p in started:
+        stop_process(p)
+
+
+def record(procs, out, name, **params):
+    """A recorder of the PUMA stream."""
+    rec = procs('gravbal_analysis', 'recorder', params={
         'output_dir': str(out), 'bag_name': name, 'topics': f"['{JS}']", 'services': '[]',
         'discover_gravbal': 'false', 'qos_depth': QUEUE, **params})
     return rec
 
 
 @pytest.fixture(scope='module')
-def sim(processes, caller):
-    proc = processes('gravbal_sim', 'sim', ns='/puma560', params={
+def sim(procs, caller):
+    proc = procs('gravbal_sim', 'sim', ns='/puma560', params={
         'robot': 'puma560', 'rate': 500.0, 'autostart': 'false', 'qos_depth': QUEUE})
     assert caller.wait(Trigger, '/puma560/sim/start', 60.0)
     return proc
@@ -72,9 +88,9 @@ def run_stream(caller, seconds):
 
 
 @pytest.fixture(scope='module')
-def real_bag(processes, caller, ros_node, sim, tmp_path_factory):
+def real_bag(procs, caller, ros_node, sim, tmp_path_factory):
     out = tmp_path_factory.mktemp('real')
-    rec = record(processes, caller, ros_node, out, 'real', 0, chunk_size=8000)
+    rec = record(procs, out, 'real', chunk_size=8000)
     wait_subscribers(ros_node, JS, 1)
     run_stream(caller, 3.0)
     time.sleep(1.0)
@@ -116,7 +132,7 @@ def damage(bag, chunks, kind):
     return want
 
 
-def play(processes, ros_node, bag, expect=None, timeout=120.0):
+def play(ros_node, bag, expect=None, timeout=120.0):
     """Play a bag at rate 0 into this process; returns (exit code, sequence of stamps)."""
     got = []
     qos = QoSProfile(depth=QUEUE, reliability=ReliabilityPolicy.RELIABLE)
@@ -139,9 +155,64 @@ def play(processes, ros_node, bag, expect=None, timeout=120.0):
     return rc, got, out
 
 
+def children(pid):
+    """Processes whose parent is pid (from /proc), with their command lines."""
+    out = {}
+    for d in Path('/proc').iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1])
+                if ppid == pid:
+                    out[int(d.name)] = (d / 'cmdline').read_bytes().replace(b'\0', b' ').decode()
+            except (OSError, ValueError, IndexError):
+                pass
+    return out
+
+
+def test_up_summary_after_the_recorder_was_killed(tmp_path):
+    """gravbal up notices the recorder's death, stops, and its summary says the bag was not
+    closed, what the files hold and that reindex finishes it. (First in the module: it brings
+    up a PUMA simulator of its own, before the module's.)"""
+    params = tmp_path / 'suite.yaml'
+    params.write_text(yaml.safe_dump({
+        '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},
+        '/puma560/balancer': {'ros__parameters': {'robot': 'puma560'}},
+        '/recorder': {'ros__parameters': {'flush_interval': 0.3}}}))
+    cmd = executable('gravbal_analysis', 'gravbal') + [
+        'up', '--params', str(params), '--output-dir', str(tmp_path / 'out')]
+    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not any(x.startswith('running:') for x in lines):
+            if select.select([proc.stdout], [], [], 1.0)[0]:
+                line = proc.stdout.readline()
+                if not line:
+                    break
+                lines.append(line)
+        assert any(x.startswith('running:') for x in lines), ''.join(lines)
+        time.sleep(2.0)
+        (rec,) = [p for p, c in children(proc.pid).items() if 'recorder' in c]
+        os.kill(rec, signal.SIGKILL)
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    out = ''.join(lines) + rest
+    assert proc.returncode == 1, out                     # a node died: not a clean run
+    assert 'nodes exited early' in out
+    (bag,) = (tmp_path / 'out').glob('gravbal_*')
+    readable = sum(1 for m in read_bag(bag) if m.topic == JS)
+    assert readable > 0
+    assert 'NOT CLOSED' in out and f'gravbal bag reindex {bag}' in out, out
+    assert re.search(rf'{JS}\s+{readable}\s', out), out
+
+
 @pytest.mark.parametrize('kind', ['header', 'chunk', 'summary', 'cut'])
 def test_damaged_bag_plays_and_reindexes_without_losing_a_message(
-        kind, real_bag, tmp_path, processes, ros_node):
+        kind, real_bag, tmp_path, ros_node):
     src, chunks, _ = real_bag
     bag = tmp_path / 'bag'
     shutil.copytree(src, bag)
@@ -151,7 +222,7 @@ def test_damaged_bag_plays_and_reindexes_without_losing_a_message(
     assert info.returncode == 0, info.stderr
     assert 'NOT CLOSED' in info.stdout and 'gravbal bag reindex' in info.stdout
     assert re.search(rf'{JS}\s+{len(want)}\s', info.stdout), info.stdout
-    rc, got, out = play(processes, ros_node, bag, expect=len(want))
+    rc, got, out = play(ros_node, bag, expect=len(want))
     assert rc == 0, out
     assert len(got) == len(want), out
     assert 'not closed or is damaged' in out
@@ -171,10 +242,10 @@ def test_damaged_bag_plays_and_reindexes_without_losing_a_message(
 
 
 def test_player_plays_an_mcap_file_and_refuses_what_it_cannot_read(real_bag, tmp_path,
-                                                                   processes, ros_node):
+                                                                   ros_node):
     src, _, every = real_bag
     (fp,) = src.glob('*.mcap')
-    rc, got, out = play(processes, ros_node, fp, expect=len(every))     # a .mcap file path
+    rc, got, out = play(ros_node, fp, expect=len(every))     # a .mcap file path
     assert rc == 0 and len(got) == len(every), out
     rng = np.random.default_rng(9)
     (tmp_path / 'empty.mcap').write_bytes(b'')
@@ -212,7 +283,7 @@ def test_bag_name_cannot_leave_output_dir(tmp_path):
 
 
 def test_full_disk_keeps_metadata_honest_and_reindex_never_loses(
-        tmp_path, processes, caller, ros_node, sim):
+        tmp_path, caller, ros_node, sim):
     disk = tmp_path / 'disk'
     disk.mkdir()
     mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=1m', 'tmpfs', str(disk)],
@@ -262,62 +333,8 @@ def test_full_disk_keeps_metadata_honest_and_reindex_never_loses(
         subprocess.run(['umount', '-l', str(disk)], capture_output=True)
 
 
-def children(pid):
-    """Processes whose parent is pid (from /proc), with their command lines."""
-    out = {}
-    for d in Path('/proc').iterdir():
-        if d.name.isdigit():
-            try:
-                ppid = int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1])
-                if ppid == pid:
-                    out[int(d.name)] = (d / 'cmdline').read_bytes().replace(b'\0', b' ').decode()
-            except (OSError, ValueError, IndexError):
-                pass
-    return out
-
-
-def test_up_summary_after_the_recorder_was_killed(tmp_path):
-    """gravbal up notices the recorder's death, stops, and its summary says the bag was not
-    closed, what the files hold and that reindex finishes it."""
-    params = tmp_path / 'suite.yaml'
-    params.write_text(yaml.safe_dump({
-        '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},
-        '/puma560/balancer': {'ros__parameters': {'robot': 'puma560'}},
-        '/recorder': {'ros__parameters': {'flush_interval': 0.3}}}))
-    cmd = executable('gravbal_analysis', 'gravbal') + [
-        'up', '--params', str(params), '--output-dir', str(tmp_path / 'out')]
-    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    lines = []
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not any(x.startswith('running:') for x in lines):
-            if select.select([proc.stdout], [], [], 1.0)[0]:
-                line = proc.stdout.readline()
-                if not line:
-                    break
-                lines.append(line)
-        assert any(x.startswith('running:') for x in lines), ''.join(lines)
-        time.sleep(2.0)
-        (rec,) = [p for p, c in children(proc.pid).items() if 'recorder' in c]
-        os.kill(rec, signal.SIGKILL)
-        rest, _ = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    out = ''.join(lines) + rest
-    assert proc.returncode == 1, out                     # a node died: not a clean run
-    assert 'nodes exited early' in out
-    (bag,) = (tmp_path / 'out').glob('gravbal_*')
-    readable = sum(1 for m in read_bag(bag) if m.topic == JS)
-    assert readable > 0
-    assert 'NOT CLOSED' in out and f'gravbal bag reindex {bag}' in out, out
-    assert re.search(rf'{JS}\s+{readable}\s', out), out
-
-
-def test_killed_recorder_bag_info_says_so(processes, caller, ros_node, sim, tmp_path):
-    rec = record(processes, caller, ros_node, tmp_path, 'killed', 0, flush_interval=0.3)
+def test_killed_recorder_bag_info_says_so(procs, caller, ros_node, sim, tmp_path):
+    rec = record(procs, tmp_path, 'killed', flush_interval=0.3)
     wait_subscribers(ros_node, JS, 1)
     run_stream(caller, 2.0)
     rec.send_signal(signal.SIGKILL)
