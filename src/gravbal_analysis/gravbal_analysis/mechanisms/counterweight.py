@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..models.serial_arm import ExtraMass, SerialArm
-from .decoupling import ON_AXIS, proximal_requested
+from .decoupling import ON_AXIS, TipInward
 
 __all__ = ['physical_counterweights', 'thesis_counterweights', 'eq3_counterweight_masses',
            'link_direction']
@@ -53,33 +53,19 @@ def physical_counterweights(arm: SerialArm, joints, distance, close: bool = Fals
     (counterweights: {joint: ExtraMass or None (centre already on the axis)} of the balanced
     joints in chain order, notes: why a requested joint is not balanced or an extra one is).
     """
-    want = set(joints)
-    before = proximal_requested(arm, joints)
-    placed, balanced, notes = [], {}, []
-    blockers = []                 # distal joints whose subtree's centre moves off its axis
+    walk = TipInward(arm, joints, close, "whose subtrees' centres of mass are off their axes "
+                     '(prismatic: move along it)', "its subtree's centre of mass stays on its axis")
+    placed, balanced = [], {}
     for k in reversed(range(arm.nq)):
         name = arm.joint_names[k]
         mass, S = (arm.with_masses(placed) if placed else arm).subtree_first_moment(name)
         if arm.joint_kinds[k] == 'prismatic':
-            if name in want:
-                notes.append(f'{name}: not balanced: a counterweight cannot balance a prismatic '
-                             'joint')
-            if mass > 0.0:
-                blockers.append(name)
+            walk.prismatic(name, mass > 0.0, 'a counterweight cannot balance a prismatic joint')
             continue
         a = arm.rotation_axes[k]
         S = S - (S @ a) * a                      # the part across the axis
         norm = float(np.linalg.norm(S))
-        extra = name not in want and close and before[k] and norm > ON_AXIS
-        if name not in want and not extra:
-            if norm > ON_AXIS:
-                blockers.append(name)
-            continue
-        if blockers:
-            if name in want:
-                notes.append(f'{name}: not balanced: what it carries moves with '
-                             f'{", ".join(reversed(blockers))}, whose subtrees\' centres of mass '
-                             'are off their axes (prismatic: move along it); balance them too')
+        if not walk.balances(k, name, norm):
             continue
         cw = None
         if norm > ON_AXIS:
@@ -87,10 +73,7 @@ def physical_counterweights(arm: SerialArm, joints, distance, close: bool = Fals
             cw = ExtraMass(name, norm / wc, tuple(-wc * S / norm))
             placed.append(cw)
         balanced[name] = cw
-        if extra:
-            notes.append(f'{name}: balanced too: the joints before it are balanced only if '
-                         "its subtree's centre of mass stays on its axis (Hou 1980)")
-    return {n: balanced[n] for n in arm.joint_names if n in balanced}, notes
+    return {n: balanced[n] for n in arm.joint_names if n in balanced}, walk.notes
 
 
 def thesis_counterweights(arm: SerialArm, joints, distances, masses):

@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 __all__ = ['ON_AXIS', 'HORIZONTAL', 'candidate_joints', 'requested_joints', 'per_joint',
-           'proximal_requested']
+           'proximal_requested', 'TipInward']
 
 #: kg m: a first moment across a joint axis below this is zero (torque below ~1e-8 N m)
 ON_AXIS = 1e-9
@@ -90,3 +90,45 @@ def per_joint(arm, spec, default: float, what: str):
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f'{name}: {what} must be positive numbers (m), got {spec!r}')
     return lambda joint: out.get(joint, default)
+
+
+class TipInward:
+    """The from-the-tip-inward decision (module doc) of one mechanism, joint by joint.
+
+    Walk the joints from the tip; for each, ``balances(k, name, norm)`` with ``norm`` the part of
+    what the joint carries that loads it (a first moment across its axis) says whether the
+    mechanism balances it: a requested joint, or (``close``) a joint distal to a requested one
+    that would otherwise load it, and only while no unbalanced distal joint moves what it
+    carries. ``notes`` say why a requested joint is not balanced or an extra one is.
+    ``moves``/``extra``: the mechanism's words for the two notes."""
+
+    def __init__(self, arm, joints, close: bool, moves: str, extra: str):
+        self.want, self.close = set(joints), close
+        self.before = proximal_requested(arm, joints)
+        self.blockers, self.notes = [], []
+        self._moves, self._extra = moves, extra
+
+    def prismatic(self, name: str, loads: bool, why: str):
+        """A prismatic joint: never balanced (``why``); it blocks the joints before it when
+        what it carries has weight (``loads``)."""
+        if name in self.want:
+            self.notes.append(f'{name}: not balanced: {why}')
+        if loads:
+            self.blockers.append(name)
+
+    def balances(self, k: int, name: str, norm: float) -> bool:
+        extra = name not in self.want and self.close and self.before[k] and norm > ON_AXIS
+        if name not in self.want and not extra:
+            if norm > ON_AXIS:
+                self.blockers.append(name)
+            return False
+        if self.blockers:
+            if name in self.want:
+                self.notes.append(f'{name}: not balanced: what it carries moves with '
+                                  f'{", ".join(reversed(self.blockers))}, {self._moves}; '
+                                  'balance them too')
+            return False
+        if extra:
+            self.notes.append(f'{name}: balanced too: the joints before it are balanced only if '
+                              f'{self._extra} (Hou 1980)')
+        return True

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..models.serial_arm import SerialArm
 from .counterweight import link_direction
-from .decoupling import ON_AXIS, proximal_requested
+from .decoupling import ON_AXIS, TipInward
 
 __all__ = ['Spring', 'spring_torque', 'spring_energy', 'physical_springs', 'thesis_springs',
            'eq9_eq10_stiffness', 'own_first_moment']
@@ -105,21 +105,18 @@ def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
     (nothing across the axis)} of the balanced joints in chain order, notes).
     """
     g = float(np.linalg.norm(arm.desc.gravity))
-    want = set(joints)
-    before = proximal_requested(arm, joints)
-    balanced, notes = {}, []
+    walk = TipInward(arm, joints, close, "whose links' weight across their axes is not "
+                     'balanced (prismatic: slides)', "its links' weight across its axis is "
+                     'balanced')
+    balanced = {}
     carry = np.zeros(3)            # moment along the child's axis, in this link's frame
-    blockers = []                 # distal joints whose moment across its axis stays
     for k in reversed(range(arm.nq)):
         name = arm.joint_names[k]
         T = own_first_moment(arm, name) + carry
         X = arm.model.jointPlacements[k + 1].rotation
         if arm.joint_kinds[k] == 'prismatic':
-            if name in want:
-                notes.append(f'{name}: not balanced: a spring of this kind cannot balance a '
-                             'prismatic joint')
-            if arm.subtree_first_moment(name)[0] > 0.0:
-                blockers.append(name)
+            walk.prismatic(name, arm.subtree_first_moment(name)[0] > 0.0,
+                           'a spring of this kind cannot balance a prismatic joint')
             carry = X @ T
             continue
         a = arm.rotation_axes[k]
@@ -127,26 +124,14 @@ def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
         carry = X @ along
         T = T - along
         norm = float(np.linalg.norm(T))
-        extra = name not in want and close and before[k] and norm > ON_AXIS
-        if name not in want and not extra:
-            if norm > ON_AXIS:
-                blockers.append(name)
-            continue
-        if blockers:
-            if name in want:
-                notes.append(f'{name}: not balanced: what it carries moves with '
-                             f'{", ".join(reversed(blockers))}, whose links\' weight across '
-                             'their axes is not balanced (prismatic: slides); balance them too')
+        if not walk.balances(k, name, norm):
             continue
         s = None
         if norm > ON_AXIS:
             p, c = float(lp(name)), float(lc(name))
             s = Spring(name, g * norm / (p * c), p, c, tuple(T / norm))
         balanced[name] = s
-        if extra:
-            notes.append(f'{name}: balanced too: the joints before it are balanced only if '
-                         "its links' weight across its axis is balanced (Hou 1980)")
-    return {n: balanced[n] for n in arm.joint_names if n in balanced}, notes
+    return {n: balanced[n] for n in arm.joint_names if n in balanced}, walk.notes
 
 
 def thesis_springs(arm: SerialArm, joints, lp, lc, stiffness):
