@@ -20,7 +20,6 @@ import argparse
 import json
 import os
 import sys
-import time
 
 for _v in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_v, '1')
@@ -33,6 +32,7 @@ from gravbal_analysis.analysis import elastic as el  # noqa: E402
 from gravbal_analysis.models.delta import DeltaModel  # noqa: E402
 from gravbal_analysis.models.delta_stiffness import DeltaStiffness  # noqa: E402
 from gravbal_analysis.models.description import load_description  # noqa: E402
+from timing import best  # noqa: E402
 
 FORCE = 931.0      # N, Table 5
 
@@ -44,15 +44,6 @@ def per_point(stiffness, P):
         dg, d1 = el.elastic_parts(stiffness, theta, pp)
         unb[k], bal[k] = dg[0], dg[0] + FORCE * d1[0]
     return unb, bal
-
-
-def best(fn, repeat):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def main(argv=None) -> int:

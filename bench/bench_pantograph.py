@@ -21,7 +21,6 @@ import argparse
 import json
 import os
 import sys
-import time
 
 for _v in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_v, '1')
@@ -33,6 +32,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src', 'gravbal
 from gravbal_analysis.mechanisms import pantograph as pg  # noqa: E402
 from gravbal_analysis.models.delta import DeltaModel  # noqa: E402
 from gravbal_analysis.models.description import load_description  # noqa: E402
+from timing import best  # noqa: E402
 
 
 def batched(model, P):
@@ -51,15 +51,6 @@ def per_point(model, P):
         num += float(j3 @ tau)
         den += float(j3 @ j3)
     return num / den
-
-
-def best(fn, repeat):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def main(argv=None) -> int:

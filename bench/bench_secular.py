@@ -13,7 +13,6 @@ import argparse
 import json
 import os
 import sys
-import time
 
 for _v in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_v, '1')
@@ -25,6 +24,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src', 'gravbal
 from gravbal_analysis.core.acceleration_radius import radius_ellipsoid, torque_map  # noqa: E402
 from gravbal_analysis.models.description import load_description  # noqa: E402
 from gravbal_analysis.models.serial_arm import ArmModel  # noqa: E402
+from timing import best  # noqa: E402
 
 
 def bisection_radius(W, h, iterations: int = 56):
@@ -50,15 +50,6 @@ def bisection_radius(W, h, iterations: int = 56):
     rest = np.einsum('ki,ki->k', z[:, 1:], z[:, 1:])
     z[:, 0] = np.where(p[:, 0] < 0.0, -1.0, 1.0) * np.sqrt(np.clip(1.0 - rest, 0.0, None))
     return np.where(ok, np.linalg.norm((z - p) / s_safe, axis=1), 0.0)
-
-
-def best(f, repeat):
-    ts, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = f()
-        ts.append(time.perf_counter() - t0)
-    return min(ts), out
 
 
 def main():

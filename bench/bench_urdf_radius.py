@@ -40,17 +40,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src', 'gravbal
 from gravbal_analysis.core.acceleration_radius import (image_map, radius_box_image,  # noqa: E402
                                                        radius_ellipsoid_image)
 from gravbal_analysis.robots.loader import load_robot  # noqa: E402
+from timing import best  # noqa: E402
 
 URDFS = {'ur5': 'ur_description/urdf/ur5_robot.urdf', 'panda': 'panda_description/urdf/panda.urdf'}
-
-
-def best(f, repeat):
-    ts, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = f()
-        ts.append(time.perf_counter() - t0)
-    return min(ts), out
 
 
 def run(name, n, repeat, n_single):
