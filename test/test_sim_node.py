@@ -61,8 +61,8 @@ def test_one_shot_trajectory_start_and_stop(processes, caller, ros_node, tmp_pat
 
 
 @pytest.mark.parametrize('params, match', [
-    ({'rate': 5000.0}, 'rate must be in'),
-    ({'rate': 0.0}, 'rate must be in'),
+    ({'rate': 5000.0}, 'parameter rate'),
+    ({'rate': 0.0}, 'parameter rate'),
     ({'trajectory': 'nowhere'}, 'unknown trajectory'),
     ({'robot': 'puma560', 'trajectory': 'delta_table8_line'}, 'is for robot delta'),
     ({'robot': 'kuka'}, 'unknown robot'),

@@ -1,22 +1,33 @@
-"""The simulator's core (no rclpy): a robot following a named trajectory, one state per call.
+"""The simulator's core (no rclpy): a robot following a named trajectory.
 
 ``JointStateSource(robot, trajectory, loop)`` gives, for a time t since the start, the joint
 positions, velocities and accelerations and the effort = the unbalanced robot's inverse-dynamics
-torque (``LiveRobot.inverse_dynamics``). Cartesian trajectories (the Delta's platform) go through
+torque (``Robot.inverse_dynamics``). Cartesian trajectories (the Delta's platform) go through
 the robot's ``joint_motion(p, pd, pdd)``.
+
+``table(rate)`` samples a whole cycle at once, at t_j = j / rate, with one batched call of the
+robot interface (the simulator publishes from it, nothing is computed per message). A looping
+trajectory's cycle has ``ceil(duration * rate)`` samples, so that every cycle is sampled at the
+same times: the last sample of a cycle is at most one sample period before the duration, and
+the first of the next is the trajectory's start again (t % duration for a duration that is a
+whole number of periods, as before). A one-shot trajectory has the samples with t_j <= duration.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .trajectory import Trajectory, load_trajectories
 
-__all__ = ['JointStateSample', 'JointStateSource', 'make_source', 'default_trajectory', 'MAX_RATE']
+__all__ = ['JointStateSample', 'JointStateSource', 'SampleTable', 'make_source',
+           'samples_per_cycle', 'default_trajectory', 'MAX_RATE', 'MAX_SAMPLES']
 
 #: the simulator's highest publishing rate (Hz)
 MAX_RATE = 1000.0
+#: the most samples a table may hold (a cycle of 1000 s at 1 kHz)
+MAX_SAMPLES = 1_000_000
 
 
 @dataclass
@@ -26,6 +37,32 @@ class JointStateSample:
     velocity: np.ndarray
     acceleration: np.ndarray
     effort: np.ndarray
+
+
+@dataclass
+class SampleTable:
+    """A cycle of samples at t = j / rate, (K, n) arrays in the robot's joint order."""
+
+    rate: float
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    effort: np.ndarray
+    loop: bool
+
+    def __len__(self):
+        return len(self.t)
+
+
+def samples_per_cycle(duration: float, rate: float, loop: bool) -> int:
+    """K of ``JointStateSource.table``: ceil(duration rate) for a loop (a duration within 1e-9
+    of a whole number of periods counts as that number), floor(duration rate) + 1 one shot."""
+    x = duration * rate
+    whole = round(x)
+    if abs(x - whole) <= 1e-9 * max(1.0, x):
+        x = whole
+    return max(1, math.ceil(x)) if loop else int(math.floor(x)) + 1
 
 
 class JointStateSource:
@@ -44,6 +81,20 @@ class JointStateSource:
 
     def finished(self, t: float) -> bool:
         return not self.loop and t > self.trajectory.duration
+
+    def table(self, rate: float) -> SampleTable:
+        """Every sample of a cycle at ``rate`` Hz (see the module doc), computed in one batch."""
+        if not (math.isfinite(rate) and 0.0 < rate <= MAX_RATE):
+            raise ValueError(f'rate must be in (0, {MAX_RATE:g}] Hz, got {rate}')
+        K = samples_per_cycle(self.trajectory.duration, rate, self.loop)
+        if K > MAX_SAMPLES:
+            raise ValueError(f'{self.trajectory.name} at {rate:g} Hz needs {K} samples per '
+                             f'cycle, more than {MAX_SAMPLES}')
+        t = np.arange(K) / rate
+        p, v, a = self.trajectory.sample_many(np.minimum(t, self.trajectory.duration))
+        if self.trajectory.space == 'cartesian':
+            p, v, a = self.robot.joint_motion(p, v, a)
+        return SampleTable(rate, t, p, v, a, self.robot.inverse_dynamics(p, v, a), self.loop)
 
     def sample(self, t: float) -> JointStateSample:
         d = self.trajectory.duration

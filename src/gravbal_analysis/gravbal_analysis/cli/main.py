@@ -29,9 +29,8 @@ __all__ = ['main']
 
 
 def cmd_up(args) -> int:
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
+    """Bring the suite up; SIGINT/SIGTERM at any time, even during the start, stops it (the
+    nodes producers first, see cli.suite) within the nodes' own stop times."""
     stop = {'now': False}
 
     def on_signal(signum, frame):
@@ -42,14 +41,20 @@ def cmd_up(args) -> int:
     print(f'gravbal up: {len(suite.specs)} nodes from {suite.params_file} '
           f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})', flush=True)
     suite.start()
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node('gravbal_up')
     rc = 0
+    node = None
     try:
-        for w in suite.wait_ready(node, args.timeout):
-            print(f'warning: {w}', flush=True)
-        print('running: ' + ', '.join(suite.procs) + (f'; recording to {suite.bag_path}'
-                                                       if suite.bag_path else ''), flush=True)
+        if not stop['now']:
+            import rclpy
+            from rclpy.signals import SignalHandlerOptions
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+            node = rclpy.create_node('gravbal_up')
+        if not stop['now']:
+            for w in suite.wait_ready(node, args.timeout, lambda: stop['now']):
+                print(f'warning: {w}', flush=True)
+        if not stop['now']:
+            print('running: ' + ', '.join(suite.procs) + (f'; recording to {suite.bag_path}'
+                                                           if suite.bag_path else ''), flush=True)
         t_end = time.monotonic() + args.duration if args.duration > 0 else float('inf')
         while not stop['now'] and time.monotonic() < t_end:
             time.sleep(0.1)
@@ -58,8 +63,11 @@ def cmd_up(args) -> int:
         print(f'gravbal up: {exc}', file=sys.stderr, flush=True)
         rc = 1
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        if node is not None:
+            import rclpy
+            node.destroy_node()
+            rclpy.try_shutdown()
+        print('stopping ...', flush=True)
         codes = suite.stop()
         print('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()), flush=True)
         rc = rc or int(any(v not in (0, -signal.SIGTERM) for v in codes.values()))

@@ -1,6 +1,15 @@
 """The bring-up of the suite (``gravbal up``, the demo): nodes of a parameter file, started as
 processes consumers first, the simulators started once everything they feed is subscribed,
 stopped producers first.
+
+Nothing is lost at the start: each simulator holds its trajectory until its publisher is matched
+by its robot's balancers and the recorder (``wait_for_subscribers``), and each balancer queues
+the states it takes until its /balance_torque publisher is matched by the recorder (its own
+``wait_for_subscribers``), so the first JointState of a run and its BalanceTorque are both in
+the bag. Nothing is lost at the stop: the nodes get SIGTERM producers first (simulators,
+player, balancers, analyser, recorder), each waited for; a simulator exits once its subscribers
+have acknowledged every state, a balancer once it has published what it had queued and that is
+acknowledged, and the recorder once no message has come for a while (``runtime.run_node``).
 """
 from __future__ import annotations
 
@@ -19,7 +28,7 @@ __all__ = ['NodeSpec', 'Suite', 'load_suite', 'default_params_file', 'START_ORDE
 PACKAGES = {'sim': 'gravbal_sim', 'balancer': 'gravbal_analysis', 'analyser': 'gravbal_analysis',
             'recorder': 'gravbal_analysis', 'player': 'gravbal_analysis'}
 START_ORDER = ('analyser', 'recorder', 'balancer', 'player', 'sim')
-STOP_ORDER = ('sim', 'player', 'balancer', 'recorder', 'analyser')
+STOP_ORDER = ('sim', 'player', 'balancer', 'analyser', 'recorder')
 
 
 def default_params_file() -> Path:
@@ -90,6 +99,8 @@ class Suite:
         if spec.name == 'sim':
             p['autostart'] = 'false'
             p['wait_for_subscribers'] = self.expected_subscribers(spec)
+        if spec.name == 'balancer' and any(s.name == 'recorder' for s in self.specs):
+            p['wait_for_subscribers'] = 1
         if spec.name == 'recorder':
             p['bag_name'] = self.bag_name
             if self.output_dir:
@@ -122,10 +133,11 @@ class Suite:
         return sum(s.name == 'balancer' and s.params.get('robot', 'puma560') == robot
                    for s in self.specs) + any(s.name == 'recorder' for s in self.specs)
 
-    def wait_ready(self, node, timeout: float = 60.0) -> list:
+    def wait_ready(self, node, timeout: float = 60.0, should_stop=lambda: False) -> list:
         """Wait until every sim's topic has its balancers and the recorder subscribed, and the
         balancers' output the recorder; then start the sims (which also hold their trajectory
-        until their publisher has matched those subscribers). Returns warnings."""
+        until their publisher has matched those subscribers). Returns warnings. Returns at once,
+        without starting the sims, when ``should_stop()`` becomes true (a signal)."""
         import rclpy
         from std_srvs.srv import Trigger
 
@@ -142,12 +154,18 @@ class Suite:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not all(
                 node.count_subscribers(t) >= n for t, n in want.items()):
+            if should_stop():
+                return []
             rclpy.spin_once(node, timeout_sec=0.1)
             self.check_alive()
+        if should_stop():
+            return []
         warnings = [f'{t}: {node.count_subscribers(t)} of {n} subscribers'
                     for t, n in want.items() if node.count_subscribers(t) < n]
         caller = ServiceCaller(node)
         for sim in self.sims():
+            if should_stop():
+                break
             r = caller.call(Trigger, f'{sim.fqn}/start', timeout=max(1.0, deadline
                                                                      - time.monotonic()))
             if not r.success:
@@ -160,8 +178,9 @@ class Suite:
             raise RuntimeError(f'nodes exited early: {dead} (see their output'
                                + (f' in {self.log_dir}' if self.log_dir else '') + ')')
 
-    def stop(self, timeout: float = 20.0) -> dict:
-        """SIGTERM producers first, each waited for; SIGKILL what does not stop."""
+    def stop(self, timeout: float = 40.0) -> dict:
+        """SIGTERM producers first, each kind waited for; SIGKILL what does not stop within
+        ``timeout`` (longer than the nodes' own stop timeouts)."""
         codes = {}
         for kind in STOP_ORDER:
             group = [s.fqn for s in self.specs if s.name == kind and s.fqn in self.procs]
@@ -176,6 +195,4 @@ class Suite:
                     p.kill()
                     p.wait(timeout)
                 codes[fqn] = p.returncode
-            if kind == 'balancer' and group:
-                time.sleep(0.5)       # the recorder takes the last messages off the wire
         return codes

@@ -16,7 +16,10 @@ robot (:class:`robots.base.Robot`) with
   serial arm.
 
 ``check_joint_state`` turns a JointState's arrays into (q, qd, tau) in the robot's joint order
-or raises ``MalformedState`` naming the problem.
+or raises ``MalformedState`` naming the problem (echoing at most a few names and values).
+``balance`` evaluates one state through the robot's per-state calls (forward dynamics, gravity,
+residual, inverse dynamics); the balancer evaluates whole batches (``stream.BalanceStream``),
+and the tests hold the two equal.
 """
 from __future__ import annotations
 
@@ -24,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['BalanceSample', 'MalformedState', 'balance', 'check_joint_state']
+__all__ = ['BalanceSample', 'MalformedState', 'balance', 'brief', 'check_joint_state',
+           'name_order']
 
 
 @dataclass
@@ -40,16 +44,31 @@ class MalformedState(ValueError):
     """A JointState that cannot be evaluated; the message says why."""
 
 
+def brief(values, limit: int = 6, width: int = 40) -> str:
+    """A bounded rendering of a sequence for a message: at most ``limit`` items, each cut at
+    ``width`` characters, and the count when there are more (a warning about a JointState with
+    10^5 names must not be a megabyte long)."""
+    values = list(values) if not isinstance(values, (list, tuple)) else values
+    items = []
+    for v in values[:limit]:
+        r = repr(float(v)) if isinstance(v, (float, np.floating)) else repr(v)
+        items.append(r if len(r) <= width else r[:width - 3] + '...')
+    more = f', ... ({len(values)} in all)' if len(values) > limit else ''
+    return '[' + ', '.join(items) + more + ']'
+
+
 def check_joint_state(robot, names, position, velocity=(), effort=()):
     """(q, qd or None, tau or None) in ``robot.joint_names`` order, or raise MalformedState.
 
     ``names`` must be the robot's joint names (any order); ``position`` has one value per name;
     ``velocity`` and ``effort`` are empty or have one value per name; every value is finite.
+    Messages echo at most a few names and values (``brief``).
     """
     names = list(names)
     want = list(robot.joint_names)
-    if sorted(names) != sorted(want) or len(set(names)) != len(names):
-        raise MalformedState(f'joint names {names} are not the joints of {robot.name} ({want})')
+    order = name_order(robot, names)
+    if isinstance(order, str):
+        raise MalformedState(order)
     n = len(names)
     arrays = []
     for what, values in (('position', position), ('velocity', velocity), ('effort', effort)):
@@ -57,12 +76,23 @@ def check_joint_state(robot, names, position, velocity=(), effort=()):
         if v.ndim != 1 or (v.size != n and (what == 'position' or v.size != 0)):
             raise MalformedState(f'{what} has {v.size} values for {n} joint names')
         if not np.all(np.isfinite(v)):
-            raise MalformedState(f'{what} has non-finite values: {v.tolist()}')
+            raise MalformedState(f'{what} has non-finite values: {brief(v.tolist())}')
         arrays.append(v if v.size else None)
     if names != want:
-        order = [names.index(j) for j in want]
         arrays = [None if a is None else a[order] for a in arrays]
     return tuple(arrays)
+
+
+def name_order(robot, names):
+    """Indices that put ``names`` into the robot's joint order, or the reason they cannot."""
+    names = list(names)
+    want = list(robot.joint_names)
+    if names == want:
+        return list(range(len(want)))
+    if len(names) != len(want) or sorted(names) != sorted(want) or len(set(names)) != len(names):
+        return (f'joint names {brief(names)} are not the joints of {robot.name} '
+                f'({brief(want)})')
+    return [names.index(j) for j in want]
 
 
 def balance(robot, mechanism: str, design: str, q, qd=None, qdd=None) -> BalanceSample:

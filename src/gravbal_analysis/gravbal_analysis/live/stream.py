@@ -1,49 +1,256 @@
-"""The balancer node's core: one JointState's arrays in, (q, BalanceSample) out, for any robot
-(:class:`robots.base.Robot`; see :mod:`.joint_state` for what a sample holds)."""
+"""The balancer node's core: JointStates in, one BalanceTorque per state out, a batch at a time,
+for any robot (:class:`robots.base.Robot`).
+
+``BalanceStream.balance_raw(datas)`` takes raw JointState CDR (as a raw subscription delivers it)
+and gives the BalanceTorque CDR of every state that can be evaluated, in order, each with its
+JointState's header, and the reason for every state it skips. ``evaluate_batch(Q, V, T, moving)``
+is the same on arrays, ``evaluate(names, position, velocity, effort)`` on one state.
+
+One batch costs two calls of the batched robot interface whatever its size: ``robot.terms(Q, V)``
+(M, c + g, g of the unbalanced robot) and ``balanced.terms(Q, V)`` (M_b, c_b + residual, the
+standing residual), then
+
+* qdd = M^-1 (tau - c - g): the unbalanced robot's forward dynamics of the JointState's effort
+  (which the simulator fills with its inverse-dynamics torque), Cheng 2011 eq. 20 solved for qdd;
+* residual = M_b qdd + c_b + residual_standing: the balanced robot's inverse dynamics of that
+  motion (eq. 20 with the balanced robot's terms; counterweights add their inertia, eqs. 52-54);
+  standing (no velocity or no effort in the message, or ``acceleration='none'``), the standing
+  residual;
+* compensation = g - residual_standing.
+
+``live.joint_state.balance`` computes the same through the per-state calls (ABA, RNEA); the
+tests hold the two equal to 1e-9 N m.
+
+A state is skipped, with its reason, when its message cannot be decoded, its names are not the
+robot's joints, its arrays have the wrong lengths, a value is not finite, its posture cannot be
+evaluated (the Delta: unreachable or singular), or it is beyond the robot's physical limits: its
+effort or any torque computed for it exceeds ``limit_factor`` times the robot's torque limit at
+a joint (a velocity of 1e100 rad/s would otherwise give residuals of 1e184 N m).
+"""
 from __future__ import annotations
+
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..core.errors import RequestError
-from .joint_state import MalformedState, balance, check_joint_state
+from .cdr import BalanceTorqueEncoder, CdrError, decode_joint_state
+from .joint_state import BalanceSample, MalformedState, brief, check_joint_state, name_order
 
-__all__ = ['BalanceStream', 'ACCELERATION_SOURCES']
+__all__ = ['BalanceStream', 'ACCELERATION_SOURCES', 'Batch', 'LiveBatch', 'DEFAULT_LIMIT_FACTOR',
+           'effort_order']
 
 #: where the balancer takes qdd from: 'effort' (forward dynamics of the unbalanced robot from the
 #: JointState's effort, which the simulator fills with its inverse-dynamics torque) or 'none'
 #: (standing residual only)
 ACCELERATION_SOURCES = ('effort', 'none')
 
+#: a state whose effort or computed torque exceeds this multiple of a torque limit is skipped
+DEFAULT_LIMIT_FACTOR = 10.0
+
+
+@dataclass
+class Batch:
+    """The evaluation of N states: rows with ``ok`` hold the torques, the others a reason."""
+
+    ok: np.ndarray                   # (N,) bool
+    gravity: np.ndarray              # (N, n) N m
+    compensation: np.ndarray         # (N, n) N m
+    residual: np.ndarray             # (N, n) N m (dynamic where ``moving``)
+    standing: np.ndarray             # (N, n) N m, the standing residual
+    moving: np.ndarray               # (N,) bool: residual from the motion's dynamics
+    force: tuple = (0.0, 0.0, 0.0)   # N, platform balancer force (base frame)
+    reasons: dict = field(default_factory=dict)   # row -> why it was skipped
+
+
+@dataclass
+class LiveBatch:
+    """What ``balance_raw`` gives for a batch of raw JointStates."""
+
+    messages: list                   # BalanceTorque CDR of every balanced state, in order
+    rows: list                       # the input row each message answers
+    stamps_ns: list                  # its JointState's header stamp
+    standing: np.ndarray             # (len(messages), n) standing residual, robot joint order
+    skipped: list                    # (input row, reason) of the skipped states
+
+
+def effort_order(robot, joints) -> list:
+    """Indices of ``joints`` (names of the robot's joints, each once; empty = all in the robot's
+    order) in the robot's joint order; ValueError naming the problem."""
+    want = list(robot.joint_names)
+    joints = list(joints or want)
+    bad = [j for j in joints if j not in want]
+    if bad or len(set(joints)) != len(joints):
+        raise ValueError(f'effort_command_joints {brief(joints)} must name joints of '
+                         f'{robot.name} ({brief(want)}), each once'
+                         + (f'; unknown: {brief(bad)}' if bad else ''))
+    return [want.index(j) for j in joints]
+
 
 class BalanceStream:
-    """One robot and mechanism, evaluated state by state (the balancer node's core).
-
-    With ``acceleration='effort'`` and a JointState carrying velocity and effort, qdd is the
-    unbalanced robot's forward dynamics of the effort, and the residual is the balanced robot's
-    full inverse dynamics for that motion; otherwise the standing residual.
-    """
+    """One robot and mechanism, evaluated a batch of states at a time (the balancer's core)."""
 
     def __init__(self, robot, mechanism: str, acceleration: str = 'effort',
-                 design: str = 'physical'):
+                 design: str = 'physical', limit_factor: float = DEFAULT_LIMIT_FACTOR):
         if acceleration not in ACCELERATION_SOURCES:
             raise RequestError(f'unknown acceleration source {acceleration!r}: use one of '
                                f'{", ".join(ACCELERATION_SOURCES)}')
-        robot.balanced(mechanism, design)        # checks both, sizes the mechanism now
+        if not limit_factor >= 1.0:
+            raise RequestError(f'limit_factor must be >= 1, got {limit_factor}')
+        self.bal = robot.balanced(mechanism, design)   # checks both, sizes the mechanism now
         self.robot, self.mechanism, self.acceleration = robot, mechanism, acceleration
         self.design = design
+        self.n = robot.nq
+        self.bound = limit_factor * np.asarray(robot.torque_limits, float)
+        self.limit_factor = limit_factor
+        self.force = tuple(float(f) for f in self.bal.force)
+        self.encoder = BalanceTorqueEncoder(robot.name, mechanism, robot.joint_names)
+        self._orders = {}
+
+    # -- arrays ---------------------------------------------------------------------------------
+    def _terms(self, Q, V, T, moving):
+        """(g, standing, residual) of rows that all evaluate; raises for a bad posture."""
+        any_moving = bool(moving.any())
+        Vm = np.where(moving[:, None], V, 0.0) if any_moving else None
+        rt = self.robot.terms(Q, Vm)
+        bt = self.bal.terms(Q, Vm)
+        residual = bt.g.copy()
+        if any_moving:
+            m = moving
+            qdd = np.linalg.solve(rt.M[m], (T[m] - rt.nle[m])[..., None])
+            residual[m] = (bt.M[m] @ qdd)[..., 0] + bt.nle[m]
+        return rt.g, bt.g, residual
+
+    def evaluate_batch(self, Q, V=None, T=None, moving=None) -> Batch:
+        """Evaluate N states given in the robot's joint order: Q, V, T (N, n) (V, T may be None);
+        ``moving`` (N,) marks the rows whose residual comes from the motion (needs V and T;
+        default: every row when both are given and acceleration is 'effort')."""
+        Q = np.atleast_2d(np.asarray(Q, float))
+        N, n = Q.shape
+        if moving is None:
+            moving = np.full(N, V is not None and T is not None)
+        V = np.zeros((N, n)) if V is None else np.atleast_2d(np.asarray(V, float))
+        T = np.zeros((N, n)) if T is None else np.atleast_2d(np.asarray(T, float))
+        moving = np.asarray(moving, bool) & (self.acceleration == 'effort')
+        reasons = {}
+        finite = np.isfinite(Q).all(1) & np.isfinite(V).all(1) & np.isfinite(T).all(1)
+        arrays = (('position', Q), ('velocity', V), ('effort', T))
+        for i in np.flatnonzero(~finite):
+            what, a = next((w, a) for w, a in arrays if not np.isfinite(a[i]).all())
+            reasons[int(i)] = f'{what} has non-finite values: {brief(a[i].tolist())}'
+        over = (np.abs(np.where(np.isfinite(T), T, 0.0)) > self.bound).any(1)
+        for i in np.flatnonzero(over & finite):
+            reasons[int(i)] = self._beyond('effort', T[i])
+        G = np.zeros((N, n))
+        S, R = np.zeros((N, n)), np.zeros((N, n))
+        good = np.flatnonzero(finite & ~over)
+        if good.size:
+            try:
+                G[good], S[good], R[good] = self._terms(Q[good], V[good], T[good], moving[good])
+            except (ValueError, np.linalg.LinAlgError):
+                for i in good:                 # find the rows that do not evaluate
+                    try:
+                        G[i], S[i], R[i] = (x[0] for x in self._terms(
+                            Q[i:i + 1], V[i:i + 1], T[i:i + 1], moving[i:i + 1]))
+                    except (ValueError, np.linalg.LinAlgError) as exc:
+                        reasons[int(i)] = (f'cannot evaluate position {brief(Q[i].tolist())}: '
+                                           f'{str(exc)[:300]}')
+        C = G - S
+        evaluated = np.zeros(N, bool)
+        evaluated[good] = True
+        with np.errstate(invalid='ignore'):
+            within = ((np.abs(R) <= self.bound) & (np.abs(G) <= self.bound)
+                      & (np.abs(C) <= self.bound)).all(1)       # NaN is not within
+        for i in np.flatnonzero(evaluated & ~within):
+            if int(i) not in reasons:
+                what, x = next((w, x) for w, x in (('residual torque', R[i]),
+                                                   ('gravity torque', G[i]),
+                                                   ('compensation torque', C[i]))
+                               if not (np.abs(x) <= self.bound).all())
+                reasons[int(i)] = self._beyond(what, x)
+        ok = np.ones(N, bool)
+        ok[list(reasons)] = False
+        return Batch(ok, G, C, R, S, moving, self.force, reasons)
+
+    def _beyond(self, what, x) -> str:
+        x = np.asarray(x, float)
+        with np.errstate(invalid='ignore'):
+            k = int(np.nanargmax(np.abs(x) / self.bound)) if np.isfinite(x).any() else 0
+        return (f'beyond the physical limits of {self.robot.name}: {what} {brief(x.tolist())} '
+                f'N m, |{x[k]:.4g}| at {self.robot.joint_names[k]} > {self.limit_factor:g} x its '
+                f'torque limit {self.bound[k] / self.limit_factor:g} N m')
 
     def evaluate(self, names, position, velocity=(), effort=()):
         """(q, BalanceSample) of one state; MalformedState if it cannot be evaluated."""
         q, qd, tau = check_joint_state(self.robot, names, position, velocity, effort)
-        qdd = None
-        try:
-            if self.acceleration == 'effort' and qd is not None and tau is not None:
-                qdd = self.robot.forward_dynamics(q[None], qd[None], tau[None])[0]
-            s = balance(self.robot, self.mechanism, self.design, q,
-                        qd if qdd is not None else None, qdd)
-        except (ValueError, np.linalg.LinAlgError) as exc:   # unreachable, singular posture
-            raise MalformedState(f'cannot evaluate position {q.tolist()}: {exc}') from exc
-        if not np.isfinite(np.concatenate((s.gravity, s.compensation, s.residual,
-                                           s.force))).all():
-            raise MalformedState('the state gives non-finite torques')
-        return q, s
+        moving = qd is not None and tau is not None
+        b = self.evaluate_batch(q[None], None if qd is None else qd[None],
+                                None if tau is None else tau[None], np.array([moving]))
+        if not b.ok[0]:
+            raise MalformedState(b.reasons[0])
+        return q, BalanceSample(b.gravity[0], b.compensation[0], b.residual[0], b.force,
+                                bool(b.moving[0]))
+
+    # -- raw messages ---------------------------------------------------------------------------
+    def _order(self, names):
+        o = self._orders.get(names)
+        if o is None:
+            o = name_order(self.robot, names)
+            if len(self._orders) < 32:
+                self._orders[names] = o
+        return o
+
+    def balance_raw(self, datas) -> LiveBatch:
+        """BalanceTorque CDR for a batch of raw JointState CDR messages (see the module doc)."""
+        n = self.n
+        skipped = []
+        heads, stamps, rows, orders = [], [], [], []
+        pos, vel, eff, has_v, has_e = [], [], [], [], []
+        for i, data in enumerate(datas):
+            try:
+                d = decode_joint_state(data)
+            except (CdrError, ValueError) as exc:
+                skipped.append((i, f'cannot decode the message: {exc}'))
+                continue
+            order = self._order(d.names)
+            if isinstance(order, str):
+                skipped.append((i, order))
+                continue
+            if len(d.position) != 8 * n:
+                skipped.append((i, f'position has {len(d.position) // 8} values for {n} joint '
+                                   'names'))
+                continue
+            bad = next((w for w, b in (('velocity', d.velocity), ('effort', d.effort))
+                        if len(b) not in (0, 8 * n)), None)
+            if bad:
+                m = len(d.velocity if bad == 'velocity' else d.effort) // 8
+                skipped.append((i, f'{bad} has {m} values for {n} joint names'))
+                continue
+            heads.append(d.header)
+            stamps.append(d.stamp_ns)
+            rows.append(i)
+            orders.append(order)
+            pos.append(d.position)
+            has_v.append(bool(d.velocity))
+            has_e.append(bool(d.effort))
+            vel.append(d.velocity or bytes(8 * n))
+            eff.append(d.effort or bytes(8 * n))
+        N = len(rows)
+        if not N:
+            return LiveBatch([], [], [], np.zeros((0, n)), skipped)
+        Q, V, T = (np.frombuffer(b''.join(x), '<f8').reshape(N, n) for x in (pos, vel, eff))
+        ident = list(range(n))
+        if any(o != ident for o in orders):
+            perm = np.array(orders)
+            idx = np.arange(N)[:, None]
+            Q, V, T = Q[idx, perm], V[idx, perm], T[idx, perm]
+        moving = np.array(has_v) & np.array(has_e)
+        b = self.evaluate_batch(Q, V, T, moving)
+        keep = np.flatnonzero(b.ok)
+        for k in np.flatnonzero(~b.ok):
+            skipped.append((rows[k], b.reasons[int(k)]))
+        skipped.sort()
+        msgs = self.encoder.encode([heads[k] for k in keep], Q[keep], b.gravity[keep],
+                                   b.compensation[keep], b.residual[keep], b.force)
+        return LiveBatch(msgs, [rows[k] for k in keep], [stamps[k] for k in keep],
+                         b.standing[keep], skipped)

@@ -23,8 +23,11 @@ Parameters (declared with defaults):
   max_bag_duration (double, 0.0)     s per file before a split, 0 = no limit
   discovery_period (double, 0.2)     s between graph checks for new topics
 
-On SIGINT/SIGTERM the bag is closed (footer, index, metadata.yaml). After a SIGKILL every
-completed chunk is on disk: ``gravbal bag reindex <bag>`` repairs the last file and metadata.yaml.
+On SIGINT/SIGTERM the recorder keeps recording until its publishers have finished: until no
+message has arrived for STOP_QUIET seconds (at most ``stop_timeout``, 30 s; a second signal
+ends it at once), then it takes what is left in its subscriptions' queues and closes the bag
+(footer, index, metadata.yaml). After a SIGKILL every completed chunk is on disk:
+``gravbal bag reindex <bag>`` repairs the last file and metadata.yaml.
 """
 from __future__ import annotations
 
@@ -43,6 +46,7 @@ from .service_events import event_topic
 
 __all__ = ['RecorderNode', 'main', 'message_class', 'DEFAULT_TOPICS', 'DEFAULT_SERVICES']
 
+STOP_QUIET = 0.5      # s without a message before a stopping recorder closes the bag
 DEFAULT_TOPICS = ['/balance_torque', '/puma560/joint_states', '/delta/joint_states']
 DEFAULT_SERVICES = ['/evaluate_posture', '/design_balancer', '/evaluate_workspace',
                     '/project_service_life']
@@ -133,7 +137,29 @@ class RecorderNode(Node):
             self.writer.flush()
             self._last_flush = now
 
+    # -- stop (runtime.run_node): record until the publishers have finished ----------------------
+    stop_timeout = 30.0
+
+    def _count(self) -> int:
+        return sum(t.count for t in self.writer.topics.values())
+
+    def begin_stop(self):
+        self._stop_seen = (self._count(), time.monotonic())
+
+    def stop_done(self) -> bool:
+        n, since = self._stop_seen
+        if self._count() != n:
+            self._stop_seen = (self._count(), time.monotonic())
+            return False
+        return time.monotonic() - since >= STOP_QUIET
+
     def destroy_node(self):
+        for name, sub in self.subs.items():     # what is still in the subscriptions' queues
+            if sub is None:
+                continue
+            with sub.handle:
+                while (r := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    self.on_message(name, *r)
         self.writer.close()
         counts = {n: t.count for n, t in self.writer.topics.items()}
         self.get_logger().info(f'closed {self.path}: {counts}')

@@ -1,28 +1,47 @@
-"""Running a gravbal node process: init, spin until SIGINT/SIGTERM, clean shutdown.
+"""Running a gravbal node process: init, spin until SIGINT/SIGTERM, a lossless stop, clean exit.
 
-rclpy's own signal handlers shut the context down on SIGINT and SIGTERM. The executor is spun
-with a short timeout so the loop also notices a shutdown that races with the wait set's
-creation (rclpy then raises RCLError "context is not valid" instead of returning).
+rclpy is initialised without its own signal handlers: they would shut the context down at the
+signal, while a node still has messages to publish and its last log lines to write ("Failed to
+publish log message to rosout: publisher's context is invalid"). Here SIGINT and SIGTERM only
+ask the node to stop. The runtime then
 
-Before ``rclpy.init`` the node loads gravbal's Fast DDS service profile (``use_service_profile``) so
-that a service answer is not lost to a client whose response reader is matched late.
+1. calls the node's ``begin_stop()`` if it has one (the simulator stops publishing, the balancer
+   evaluates and publishes what it has queued);
+2. keeps spinning the executor until the node's ``stop_done()`` says it has finished (every
+   message it published acknowledged by its subscribers, or, for the recorder, its publishers
+   done), at most ``stop_timeout`` seconds (a node attribute, default 0: nodes without these
+   hooks stop at once);
+3. destroys the node (its last log lines still reach /rosout) and shuts rclpy down.
+
+A second SIGINT or SIGTERM during the stop ends it at once (step 3). The executor is spun with a
+short timeout, so a signal is acted on within 0.1 s of the current callback's end; a signal that
+arrives while the node is being constructed is acted on right after.
+
+Before ``rclpy.init`` the process loads gravbal's Fast DDS service profile
+(``use_service_profile``) so that a service answer is not lost to a client whose response reader
+is matched late.
 """
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import time
 from pathlib import Path
 
 import rclpy
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from ..core.share import package_file
 
-__all__ = ['run_node', 'use_service_profile', 'SERVICE_PROFILE']
+__all__ = ['run_node', 'use_service_profile', 'SERVICE_PROFILE', 'StopSignals', 'NotExecuted']
 
 SERVICE_PROFILE = 'config/fastdds_services.xml'
 PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 FASTDDS_RMWS = ('rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp')
+SPIN_PERIOD = 0.1          # s: the longest the loop waits before it looks at the stop flag
 
 
 def use_service_profile(environ=os.environ):
@@ -41,6 +60,51 @@ def use_service_profile(environ=os.environ):
     return str(path)
 
 
+class StopSignals:
+    """SIGINT and SIGTERM as a flag: the first asks for a stop, the second forces it."""
+
+    def __init__(self, signals=(signal.SIGINT, signal.SIGTERM)):
+        self.count = 0
+        self.signum = None
+        self._previous = {s: signal.signal(s, self._on_signal) for s in signals}
+
+    def _on_signal(self, signum, frame):
+        self.count += 1
+        self.signum = signum
+
+    @property
+    def requested(self) -> bool:
+        return self.count > 0
+
+    @property
+    def forced(self) -> bool:
+        return self.count > 1
+
+    def restore(self):
+        for s, h in self._previous.items():
+            signal.signal(s, h)
+
+
+class NotExecuted(CallbackGroup):
+    """A callback group the executor never runs: entities a node's own thread takes from
+    (the executor leaves them out of its wait set; rclpy filters entities by ``can_execute``)."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+def _spin(executor, until, stop: StopSignals, deadline: float = float('inf')):
+    """Spin until ``until()`` is true, the context ends, or the deadline passes."""
+    while rclpy.ok() and not until() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=SPIN_PERIOD)
+
+
 def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError)) -> int:
     """Create the node with ``factory()`` and spin it; returns the process exit code.
 
@@ -48,7 +112,8 @@ def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError))
     exit code 2.
     """
     use_service_profile()
-    rclpy.init(args=args)
+    stop = StopSignals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = factory()
     except startup_errors as exc:
@@ -58,15 +123,23 @@ def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError))
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.25)
+        _spin(executor, lambda: stop.requested, stop)
+        if rclpy.ok() and not stop.forced:
+            timeout = float(getattr(node, 'stop_timeout', 0.0) or 0.0)
+            if hasattr(node, 'begin_stop'):
+                node.begin_stop()
+            done = getattr(node, 'stop_done', None)
+            if done is not None:
+                _spin(executor, lambda: stop.forced or done(), stop,
+                      time.monotonic() + timeout)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001 - the shutdown race surfaces as RCLError
         if rclpy.ok():
             raise
     finally:
-        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+        stop.restore()
     return 0
