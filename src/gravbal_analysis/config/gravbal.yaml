@@ -45,6 +45,7 @@
 /recorder:
   ros__parameters:
     output_dir: bags
+    qos_depth: 10000          # 10 s of a 1 kHz topic: a recorder that falls behind loses nothing
     compression: zstd
     max_bag_duration: 0.0
     max_bag_size: 0

@@ -59,11 +59,11 @@ PARAMETERS = [
     Param('autostart', True, 'start publishing at once; otherwise on ~/start', read_only=True),
     Param('topic', '', "JointState output; '' = /<robot>/joint_states", read_only=True),
     Param('frame_id', '', 'header frame_id of the JointStates', read_only=True),
-    Param('qos_depth', 1000, 'reliable keep-last depth of the publisher', read_only=True,
+    Param('qos_depth', 10000, 'reliable keep-last depth of the publisher', read_only=True,
           range=(1, 10_000_000)),
     Param('trajectories_file', '', "trajectory data; '' = the package's data/trajectories.yaml",
           read_only=True),
-    Param('stop_timeout', 10.0, 'at a stop, the longest wait for the subscribers to acknowledge '
+    Param('stop_timeout', 60.0, 'at a stop, the longest wait for the subscribers to acknowledge '
           'every published state', unit='s', read_only=True, range=(0.0, 3600.0)),
     Param('stats_path', '', 'write {"published": N, ...} as JSON there on shutdown',
           read_only=True),

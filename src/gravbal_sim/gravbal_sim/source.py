@@ -111,7 +111,11 @@ def make_source(robot, name: str, speed_level: str = '', loop: bool = True,
     specs = load_trajectories(trajectories_file or None)
     if name not in specs:
         mine = [n for n, s in specs.items() if s.robot == robot.name]
-        raise ValueError(f'unknown trajectory {name!r}: {robot.name} has {", ".join(mine)}')
+        raise ValueError(f'unknown trajectory {name[:100]!r}: {robot.name} has '
+                         f'{", ".join(mine)}')
+    if speed_level and not specs[name].levels and specs[name].space != 'cartesian':
+        raise ValueError(f'trajectory {name} has no speed levels (got {speed_level[:100]!r}): '
+                         "use speed_level ''")
     reg = robot.analysis_region
     region = (reg['lower'], reg['upper']) if reg else None
     return JointStateSource(robot, specs[name].build(speed_level, region), loop)

@@ -59,3 +59,39 @@ def test_bad_choices_are_rejected():
         make_source(robot('delta'), 'delta_table8_line', 'table2_warp')
     assert default_trajectory('puma560') == 'puma560_pick_and_place'
     assert default_trajectory('delta') == 'delta_fig14_line_circle'
+
+
+@pytest.mark.parametrize('name, level', [('puma560_pick_and_place', ''),
+                                         ('delta_fig14_line_circle', 'table2_fast')])
+@pytest.mark.parametrize('loop', [True, False])
+def test_table_is_the_per_time_sample_of_every_row(name, level, loop):
+    """The simulator publishes from the batched table: row j is sample(j / rate)."""
+    from gravbal_sim.source import samples_per_cycle
+    src = make_source(robot(SPECS[name].robot), name, level, loop=loop)
+    rate = 1000.0
+    tab = src.table(rate)
+    d = src.trajectory.duration
+    K = len(tab)
+    assert K == samples_per_cycle(d, rate, loop)
+    if loop:
+        assert (K - 1) / rate < d <= K / rate + 1e-9      # one cycle, sampled at j / rate
+    else:
+        assert (K - 1) / rate <= d < K / rate             # every sample with t <= duration
+    for j in list(range(0, K, max(1, K // 97))) + [K - 1]:
+        s = src.sample(j / rate)
+        assert tab.t[j] == j / rate
+        for got, want in ((tab.position, s.position), (tab.velocity, s.velocity),
+                          (tab.acceleration, s.acceleration), (tab.effort, s.effort)):
+            assert got[j] == pytest.approx(want, abs=1e-9)
+
+
+def test_samples_per_cycle_and_rate_checks():
+    from gravbal_sim.source import samples_per_cycle
+    assert samples_per_cycle(6.8, 1000.0, True) == 6800          # 6.8 s is 6800 periods
+    assert samples_per_cycle(6.8, 1000.0, False) == 6801         # ... and its end point
+    assert samples_per_cycle(8.7443, 1000.0, True) == 8745
+    assert samples_per_cycle(0.0001, 1000.0, True) == 1
+    src = make_source(robot('puma560'), 'puma560_pick_and_place')
+    for bad in (0.0, -5.0, 1e9, float('nan')):
+        with pytest.raises(ValueError, match='rate'):
+            src.table(bad)

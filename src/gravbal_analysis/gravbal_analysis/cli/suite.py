@@ -178,7 +178,7 @@ class Suite:
             raise RuntimeError(f'nodes exited early: {dead} (see their output'
                                + (f' in {self.log_dir}' if self.log_dir else '') + ')')
 
-    def stop(self, timeout: float = 40.0) -> dict:
+    def stop(self, timeout: float = 120.0) -> dict:
         """SIGTERM producers first, each kind waited for; SIGKILL what does not stop within
         ``timeout`` (longer than the nodes' own stop timeouts)."""
         codes = {}

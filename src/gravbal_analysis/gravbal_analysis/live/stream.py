@@ -24,8 +24,9 @@ tests hold the two equal to 1e-9 N m.
 A state is skipped, with its reason, when its message cannot be decoded, its names are not the
 robot's joints, its arrays have the wrong lengths, a value is not finite, its posture cannot be
 evaluated (the Delta: unreachable or singular), or it is beyond the robot's physical limits: its
-effort or any torque computed for it exceeds ``limit_factor`` times the robot's torque limit at
-a joint (a velocity of 1e100 rad/s would otherwise give residuals of 1e184 N m).
+effort, its velocity torques c(q, qd) + g(q) or any torque computed for it exceeds
+``limit_factor`` times the robot's torque limit at a joint (a velocity of 1e100 rad/s would
+otherwise give residuals of 1e184 N m).
 """
 from __future__ import annotations
 
@@ -109,7 +110,7 @@ class BalanceStream:
 
     # -- arrays ---------------------------------------------------------------------------------
     def _terms(self, Q, V, T, moving):
-        """(g, standing, residual) of rows that all evaluate; raises for a bad posture."""
+        """(g, standing, residual, c + g) of rows that all evaluate; raises for a bad posture."""
         any_moving = bool(moving.any())
         Vm = np.where(moving[:, None], V, 0.0) if any_moving else None
         rt = self.robot.terms(Q, Vm)
@@ -119,7 +120,7 @@ class BalanceStream:
             m = moving
             qdd = np.linalg.solve(rt.M[m], (T[m] - rt.nle[m])[..., None])
             residual[m] = (bt.M[m] @ qdd)[..., 0] + bt.nle[m]
-        return rt.g, bt.g, residual
+        return rt.g, bt.g, residual, rt.nle
 
     def evaluate_batch(self, Q, V=None, T=None, moving=None) -> Batch:
         """Evaluate N states given in the robot's joint order: Q, V, T (N, n) (V, T may be None);
@@ -141,16 +142,16 @@ class BalanceStream:
         over = (np.abs(np.where(np.isfinite(T), T, 0.0)) > self.bound).any(1)
         for i in np.flatnonzero(over & finite):
             reasons[int(i)] = self._beyond('effort', T[i])
-        G = np.zeros((N, n))
-        S, R = np.zeros((N, n)), np.zeros((N, n))
+        G, S, R, H = (np.zeros((N, n)) for _ in range(4))
         good = np.flatnonzero(finite & ~over)
         if good.size:
             try:
-                G[good], S[good], R[good] = self._terms(Q[good], V[good], T[good], moving[good])
+                G[good], S[good], R[good], H[good] = self._terms(Q[good], V[good], T[good],
+                                                                 moving[good])
             except (ValueError, np.linalg.LinAlgError):
                 for i in good:                 # find the rows that do not evaluate
                     try:
-                        G[i], S[i], R[i] = (x[0] for x in self._terms(
+                        G[i], S[i], R[i], H[i] = (x[0] for x in self._terms(
                             Q[i:i + 1], V[i:i + 1], T[i:i + 1], moving[i:i + 1]))
                     except (ValueError, np.linalg.LinAlgError) as exc:
                         reasons[int(i)] = (f'cannot evaluate position {brief(Q[i].tolist())}: '
@@ -159,14 +160,15 @@ class BalanceStream:
         evaluated = np.zeros(N, bool)
         evaluated[good] = True
         with np.errstate(invalid='ignore'):
-            within = ((np.abs(R) <= self.bound) & (np.abs(G) <= self.bound)
-                      & (np.abs(C) <= self.bound)).all(1)       # NaN is not within
-        for i in np.flatnonzero(evaluated & ~within):
+            H = np.where(moving[:, None], H, G)    # c(q, qd) + g(q) of the motion
+            within = ((np.abs(H) <= self.bound) & (np.abs(R) <= self.bound)
+                      & (np.abs(G) <= self.bound) & (np.abs(C) <= self.bound)).all(1)
+        for i in np.flatnonzero(evaluated & ~within):             # NaN is not within either
             if int(i) not in reasons:
-                what, x = next((w, x) for w, x in (('residual torque', R[i]),
-                                                   ('gravity torque', G[i]),
-                                                   ('compensation torque', C[i]))
-                               if not (np.abs(x) <= self.bound).all())
+                what, x = next((w, x) for w, x in (
+                    ('velocity and gravity torque c(q, qd) + g(q)', H[i]),
+                    ('residual torque', R[i]), ('gravity torque', G[i]),
+                    ('compensation torque', C[i])) if not (np.abs(x) <= self.bound).all())
                 reasons[int(i)] = self._beyond(what, x)
         ok = np.ones(N, bool)
         ok[list(reasons)] = False

@@ -90,7 +90,7 @@ PARAMETERS = [
     Param('topic', '', "JointState input; '' = /<robot>/joint_states (follows robot changes)",
           read_only=True),
     Param('output_topic', '/balance_torque', 'BalanceTorque output', read_only=True),
-    Param('qos_depth', 1000, 'reliable keep-last depth of the input and outputs, and the most '
+    Param('qos_depth', 10000, 'reliable keep-last depth of the input and outputs, and the most '
           'states queued while waiting for subscribers', read_only=True, range=(1, 10_000_000)),
     Param('batch_period', 0.002, 'the queue is evaluated at most this often (one batch)',
           unit='s', read_only=True, range=(0.0, 0.1)),
@@ -106,7 +106,7 @@ PARAMETERS = [
           "(gravity feed-forward for ros2_control); '' = off", read_only=True),
     Param('effort_command_joints', [], "joint order of the effort command; [] = the robot's",
           type='string_array', read_only=True),
-    Param('stop_timeout', 10.0, 'at a stop, the longest wait for queued states to be published '
+    Param('stop_timeout', 60.0, 'at a stop, the longest wait for queued states to be published '
           'and acknowledged', unit='s', read_only=True, range=(0.0, 3600.0)),
     Param('stats_path', '', 'write counts, cost and latency as JSON there on shutdown',
           read_only=True),

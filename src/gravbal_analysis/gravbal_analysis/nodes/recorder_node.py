@@ -24,7 +24,7 @@ Parameters (declared with defaults):
   discovery_period (double, 0.2)     s between graph checks for new topics
 
 On SIGINT/SIGTERM the recorder keeps recording until its publishers have finished: until no
-message has arrived for STOP_QUIET seconds (at most ``stop_timeout``, 30 s; a second signal
+message has arrived for STOP_QUIET seconds (at most ``stop_timeout``, 60 s; a second signal
 ends it at once), then it takes what is left in its subscriptions' queues and closes the bag
 (footer, index, metadata.yaml). After a SIGKILL every completed chunk is on disk:
 ``gravbal bag reindex <bag>`` repairs the last file and metadata.yaml.
@@ -138,7 +138,7 @@ class RecorderNode(Node):
             self._last_flush = now
 
     # -- stop (runtime.run_node): record until the publishers have finished ----------------------
-    stop_timeout = 30.0
+    stop_timeout = 60.0
 
     def _count(self) -> int:
         return sum(t.count for t in self.writer.topics.values())
@@ -147,19 +147,27 @@ class RecorderNode(Node):
         self._stop_seen = (self._count(), time.monotonic())
 
     def stop_done(self) -> bool:
+        self._drain(5000)
         n, since = self._stop_seen
         if self._count() != n:
             self._stop_seen = (self._count(), time.monotonic())
             return False
         return time.monotonic() - since >= STOP_QUIET
 
-    def destroy_node(self):
-        for name, sub in self.subs.items():     # what is still in the subscriptions' queues
+    def _drain(self, limit: int):
+        """Take what the subscriptions hold, at most ``limit`` messages each (stopping only)."""
+        for name, sub in self.subs.items():
             if sub is None:
                 continue
             with sub.handle:
-                while (r := sub.handle.take_message(sub.msg_type, True)) is not None:
+                for _ in range(limit):
+                    r = sub.handle.take_message(sub.msg_type, True)
+                    if r is None:
+                        break
                     self.on_message(name, *r)
+
+    def destroy_node(self):
+        self._drain(10 ** 9)                    # what is still in the subscriptions' queues
         self.writer.close()
         counts = {n: t.count for n, t in self.writer.topics.items()}
         self.get_logger().info(f'closed {self.path}: {counts}')
