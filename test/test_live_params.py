@@ -118,7 +118,7 @@ def test_effort_command_is_the_standing_residual_in_the_requested_order(link, ca
                                     for k in range(6)], 6)
     for k, e in enumerate(eff):
         ref = balance(robot, 'counterweight', 'thesis', Q[k])
-        assert np.abs(ref.residual).max() > 1.0
+        assert np.abs(ref.residual).max() > 0.1          # not a trivial zero
         assert np.array(e.data) == pytest.approx(ref.residual[idx], abs=1e-9)
     assert set_param(caller, NODE, 'mechanism', 'none').successful
     assert set_param(caller, NODE, 'design', 'physical').successful
@@ -133,7 +133,7 @@ def test_hostile_parameters_are_refused_and_the_node_keeps_going(link, caller, r
                ('robot', str(tmp_path), ''), ('mechanism', 'magnets', 'unknown mechanism'),
                ('design', 'ideal', 'design'), ('acceleration', 'bogus', 'acceleration'),
                ('torque_limit_factor', 0.5, 'torque_limit_factor'),
-               ('torque_limit_factor', 'big', 'torque_limit_factor'),
+               ('torque_limit_factor', 'big', 'type'),
                ('qos_depth', 5, 'read-only'), ('effort_command_topic', '/x', 'read-only'),
                ('warn_period', -1.0, 'warn_period')]
     for name, v, why in refused:
@@ -194,10 +194,10 @@ def test_simulator_refuses_bad_parameters_and_keeps_its_clock(processes, caller,
     try:
         assert caller.wait(SetParameters, f'{node}/set_parameters', 60.0)
         for name, v, why in [('rate', 0.0, 'rate'), ('rate', -5.0, 'rate'), ('rate', 1e9, 'rate'),
-                             ('rate', 'fast', 'rate'), ('robot', 'bogus', 'read-only'),
+                             ('rate', 'fast', 'type'), ('robot', 'bogus', 'read-only'),
                              ('trajectory', 'bogus', 'unknown trajectory'),
                              ('trajectory', 'delta_table8_line', 'is for robot delta'),
-                             ('speed_level', 'warp', 'speed level'), ('loop', 3, 'loop'),
+                             ('speed_level', 'warp', 'speed level'), ('loop', 3, 'type'),
                              ('qos_depth', 1, 'read-only')]:
             r = set_param(caller, node, name, v)
             assert not r.successful and why in r.reason, (name, v, r.reason)

@@ -115,3 +115,30 @@ def test_float64_multi_array_matches_rosbags(ts, rng, m):
         msg = ts.deserialize_cdr(data, FA)
         assert msg.data.tolist() == row.tolist() and msg.layout.dim == []
         assert bytes(ts.serialize_cdr(msg, FA)) == data
+
+
+def test_batch_decoding_equals_one_by_one(ts, rng):
+    """Messages of several layouts (names, lengths, frame ids, byte orders) mixed in a batch:
+    the grouped decoder gives every message what decode_joint_state gives it."""
+    datas = []
+    for k in range(60):
+        names, frame = [['a', 'b', 'c'], ['a', 'bb', 'c'], ['x']][k % 3], ['', 'f', 'ab'][k % 2]
+        m = len(names)
+        nv = [m, 0][k % 4 == 1]
+        msg = joint_state(ts, k, 10 * k, frame, names, rng.normal(size=m), rng.normal(size=nv),
+                          rng.normal(size=m))
+        datas.append(bytes(ts.serialize_cdr(msg, JS, little_endian=k % 7 != 3)))
+    datas.insert(5, b'garbage')
+    groups, errors = cdr.decode_joint_states(datas)
+    assert [i for i, _ in errors] == [5]
+    seen = {}
+    for g in groups:
+        for j, i in enumerate(g.rows):
+            seen[i] = (g.names, g.headers[j], g.stamps_ns[j], g.position[j].tolist(),
+                       g.velocity[j].tolist(), g.effort[j].tolist())
+    assert sorted(seen) == [i for i in range(len(datas)) if i != 5]
+    for i, got in seen.items():
+        d = cdr.decode_joint_state(datas[i])
+        want = (d.names, d.header, d.stamp_ns) + tuple(
+            np.frombuffer(b, '<f8').tolist() for b in (d.position, d.velocity, d.effort))
+        assert got == want

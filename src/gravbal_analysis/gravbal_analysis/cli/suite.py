@@ -2,11 +2,13 @@
 processes consumers first, the simulators started once everything they feed is subscribed,
 stopped producers first.
 
-Nothing is lost at the start: each simulator holds its trajectory until its publisher is matched
-by its robot's balancers and the recorder (``wait_for_subscribers``), and each balancer queues
-the states it takes until its /balance_torque publisher is matched by the recorder (its own
-``wait_for_subscribers``), so the first JointState of a run and its BalanceTorque are both in
-the bag. Nothing is lost at the stop: the nodes get SIGTERM producers first (simulators,
+Nothing is lost at the start: once the graph shows the balancers and the recorder subscribed,
+each simulator is told to hold its trajectory until its publisher is matched by every
+subscription the graph then shows on its topic, and each balancer to queue the states it takes
+until its /balance_torque publisher is matched by every subscription on that topic (their
+``wait_for_subscribers``; a count of all, so that a subscriber the bring-up does not know of
+cannot stand in for the recorder); then the simulators start. The first JointState of a run
+and its BalanceTorque are both in the bag. Nothing is lost at the stop: the nodes get SIGTERM producers first (simulators,
 player, balancers, analyser, recorder), each waited for; a simulator exits once its subscribers
 have acknowledged every state, a balancer once it has published what it had queued and that is
 acknowledged, and the recorder once no message has come for a while (``runtime.run_node``).
@@ -63,6 +65,16 @@ def load_suite(params_file) -> list:
     if len({s.fqn for s in specs}) != len(specs):
         raise ValueError(f'{params_file}: a node appears twice')
     return sorted(specs, key=lambda s: START_ORDER.index(s.name))
+
+
+def _set_integer(caller, fqn: str, name: str, value: int, timeout: float):
+    """Set an integer parameter of a node; the reason if refused, else ''."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=int(value))
+    r = caller.call(SetParameters, f'{fqn}/set_parameters', timeout=timeout,
+                    parameters=[Parameter(name=name, value=v)]).results[0]
+    return '' if r.successful else r.reason
 
 
 def _die_with_parent():
@@ -163,6 +175,18 @@ class Suite:
         warnings = [f'{t}: {node.count_subscribers(t)} of {n} subscribers'
                     for t, n in want.items() if node.count_subscribers(t) < n]
         caller = ServiceCaller(node)
+        # every subscription the graph shows now (ours and any other, a probe, rqt) must be
+        # matched before the first state goes out: the sims and balancers hold for that many
+        for spec, topic in [(b, b.params.get('output_topic', '/balance_torque'))
+                            for b in self.specs if b.name == 'balancer'] + [
+                (sim, sim.params.get('topic') or f'/{sim.params.get("robot", "puma560")}'
+                      '/joint_states') for sim in self.sims()]:
+            n = node.count_subscribers(topic)
+            if n and not should_stop():
+                why = _set_integer(caller, spec.fqn, 'wait_for_subscribers', n,
+                                   max(1.0, deadline - time.monotonic()))
+                if why:
+                    warnings.append(f'{spec.fqn}: wait_for_subscribers {n}: {why}')
         for sim in self.sims():
             if should_stop():
                 break

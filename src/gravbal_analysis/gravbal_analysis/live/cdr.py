@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['CdrError', 'DecodedJointState', 'decode_joint_state', 'encode_joint_states',
+__all__ = ['CdrError', 'DecodedJointState', 'decode_joint_state', 'decode_joint_states',
+           'JointStateGroup', 'encode_joint_states',
            'BalanceTorqueEncoder', 'Float64ArrayEncoder', 'header_bytes', 'ENCAPSULATION']
 
 ENCAPSULATION = b'\x00\x01\x00\x00'          # CDR little endian, no options
@@ -127,6 +128,94 @@ def decode_joint_state(data) -> DecodedJointState:
             _LAST_NAMES[start % 4] = (bytes(data[start:r.pos]), names)
     return DecodedJointState(header, sec * 1_000_000_000 + nsec, names, r.doubles(),
                              r.doubles(), r.doubles())
+
+
+@dataclass
+class JointStateGroup:
+    """Messages of one layout (same names, array lengths and header length), decoded at once."""
+
+    rows: list                # their indices in the decoded batch
+    names: tuple
+    headers: list             # header CDR per message
+    stamps_ns: list
+    position: np.ndarray      # (N, count) little-endian doubles; count may be 0
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class _Layout:
+    """Where the fields sit in a little-endian JointState, learnt from one decoded message: any
+    message of the same length whose frame_id length, names block and array counts have the
+    same bytes has its doubles at the same offsets."""
+
+    def __init__(self, data, d: DecodedJointState):
+        self.length = len(data)
+        self.h = len(d.header)
+        start = 4 + self.h
+        # walk the arrays again to find the counts' and doubles' offsets
+        r = _Reader(data, False)
+        r.pos = start
+        r.u32()
+        for _ in d.names:
+            r.string()
+        self.checks = [(12, bytes(data[12:16])), (start, bytes(data[start:r.pos]))]
+        self.arrays = []
+        for _ in range(3):
+            p = r.pos + _pad(r.pos - 4, 4)
+            n = r.u32()
+            self.checks.append((p, bytes(data[p:p + 4])))
+            q = r.pos + (_pad(r.pos - 4, 8) if n else 0)
+            self.arrays.append((q, n))
+            r.pos = q + 8 * n
+        self.names = d.names
+
+    def matches(self, data) -> bool:
+        return all(data[o:o + len(b)] == b for o, b in self.checks)
+
+
+_LAYOUTS: dict = {}      # (length, frame_id length bytes) -> [_Layout]
+
+
+def decode_joint_states(datas):
+    """Decode a batch of raw JointStates: ([JointStateGroup], [(index, CdrError)]).
+
+    Messages laid out like one seen before (a stream's messages nearly always are) are decoded
+    together with numpy; the others one by one (``decode_joint_state``)."""
+    by_layout, singles, errors = {}, [], []
+    for i, data in enumerate(datas):
+        lay = None
+        if data[:2] == _LE:
+            for cand in _LAYOUTS.get((len(data), bytes(data[12:16])), ()):
+                if cand.matches(data):
+                    lay = cand
+                    break
+        if lay is not None:
+            by_layout.setdefault(id(lay), (lay, []))[1].append(i)
+            continue
+        try:
+            d = decode_joint_state(data)
+        except CdrError as exc:
+            errors.append((i, exc))
+            continue
+        if data[:2] == _LE and len(_LAYOUTS) < 64:
+            new = _Layout(data, d)
+            _LAYOUTS.setdefault((len(data), bytes(data[12:16])), []).append(new)
+        singles.append((i, d))
+    groups = []
+    for lay, rows in by_layout.values():
+        buf = np.frombuffer(b''.join(datas[i] for i in rows), np.uint8).reshape(len(rows), -1)
+        sec = buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
+        nsec = buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
+        arrays = [buf[:, q:q + 8 * n].copy().view('<f8') if n else np.zeros((len(rows), 0))
+                  for q, n in lay.arrays]
+        groups.append(JointStateGroup(rows, lay.names, [bytes(datas[i][4:4 + lay.h])
+                                                        for i in rows],
+                                      (sec * 1_000_000_000 + nsec).tolist(), *arrays))
+    for i, d in singles:
+        arrays = [np.frombuffer(b, '<f8')[None] if b else np.zeros((1, 0))
+                  for b in (d.position, d.velocity, d.effort)]
+        groups.append(JointStateGroup([i], d.names, [d.header], [d.stamp_ns], *arrays))
+    return groups, errors
 
 
 # -- JointState out (the simulator) --------------------------------------------------------------

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.errors import RequestError
-from .cdr import BalanceTorqueEncoder, CdrError, decode_joint_state
+from .cdr import BalanceTorqueEncoder, decode_joint_states
 from .joint_state import BalanceSample, MalformedState, brief, check_joint_state, name_order
 
 __all__ = ['BalanceStream', 'ACCELERATION_SOURCES', 'Batch', 'LiveBatch', 'DEFAULT_LIMIT_FACTOR',
@@ -134,44 +134,53 @@ class BalanceStream:
         T = np.zeros((N, n)) if T is None else np.atleast_2d(np.asarray(T, float))
         moving = np.asarray(moving, bool) & (self.acceleration == 'effort')
         reasons = {}
-        finite = np.isfinite(Q).all(1) & np.isfinite(V).all(1) & np.isfinite(T).all(1)
-        arrays = (('position', Q), ('velocity', V), ('effort', T))
-        for i in np.flatnonzero(~finite):
-            what, a = next((w, a) for w, a in arrays if not np.isfinite(a[i]).all())
-            reasons[int(i)] = f'{what} has non-finite values: {brief(a[i].tolist())}'
-        over = (np.abs(np.where(np.isfinite(T), T, 0.0)) > self.bound).any(1)
-        for i in np.flatnonzero(over & finite):
-            reasons[int(i)] = self._beyond('effort', T[i])
-        G, S, R, H = (np.zeros((N, n)) for _ in range(4))
-        good = np.flatnonzero(finite & ~over)
-        if good.size:
+        finite = np.isfinite(np.concatenate((Q, V, T), axis=1)).all(1)
+        with np.errstate(invalid='ignore'):
+            over = (np.abs(T) > self.bound).any(1) & finite
+        if finite.all() and not over.any():       # the usual batch: every row at once
+            good = None
             try:
-                G[good], S[good], R[good], H[good] = self._terms(Q[good], V[good], T[good],
-                                                                 moving[good])
+                G, S, R, H = self._terms(Q, V, T, moving)
             except (ValueError, np.linalg.LinAlgError):
-                for i in good:                 # find the rows that do not evaluate
-                    try:
-                        G[i], S[i], R[i], H[i] = (x[0] for x in self._terms(
-                            Q[i:i + 1], V[i:i + 1], T[i:i + 1], moving[i:i + 1]))
-                    except (ValueError, np.linalg.LinAlgError) as exc:
-                        reasons[int(i)] = (f'cannot evaluate position {brief(Q[i].tolist())}: '
-                                           f'{str(exc)[:300]}')
+                good = np.arange(N)
+        else:
+            arrays = (('position', Q), ('velocity', V), ('effort', T))
+            for i in np.flatnonzero(~finite):
+                what, a = next((w, a) for w, a in arrays if not np.isfinite(a[i]).all())
+                reasons[int(i)] = f'{what} has non-finite values: {brief(a[i].tolist())}'
+            for i in np.flatnonzero(over):
+                reasons[int(i)] = self._beyond('effort', T[i])
+            good = np.flatnonzero(finite & ~over)
+        if good is not None:
+            G, S, R, H = (np.full((N, n), np.nan) for _ in range(4))
+            if good.size:
+                try:
+                    G[good], S[good], R[good], H[good] = self._terms(Q[good], V[good], T[good],
+                                                                     moving[good])
+                except (ValueError, np.linalg.LinAlgError):
+                    for i in good:                 # find the rows that do not evaluate
+                        try:
+                            G[i], S[i], R[i], H[i] = (x[0] for x in self._terms(
+                                Q[i:i + 1], V[i:i + 1], T[i:i + 1], moving[i:i + 1]))
+                        except (ValueError, np.linalg.LinAlgError) as exc:
+                            reasons[int(i)] = (f'cannot evaluate position '
+                                               f'{brief(Q[i].tolist())}: {str(exc)[:300]}')
         C = G - S
-        evaluated = np.zeros(N, bool)
-        evaluated[good] = True
         with np.errstate(invalid='ignore'):
             H = np.where(moving[:, None], H, G)    # c(q, qd) + g(q) of the motion
-            within = ((np.abs(H) <= self.bound) & (np.abs(R) <= self.bound)
-                      & (np.abs(G) <= self.bound) & (np.abs(C) <= self.bound)).all(1)
-        for i in np.flatnonzero(evaluated & ~within):             # NaN is not within either
-            if int(i) not in reasons:
-                what, x = next((w, x) for w, x in (
-                    ('velocity and gravity torque c(q, qd) + g(q)', H[i]),
-                    ('residual torque', R[i]), ('gravity torque', G[i]),
-                    ('compensation torque', C[i])) if not (np.abs(x) <= self.bound).all())
-                reasons[int(i)] = self._beyond(what, x)
+            within = (np.abs(np.concatenate((H, R, G, C), axis=1))
+                      <= np.tile(self.bound, 4)).all(1)          # NaN is not within
+        if not within.all():
+            for i in np.flatnonzero(~within):
+                if int(i) not in reasons:
+                    what, x = next((w, x) for w, x in (
+                        ('velocity and gravity torque c(q, qd) + g(q)', H[i]),
+                        ('residual torque', R[i]), ('gravity torque', G[i]),
+                        ('compensation torque', C[i])) if not (np.abs(x) <= self.bound).all())
+                    reasons[int(i)] = self._beyond(what, x)
         ok = np.ones(N, bool)
-        ok[list(reasons)] = False
+        if reasons:
+            ok[list(reasons)] = False
         return Batch(ok, G, C, R, S, moving, self.force, reasons)
 
     def _beyond(self, what, x) -> str:
@@ -205,54 +214,51 @@ class BalanceStream:
     def balance_raw(self, datas) -> LiveBatch:
         """BalanceTorque CDR for a batch of raw JointState CDR messages (see the module doc)."""
         n = self.n
-        skipped = []
-        heads, stamps, rows, orders = [], [], [], []
-        pos, vel, eff, has_v, has_e = [], [], [], [], []
-        for i, data in enumerate(datas):
-            try:
-                d = decode_joint_state(data)
-            except (CdrError, ValueError) as exc:
-                skipped.append((i, f'cannot decode the message: {exc}'))
+        groups, errors = decode_joint_states(datas)
+        skipped = [(i, f'cannot decode the message: {exc}') for i, exc in errors]
+        parts = []                   # (rows, headers, stamps, Q, V, T, moving) in robot order
+        for g in groups:
+            order = self._order(g.names)
+            why = order if isinstance(order, str) else None
+            if why is None and g.position.shape[1] != n:
+                why = f'position has {g.position.shape[1]} values for {n} joint names'
+            for what, a in (('velocity', g.velocity), ('effort', g.effort)):
+                if why is None and a.shape[1] not in (0, n):
+                    why = f'{what} has {a.shape[1]} values for {n} joint names'
+            if why is not None:
+                skipped += [(i, why) for i in g.rows]
                 continue
-            order = self._order(d.names)
-            if isinstance(order, str):
-                skipped.append((i, order))
-                continue
-            if len(d.position) != 8 * n:
-                skipped.append((i, f'position has {len(d.position) // 8} values for {n} joint '
-                                   'names'))
-                continue
-            bad = next((w for w, b in (('velocity', d.velocity), ('effort', d.effort))
-                        if len(b) not in (0, 8 * n)), None)
-            if bad:
-                m = len(d.velocity if bad == 'velocity' else d.effort) // 8
-                skipped.append((i, f'{bad} has {m} values for {n} joint names'))
-                continue
-            heads.append(d.header)
-            stamps.append(d.stamp_ns)
-            rows.append(i)
-            orders.append(order)
-            pos.append(d.position)
-            has_v.append(bool(d.velocity))
-            has_e.append(bool(d.effort))
-            vel.append(d.velocity or bytes(8 * n))
-            eff.append(d.effort or bytes(8 * n))
-        N = len(rows)
-        if not N:
-            return LiveBatch([], [], [], np.zeros((0, n)), skipped)
-        Q, V, T = (np.frombuffer(b''.join(x), '<f8').reshape(N, n) for x in (pos, vel, eff))
-        ident = list(range(n))
-        if any(o != ident for o in orders):
-            perm = np.array(orders)
-            idx = np.arange(N)[:, None]
-            Q, V, T = Q[idx, perm], V[idx, perm], T[idx, perm]
-        moving = np.array(has_v) & np.array(has_e)
+            k = len(g.rows)
+            moving = np.full(k, g.velocity.shape[1] == n and g.effort.shape[1] == n)
+            V = g.velocity if g.velocity.shape[1] else np.zeros((k, n))
+            T = g.effort if g.effort.shape[1] else np.zeros((k, n))
+            Q = g.position
+            if order != list(range(n)):
+                Q, V, T = Q[:, order], V[:, order], T[:, order]
+            parts.append((g.rows, g.headers, g.stamps_ns, Q, V, T, moving))
+        if not parts:
+            return LiveBatch([], [], [], np.zeros((0, n)), sorted(skipped))
+        if len(parts) == 1:
+            rows, heads, stamps, Q, V, T, moving = parts[0]
+        else:                        # back into the order of the input
+            rows = [i for p in parts for i in p[0]]
+            idx = np.argsort(rows, kind='stable')
+            rows = [rows[i] for i in idx]
+            heads = [h for p in parts for h in p[1]]
+            heads = [heads[i] for i in idx]
+            stamps = [t for p in parts for t in p[2]]
+            stamps = [stamps[i] for i in idx]
+            Q, V, T = (np.concatenate([p[j] for p in parts])[idx] for j in (3, 4, 5))
+            moving = np.concatenate([p[6] for p in parts])[idx]
         b = self.evaluate_batch(Q, V, T, moving)
-        keep = np.flatnonzero(b.ok)
-        for k in np.flatnonzero(~b.ok):
-            skipped.append((rows[k], b.reasons[int(k)]))
-        skipped.sort()
-        msgs = self.encoder.encode([heads[k] for k in keep], Q[keep], b.gravity[keep],
+        if b.ok.all():
+            keep = slice(None)
+            kept = list(range(len(rows)))
+        else:
+            kept = np.flatnonzero(b.ok).tolist()
+            keep = kept
+            skipped += [(rows[k], b.reasons[k]) for k in np.flatnonzero(~b.ok).tolist()]
+        msgs = self.encoder.encode([heads[k] for k in kept], Q[keep], b.gravity[keep],
                                    b.compensation[keep], b.residual[keep], b.force)
-        return LiveBatch(msgs, [rows[k] for k in keep], [stamps[k] for k in keep],
-                         b.standing[keep], skipped)
+        return LiveBatch(msgs, [rows[k] for k in kept], [stamps[k] for k in kept],
+                         b.standing[keep], sorted(skipped))

@@ -32,8 +32,8 @@ state pays an executor round. Under load the batches grow instead of the queue.
   ``forward_command_controller/ForwardCommandController`` of effort interfaces.
 
 Every parameter is declared in ``PARAMETERS`` (type, range, description; ``nodes.parameters``).
-robot, mechanism, design, acceleration, torque_limit_factor and warn_period can change at run
-time; a change that does not validate is refused with the reason, and the node keeps its old
+robot, mechanism, design, acceleration, torque_limit_factor, warn_period and
+wait_for_subscribers can change at run time; a change that does not validate is refused with the reason, and the node keeps its old
 configuration (a robot whose mechanisms differ needs robot and mechanism in one
 set_parameters_atomically, or mechanism 'none' first). The others are read-only.
 """
@@ -99,7 +99,7 @@ PARAMETERS = [
     Param('latency_warning', 0.1, 'warn when the oldest state of a batch waited longer',
           unit='s', read_only=True, range=(0.001, 3600.0)),
     Param('wait_for_subscribers', 0, 'queue the states until the output has this many matched '
-          'subscribers (gravbal up: the recorder)', read_only=True, range=(0, 1000)),
+          'subscribers (gravbal up: the recorder and any other subscriber)', range=(0, 1000)),
     Param('diagnostics_period', 1.0, 'period of the DiagnosticArray on /diagnostics; 0 = off',
           unit='s', read_only=True, range=(0.0, 3600.0)),
     Param('effort_command_topic', '', "std_msgs/Float64MultiArray of the standing residual "

@@ -1,0 +1,188 @@
+"""Benchmark: the whole suite (``gravbal up``: both simulators at 1 kHz, both balancers, the
+analyser, the recorder) for ``--seconds`` (60 s).
+
+The suite is brought up exactly as ``gravbal up`` does it (``cli.suite.Suite``: start, wait
+until everything is subscribed, start the simulators, stop producers first) from the package's
+config/gravbal.yaml with both simulators' rate set to 1000 Hz. Measured in the same run:
+
+* achieved rate per robot: JointStates received per second by a subscriber of this process
+  (from the first to the last reception), goal >= 99 % of 1 kHz;
+* states without a BalanceTorque: JointStates in the bag whose stamp has no BalanceTorque of
+  that robot in the bag, goal 0;
+* end-to-end latency, JointState stamp -> BalanceTorque arrival at a subscriber of this process
+  (DDS reception time of the raw message: the subscriber's own Python does not count), p50 / p99
+  / max, goal p99 < 5 ms; baseline, in the same run: JointState stamp -> JointState arrival at
+  the same subscriber (the simulator's own lateness and the transport);
+* CPU per process: utime + stime over the measured window (/proc) per second of wall time.
+
+    source scripts/env.sh && python bench/bench_suite.py [--seconds 60]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import struct
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+for _v in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_v, '1')
+os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 50))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+CLK = os.sysconf('SC_CLK_TCK')
+ROBOTS = ('puma560', 'delta')
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return sum(int(x) for x in fields[11:13]) / CLK
+
+
+def stamp_of(data) -> int:
+    sec, nsec = struct.unpack_from('<iI', data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def robot_of(data) -> str:
+    """The ``robot`` string of a raw BalanceTorque (after its header)."""
+    (flen,) = struct.unpack_from('<I', data, 12)
+    off = 16 + flen
+    off += -(off - 4) % 4
+    (n,) = struct.unpack_from('<I', data, off)
+    return bytes(data[off + 4:off + 3 + n]).decode()
+
+
+class Probe:
+    """Raw subscriptions taken by a thread of their own: (reception ns, stamp ns) per message."""
+
+    def __init__(self, node, topics):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+
+        from gravbal_analysis.nodes.runtime import NotExecuted
+        from gravbal_msgs.msg import BalanceTorque
+        qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
+        group = NotExecuted()
+        self.subs = {t: node.create_subscription(BalanceTorque if t == '/balance_torque'
+                                                 else JointState, t, lambda *_: None, qos,
+                                                 callback_group=group, raw=True)
+                     for t in topics}
+        self.got = {t: [] for t in topics}
+        self.quit = threading.Event()
+        self.thread = threading.Thread(target=self.run, daemon=True)
+        self.thread.start()
+
+    def run(self):
+        while not self.quit.is_set():
+            for t, sub in self.subs.items():
+                with sub.handle:
+                    while (r := sub.handle.take_message(sub.msg_type, True)) is not None:
+                        data, info = r
+                        key = robot_of(data) if t == '/balance_torque' else t.split('/')[1]
+                        self.got[t].append((key, info['received_timestamp'], stamp_of(data)))
+            self.quit.wait(0.001)
+
+    def stop(self):
+        self.quit.set()
+        self.thread.join()
+
+
+def lat_stats(rows):
+    lat = np.array([(rx - st) * 1e-6 for _, rx, st in rows])
+    if not len(lat):
+        return {}
+    return {'n': len(lat), 'p50_ms': float(np.percentile(lat, 50)),
+            'p99_ms': float(np.percentile(lat, 99)), 'max_ms': float(lat.max())}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--seconds', type=float, default=60.0)
+    ap.add_argument('--rate', type=float, default=1000.0)
+    args = ap.parse_args(argv)
+
+    import rclpy
+    from rclpy.serialization import deserialize_message
+
+    from gravbal_analysis.bag.reader import read_bag
+    from gravbal_analysis.cli.suite import Suite, default_params_file
+    from gravbal_msgs.msg import BalanceTorque
+
+    tmp = Path(tempfile.mkdtemp(prefix='bench_suite_'))
+    cfg = yaml.safe_load(Path(default_params_file()).read_text())
+    for r in ROBOTS:
+        cfg[f'/{r}/sim']['ros__parameters'].update(rate=args.rate,
+                                                   stats_path=str(tmp / f'sim_{r}.json'))
+        cfg[f'/{r}/balancer']['ros__parameters']['stats_path'] = str(tmp / f'bal_{r}.json')
+    params = tmp / 'suite.yaml'
+    params.write_text(yaml.safe_dump(cfg))
+    suite = Suite(params, tmp / 'out', log_dir=tmp / 'logs')
+    load0 = os.getloadavg()
+    suite.start()
+    rclpy.init()
+    node = rclpy.create_node('bench_suite')
+    probe = Probe(node, ['/balance_torque'] + [f'/{r}/joint_states' for r in ROBOTS])
+    try:
+        warnings = suite.wait_ready(node, 120.0)
+        t0 = time.monotonic()
+        cpu0 = {k: cpu_seconds(p.pid) for k, p in suite.procs.items()}
+        while time.monotonic() - t0 < args.seconds:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            suite.check_alive()
+        cpu1 = {k: cpu_seconds(p.pid) for k, p in suite.procs.items()}
+        wall = time.monotonic() - t0
+        load1 = os.getloadavg()
+    finally:
+        codes = suite.stop()
+        probe.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    res = {'seconds': args.seconds, 'rate_hz': args.rate, 'warnings': warnings,
+           'exit_codes': codes, 'load_before': load0, 'load_during_end': load1,
+           'cpu_per_wall_s': {k: round((cpu1[k] - cpu0[k]) / wall, 3) for k in cpu0}}
+    js_bag = {r: [] for r in ROBOTS}
+    bt_bag = {r: set() for r in ROBOTS}
+    for m in read_bag(suite.bag_path, {'/balance_torque'} | {f'/{r}/joint_states'
+                                                              for r in ROBOTS}):
+        if m.topic == '/balance_torque':
+            b = deserialize_message(m.data, BalanceTorque)
+            bt_bag[b.robot].add(b.header.stamp.sec * 1_000_000_000 + b.header.stamp.nanosec)
+        else:
+            js_bag[m.topic.split('/')[1]].append(stamp_of(m.data))
+    for r in ROBOTS:
+        js = probe.got[f'/{r}/joint_states']
+        bt = [x for x in probe.got['/balance_torque'] if x[0] == r]
+        rx = np.array([x[1] for x in js], float)
+        sim = json.loads((tmp / f'sim_{r}.json').read_text())
+        bal = json.loads((tmp / f'bal_{r}.json').read_text())
+        res[r] = {
+            'achieved_hz': (len(rx) - 1) / ((rx[-1] - rx[0]) * 1e-9) if len(rx) > 1 else None,
+            'sim_published': sim['published'], 'sim_late_max_ms': sim['late_max_ms'],
+            'in_bag': len(js_bag[r]),
+            'without_balance_torque': sum(s not in bt_bag[r] for s in js_bag[r]),
+            'balancer': {k: bal[k] for k in ('received', 'published', 'skipped', 'dropped')},
+            'latency_balance_torque': lat_stats(bt), 'latency_joint_state': lat_stats(js)}
+    print(json.dumps(res, indent=2))
+    for r in ROBOTS:
+        x = res[r]
+        b, j = x['latency_balance_torque'], x['latency_joint_state']
+        print(f"\n{r}: {x['achieved_hz']:.1f} Hz achieved ({100 * x['achieved_hz'] / args.rate:.2f} "
+              f"%), {x['in_bag']} states in the bag, {x['without_balance_torque']} without a "
+              f"BalanceTorque; stamp -> BalanceTorque arrival p50 {b['p50_ms']:.2f} / p99 "
+              f"{b['p99_ms']:.2f} / max {b['max_ms']:.1f} ms (stamp -> JointState arrival p50 "
+              f"{j['p50_ms']:.2f} / p99 {j['p99_ms']:.2f} ms)")
+    print('CPU s per s: ' + ', '.join(f'{k} {v:.2f}' for k, v in res['cpu_per_wall_s'].items()))
+    print(f'load average before {load0[0]:.2f}, at the end {load1[0]:.2f}; bag {suite.bag_path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
