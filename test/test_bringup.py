@@ -1,6 +1,7 @@
 """``gravbal up`` brings the suite up from a parameter file and stops every node cleanly on SIGINT
 and on SIGTERM, leaving a closed bag with what the nodes published."""
 import os
+import re
 import select
 import signal
 import subprocess
@@ -65,6 +66,38 @@ def test_up_runs_until_a_signal_and_stops_every_node(tmp_path, sig, with_analyse
     (fp,) = bag.glob('*.mcap')
     with open(fp, 'rb') as f:
         assert make_reader(f, validate_crcs=True).get_summary() is not None   # closed
+
+
+def test_a_signal_during_the_start_stops_everything_before_the_sims_start(tmp_path):
+    """SIGINT right after ``gravbal up`` starts (issue 9: it took 11.9 s to act and the sims
+    started meanwhile): the bring-up does not start the simulators, stops every node and
+    exits 0; what the bag holds was recorded before any simulator ran: no JointState."""
+    params = tmp_path / 'suite.yaml'
+    params.write_text(yaml.safe_dump(SUITE))
+    cmd = executable('gravbal_analysis', 'gravbal') + [
+        'up', '--params', str(params), '--output-dir', str(tmp_path / 'out'),
+        '--log-dir', str(tmp_path / 'logs')]
+    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        first = proc.stdout.readline()
+        assert first.startswith('gravbal up:'), first
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    print(f'stopped {time.monotonic() - t0:.1f} s after SIGINT')
+    assert proc.returncode == 0, first + rest
+    assert 'running:' not in rest
+    stopped = next(l for l in rest.splitlines() if l.startswith('stopped: '))
+    # a node stops cleanly (0), or dies of SIGTERM before its handlers are installed (-15)
+    assert all(c in ('0', '-15') for c in re.findall(r'\((-?\d+)\)', stopped)), stopped
+    for bag in (tmp_path / 'out').glob('gravbal_*'):
+        if (bag / 'metadata.yaml').is_file():
+            assert bag_summary(bag).get('/puma560/joint_states', ('', 0))[1] == 0
 
 
 def test_default_suite_and_bad_files(tmp_path):

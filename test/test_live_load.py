@@ -119,6 +119,10 @@ def test_whole_suite_at_1khz_under_load_sigint_keeps_every_state(tmp_path, burne
             proc.wait()
     out = ''.join(lines) + rest
     assert proc.returncode == 0, out
+    stopped = next(l for l in out.splitlines() if l.startswith('stopped: '))
+    assert stopped.count('(0)') == len(suite), stopped
+    for log in (tmp_path / 'logs').glob('*.log'):      # every node logged to the end
+        assert 'publisher\'s context is invalid' not in log.read_text(), log
     (bag,) = (tmp_path / 'out').glob('gravbal_*')
     js, bt = read_stream(bag, {f'/{r}/joint_states': r for r in MECHANISM}, '/balance_torque')
     for r, mech in MECHANISM.items():

@@ -154,3 +154,20 @@ def test_effort_order():
         with pytest.raises(ValueError, match='effort_command_joints') as e:
             effort_order(r, bad)
         assert len(str(e.value)) < 400
+
+
+def test_a_joint_state_of_more_joints_gives_the_robots(rng):
+    """/joint_states of a joint_state_broadcaster names every joint (a gripper too): the
+    robot's joints are taken by name, the others ignored."""
+    r = robot('puma560')
+    Q, V, A = states('puma560', rng, 4)
+    T = r.inverse_dynamics(Q, V, A)
+    names = ['finger', 'joint_2', 'joint_3', 'joint_1']
+
+    def X(a):                   # the message's columns: finger, joint_2, joint_3, joint_1
+        return np.column_stack([np.full(len(a), 9.0), a[:, 1], a[:, 2], a[:, 0]])
+    out = BalanceStream(r, 'parallelogram').balance_raw(raw(names, X(Q), X(V), X(T)))
+    assert out.skipped == [] and len(out.messages) == 4
+    for k in range(4):
+        ref = balance(r, 'parallelogram', 'physical', Q[k], V[k], A[k])
+        assert out.standing[k] == pytest.approx(ref.gravity - ref.compensation, abs=1e-9)

@@ -60,7 +60,8 @@ def brief(values, limit: int = 6, width: int = 40) -> str:
 def check_joint_state(robot, names, position, velocity=(), effort=()):
     """(q, qd or None, tau or None) in ``robot.joint_names`` order, or raise MalformedState.
 
-    ``names`` must be the robot's joint names (any order); ``position`` has one value per name;
+    ``names`` must include the robot's joint names (any order, others ignored), each once;
+    ``position`` has one value per name;
     ``velocity`` and ``effort`` are empty or have one value per name; every value is finite.
     Messages echo at most a few names and values (``brief``).
     """
@@ -84,15 +85,19 @@ def check_joint_state(robot, names, position, velocity=(), effort=()):
 
 
 def name_order(robot, names):
-    """Indices that put ``names`` into the robot's joint order, or the reason they cannot."""
+    """Indices that pick the robot's joints, in its order, out of ``names`` (which may name more
+    joints, as a joint_state_broadcaster's /joint_states does: the others are ignored), or the
+    reason they cannot."""
     names = list(names)
     want = list(robot.joint_names)
     if names == want:
         return list(range(len(want)))
-    if len(names) != len(want) or sorted(names) != sorted(want) or len(set(names)) != len(names):
+    if len(set(names)) != len(names) or not set(want) <= set(names):
         return (f'joint names {brief(names)} are not the joints of {robot.name} '
-                f'({brief(want)})')
-    return [names.index(j) for j in want]
+                f'({brief(want)})' + (' (a name repeats)' if len(set(names)) != len(names)
+                                      else ''))
+    index = {j: k for k, j in enumerate(names)}
+    return [index[j] for j in want]
 
 
 def balance(robot, mechanism: str, design: str, q, qd=None, qdd=None) -> BalanceSample:

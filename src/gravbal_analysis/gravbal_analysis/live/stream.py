@@ -220,20 +220,21 @@ class BalanceStream:
         for g in groups:
             order = self._order(g.names)
             why = order if isinstance(order, str) else None
-            if why is None and g.position.shape[1] != n:
-                why = f'position has {g.position.shape[1]} values for {n} joint names'
+            m = len(g.names)
+            if why is None and g.position.shape[1] != m:
+                why = f'position has {g.position.shape[1]} values for {m} joint names'
             for what, a in (('velocity', g.velocity), ('effort', g.effort)):
-                if why is None and a.shape[1] not in (0, n):
-                    why = f'{what} has {a.shape[1]} values for {n} joint names'
+                if why is None and a.shape[1] not in (0, m):
+                    why = f'{what} has {a.shape[1]} values for {m} joint names'
             if why is not None:
                 skipped += [(i, why) for i in g.rows]
                 continue
             k = len(g.rows)
-            moving = np.full(k, g.velocity.shape[1] == n and g.effort.shape[1] == n)
-            V = g.velocity if g.velocity.shape[1] else np.zeros((k, n))
-            T = g.effort if g.effort.shape[1] else np.zeros((k, n))
+            moving = np.full(k, g.velocity.shape[1] == m and g.effort.shape[1] == m)
             Q = g.position
-            if order != list(range(n)):
+            V = g.velocity if g.velocity.shape[1] else np.zeros((k, m))
+            T = g.effort if g.effort.shape[1] else np.zeros((k, m))
+            if order != list(range(m)):
                 Q, V, T = Q[:, order], V[:, order], T[:, order]
             parts.append((g.rows, g.headers, g.stamps_ns, Q, V, T, moving))
         if not parts:

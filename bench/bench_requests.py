@@ -1,0 +1,162 @@
+"""Benchmark: single requests, /evaluate_posture (PUMA 560 and Delta) against an empty service.
+
+Real processes, in the same run: the analyser (robots puma560 and delta, its default service
+introspection) and an empty std_srvs/Trigger service (a node whose callback only answers, run
+by the same runtime). One client in this process calls them in turn, round after round, with
+``ServiceCaller`` (spin_once until the reply: PLATFORM.md), and times each round trip. Cases:
+
+* ``empty``: the Trigger service (baseline);
+* ``puma_ellipsoid``: PUMA 560, counterweight, ellipsoid bound, standing posture;
+* ``puma_box``: PUMA 560, parallelogram, box bound;
+* ``puma_years``: PUMA 560, counterweight, service_years 5 (ageing and wear);
+* ``delta``: the Delta with its pantograph.
+
+Median and p99 per case, and the median's ratio to the empty service's (goal <= 2).
+``--profile N`` also profiles N evaluations of the PUMA case in this process through the
+analyser node's own callback (no transport), sorted by internal time.
+
+    source scripts/env.sh && python bench/bench_requests.py [--rounds 300] [--profile 300]
+"""
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import json
+import os
+import pstats
+import subprocess
+import sys
+import time
+
+for _v in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_v, '1')
+os.environ.setdefault('ROS_DOMAIN_ID', str(50 + os.getpid() % 50))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import numpy as np  # noqa: E402
+
+CASES = {
+    'puma_ellipsoid': dict(robot='puma560', mechanism='counterweight', position=[0.0, -0.5, 3.0]),
+    'puma_box': dict(robot='puma560', mechanism='parallelogram', position=[0.3, -0.6, 2.6],
+                     torque_bound='box'),
+    'puma_years': dict(robot='puma560', mechanism='counterweight', position=[0.0, -0.5, 3.0],
+                       service_years=5.0),
+    'delta': dict(robot='delta', mechanism='pantograph', position=[0.7, 0.7, 0.7]),
+}
+
+
+def empty_node() -> int:
+    """The baseline service (run as a subprocess)."""
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    from gravbal_analysis.nodes.runtime import run_node
+
+    class Empty(Node):
+        def __init__(self):
+            super().__init__('empty')
+            self.create_service(Trigger, 'bench_empty', self.cb)
+
+        def cb(self, req, resp):
+            resp.success = True
+            return resp
+    return run_node(Empty)
+
+
+def profile(n: int) -> str:
+    """cProfile of n PUMA evaluations through the analyser node's callback, in process."""
+    import rclpy
+
+    from gravbal_analysis.nodes.analyser_node import AnalyserNode
+    from gravbal_msgs.srv import EvaluatePosture
+    rclpy.init()
+    node = AnalyserNode()
+    out = io.StringIO()
+    try:
+        for name in ('puma_ellipsoid', 'delta'):
+            req = EvaluatePosture.Request(**CASES[name])
+            node.on_evaluate_posture(req, EvaluatePosture.Response())      # warm up
+            pr = cProfile.Profile()
+            t0 = time.perf_counter()
+            pr.enable()
+            for _ in range(n):
+                resp = node.on_evaluate_posture(req, EvaluatePosture.Response())
+            pr.disable()
+            assert resp.success, resp.message
+            plain = time.perf_counter()
+            for _ in range(n):
+                node.on_evaluate_posture(req, EvaluatePosture.Response())
+            plain = (time.perf_counter() - plain) / n
+            out.write(f'\n== {name}: {plain * 1e3:.3f} ms per callback without the profiler '
+                      f'({(time.perf_counter() - t0):.1f} s)\n')
+            pstats.Stats(pr, stream=out).sort_stats('tottime').print_stats(14)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return out.getvalue()
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--rounds', type=int, default=300)
+    ap.add_argument('--introspection', default='contents', help='analyser service_introspection')
+    ap.add_argument('--profile', type=int, default=0, help='also profile N callbacks in process')
+    ap.add_argument('--empty-node', action='store_true', help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.empty_node:
+        return empty_node()
+    if args.profile:
+        print(profile(args.profile))
+
+    import rclpy
+    from std_srvs.srv import Trigger
+
+    from gravbal_analysis.nodes.client import ServiceCaller, executable, start_node, stop_process
+    from gravbal_msgs.srv import EvaluatePosture
+    env = dict(os.environ)
+    load0 = os.getloadavg()
+    analyser = start_node(executable('gravbal_analysis', 'analyser'), env=env, params={
+        'robots': "['puma560', 'delta']", 'service_introspection': args.introspection})
+    empty = subprocess.Popen([sys.executable, __file__, '--empty-node'], env=env)
+    rclpy.init()
+    node = rclpy.create_node('bench_requests')
+    caller = ServiceCaller(node)
+    times = {k: [] for k in ['empty', *CASES]}
+    try:
+        assert caller.wait(Trigger, '/bench_empty', 120) and caller.wait(
+            EvaluatePosture, '/evaluate_posture', 120)
+        for k, fields in CASES.items():                # warm up, and every case answers
+            r = caller.call(EvaluatePosture, '/evaluate_posture', **fields)
+            assert r.success, (k, r.message)
+        for _ in range(20):
+            caller.call(Trigger, '/bench_empty')
+        for _ in range(args.rounds):
+            t0 = time.perf_counter()
+            caller.call(Trigger, '/bench_empty')
+            times['empty'].append(time.perf_counter() - t0)
+            for k, fields in CASES.items():
+                t0 = time.perf_counter()
+                caller.call(EvaluatePosture, '/evaluate_posture', **fields)
+                times[k].append(time.perf_counter() - t0)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        stop_process(analyser)
+        stop_process(empty)
+    res = {'rounds': args.rounds, 'introspection': args.introspection, 'load_before': load0,
+           'load_after': os.getloadavg()}
+    base = float(np.median(times['empty']))
+    for k, t in times.items():
+        t = np.array(t) * 1e3
+        res[k] = {'median_ms': float(np.median(t)), 'p99_ms': float(np.percentile(t, 99)),
+                  'ratio_median_to_empty': float(np.median(t)) / (base * 1e3)}
+    print(json.dumps(res, indent=2))
+    print('\n' + ', '.join(f"{k}: median {v['median_ms']:.3f} ms (x{v['ratio_median_to_empty']:.2f}"
+                           f"), p99 {v['p99_ms']:.3f} ms" for k, v in res.items()
+                           if isinstance(v, dict)))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
