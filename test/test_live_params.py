@@ -212,3 +212,18 @@ def test_simulator_refuses_bad_parameters_and_keeps_its_clock(processes, caller,
     stamps = [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in got]
     assert len(stamps) >= 50
     assert set(np.diff(stamps)) == {10_000_000}         # 100 Hz: t0 + k / rate, no drift
+
+
+def test_readme_lists_every_balancer_and_simulator_parameter():
+    from pathlib import Path
+
+    from gravbal_analysis.nodes.balancer_node import PARAMETERS as BALANCER
+    from gravbal_sim.sim_node import PARAMETERS as SIM
+    text = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
+    for title, specs in (('### Balancer parameters', BALANCER), ('### Simulator parameters', SIM)):
+        table = text.split(title, 1)[1].split('\n###', 1)[0]
+        rows = {line.split('|')[1].strip().strip('`'): line for line in table.splitlines()
+                if line.startswith('| `')}
+        assert set(rows) == {p.name for p in specs}, title
+        for p in specs:
+            assert ('| no |' in rows[p.name]) == p.read_only, p.name
