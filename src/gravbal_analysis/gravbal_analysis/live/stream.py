@@ -88,6 +88,33 @@ def effort_order(robot, joints) -> list:
     return [want.index(j) for j in joints]
 
 
+class _SameBatch:
+    """While active, the model's ``terms`` gives its last result again for the same arrays (the
+    same objects): a balanced robot whose dynamics are the robot's own (the pantograph, the
+    springs: massless) evaluates them once per batch instead of twice. ``terms`` is a pure
+    function of its arguments, and the cached result is never modified (``with_static`` copies)."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def __enter__(self):
+        orig = type(self.model).terms.__get__(self.model)
+        last = {}
+
+        def terms(Q, V=None):
+            if last and last['Q'] is Q and last['V'] is V:
+                return last['t']
+            t = orig(Q, V)
+            last.update(Q=Q, V=V, t=t)
+            return t
+        self.model.terms = terms
+        return self
+
+    def __exit__(self, *exc):
+        del self.model.terms
+        return False
+
+
 class BalanceStream:
     """One robot and mechanism, evaluated a batch of states at a time (the balancer's core)."""
 
@@ -113,8 +140,9 @@ class BalanceStream:
         """(g, standing, residual, c + g) of rows that all evaluate; raises for a bad posture."""
         any_moving = bool(moving.any())
         Vm = np.where(moving[:, None], V, 0.0) if any_moving else None
-        rt = self.robot.terms(Q, Vm)
-        bt = self.bal.terms(Q, Vm)
+        with _SameBatch(self.robot.model):
+            rt = self.robot.terms(Q, Vm)
+            bt = self.bal.terms(Q, Vm)
         residual = bt.g.copy()
         if any_moving:
             m = moving
