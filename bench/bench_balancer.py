@@ -170,8 +170,8 @@ def main(argv=None) -> int:
                 stop_process(bal)
                 st = json.loads((tmp / f'{robot}_bal.json').read_text())
                 echo = subprocess.Popen([sys.executable, __file__, '--echo-node',
-                                         f'/{robot}/joint_states', str(tmp / f'{robot}_echo.json')],
-                                        env=env)
+                                         f'/{robot}/joint_states',
+                                         str(tmp / f'{robot}_echo.json')], env=env)
                 sent_e, wall_e, cpu_e = stream_phase(node, caller, robot, echo, args.seconds)
                 stop_process(echo)
                 se = json.loads((tmp / f'{robot}_echo.json').read_text())

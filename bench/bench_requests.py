@@ -152,9 +152,9 @@ def main(argv=None) -> int:
         res[k] = {'median_ms': float(np.median(t)), 'p99_ms': float(np.percentile(t, 99)),
                   'ratio_median_to_empty': float(np.median(t)) / (base * 1e3)}
     print(json.dumps(res, indent=2))
-    print('\n' + ', '.join(f"{k}: median {v['median_ms']:.3f} ms (x{v['ratio_median_to_empty']:.2f}"
-                           f"), p99 {v['p99_ms']:.3f} ms" for k, v in res.items()
-                           if isinstance(v, dict)))
+    print('\n' + ', '.join(f"{k}: median {v['median_ms']:.3f} ms "
+                           f"(x{v['ratio_median_to_empty']:.2f}), p99 {v['p99_ms']:.3f} ms"
+                           for k, v in res.items() if isinstance(v, dict)))
     return 0
 
 

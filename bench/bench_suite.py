@@ -7,8 +7,9 @@ config/gravbal.yaml with both simulators' rate set to 1000 Hz. Measured in the s
 
 * achieved rate per robot: JointStates received per second by a subscriber of this process
   (from the first to the last reception), goal >= 99 % of 1 kHz;
-* states without a BalanceTorque: JointStates in the bag whose stamp has no BalanceTorque of
-  that robot in the bag, goal 0;
+* states without a BalanceTorque, goal 0: JointStates received by the subscriber of this process
+  whose stamp has no BalanceTorque of that robot received by it (the live path itself), and the
+  same in the bag (what the recorder kept of both);
 * end-to-end latency, JointState stamp -> BalanceTorque arrival at a subscriber of this process
   (DDS reception time of the raw message: the subscriber's own Python does not count), p50 / p99
   / max, goal p99 < 5 ms; baseline, in the same run: JointState stamp -> JointState arrival at
@@ -166,16 +167,20 @@ def main(argv=None) -> int:
         res[r] = {
             'achieved_hz': (len(rx) - 1) / ((rx[-1] - rx[0]) * 1e-9) if len(rx) > 1 else None,
             'sim_published': sim['published'], 'sim_late_max_ms': sim['late_max_ms'],
+            'received': len(js),
+            'without_balance_torque': len({x[2] for x in js} - {x[2] for x in bt}),
             'in_bag': len(js_bag[r]),
-            'without_balance_torque': sum(s not in bt_bag[r] for s in js_bag[r]),
+            'in_bag_without_balance_torque': sum(s not in bt_bag[r] for s in js_bag[r]),
             'balancer': {k: bal[k] for k in ('received', 'published', 'skipped', 'dropped')},
             'latency_balance_torque': lat_stats(bt), 'latency_joint_state': lat_stats(js)}
     print(json.dumps(res, indent=2))
     for r in ROBOTS:
         x = res[r]
         b, j = x['latency_balance_torque'], x['latency_joint_state']
-        print(f"\n{r}: {x['achieved_hz']:.1f} Hz achieved ({100 * x['achieved_hz'] / args.rate:.2f} "
-              f"%), {x['in_bag']} states in the bag, {x['without_balance_torque']} without a "
+        pc = 100 * x['achieved_hz'] / args.rate
+        print(f"\n{r}: {x['achieved_hz']:.1f} Hz achieved ({pc:.2f} %), {x['received']} states "
+              f"received, {x['without_balance_torque']} without a BalanceTorque; in the bag "
+              f"{x['in_bag']} states, {x['in_bag_without_balance_torque']} without a "
               f"BalanceTorque; stamp -> BalanceTorque arrival p50 {b['p50_ms']:.2f} / p99 "
               f"{b['p99_ms']:.2f} / max {b['max_ms']:.1f} ms (stamp -> JointState arrival p50 "
               f"{j['p50_ms']:.2f} / p99 {j['p99_ms']:.2f} ms)")

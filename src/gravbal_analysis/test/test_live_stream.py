@@ -59,7 +59,8 @@ def test_batch_equals_the_per_state_path(rng, name, mechanism, design):
     assert b.force == pytest.approx(balance(r, mechanism, design, Q[0]).force)
 
 
-@pytest.mark.parametrize('name, mechanism', [('puma560', 'parallelogram'), ('delta', 'pantograph')])
+@pytest.mark.parametrize('name, mechanism', [('puma560', 'parallelogram'),
+                                             ('delta', 'pantograph')])
 def test_raw_batch_answers_every_state_in_order_with_its_header(rng, name, mechanism):
     r = robot(name)
     Q, V, A = states(name, rng, 25)

@@ -225,7 +225,8 @@ class SimNode(Node):
             ru = resource.getrusage(resource.RUSAGE_SELF)
             with open(self.params['stats_path'], 'w', encoding='utf-8') as f:
                 json.dump({'topic': self.topic, 'published': self.published,
-                           'run_published': self.run_published, 'stamp_span_s': span, 'late_max_ms': self.late_max * 1e3,
+                           'run_published': self.run_published, 'stamp_span_s': span,
+                           'late_max_ms': self.late_max * 1e3,
                            'cpu_s': ru.ru_utime + ru.ru_stime}, f)
         self.get_logger().info(f'published {self.published} messages')
         return super().destroy_node()

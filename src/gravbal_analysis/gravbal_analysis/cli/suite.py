@@ -8,8 +8,8 @@ subscription the graph then shows on its topic, and each balancer to queue the s
 until its /balance_torque publisher is matched by every subscription on that topic (their
 ``wait_for_subscribers``; a count of all, so that a subscriber the bring-up does not know of
 cannot stand in for the recorder); then the simulators start. The first JointState of a run
-and its BalanceTorque are both in the bag. Nothing is lost at the stop: the nodes get SIGTERM producers first (simulators,
-player, balancers, analyser, recorder), each waited for; a simulator exits once its subscribers
+and its BalanceTorque are both in the bag. Nothing is lost at the stop: the nodes get SIGTERM
+producers first (simulators, player, balancers, analyser, recorder), each kind waited for; a simulator exits once its subscribers
 have acknowledged every state, a balancer once it has published what it had queued and that is
 acknowledged, and the recorder once no message has come for a while (``runtime.run_node``).
 """

@@ -33,9 +33,10 @@ state pays an executor round. Under load the batches grow instead of the queue.
 
 Every parameter is declared in ``PARAMETERS`` (type, range, description; ``nodes.parameters``).
 robot, mechanism, design, acceleration, torque_limit_factor, warn_period and
-wait_for_subscribers can change at run time; a change that does not validate is refused with the reason, and the node keeps its old
-configuration (a robot whose mechanisms differ needs robot and mechanism in one
-set_parameters_atomically, or mechanism 'none' first). The others are read-only.
+wait_for_subscribers can change at run time; a change that does not validate is refused with
+the reason, and the node keeps its old configuration (a robot whose mechanisms differ needs
+robot and mechanism in one set_parameters_atomically, or mechanism 'none' first). The others
+are read-only.
 """
 from __future__ import annotations
 
