@@ -117,7 +117,7 @@ def main(argv=None) -> int:
     env = dict(os.environ)
     load0 = os.getloadavg()
     analyser = start_node(executable('gravbal_analysis', 'analyser'), env=env, params={
-        'robots': "['puma560', 'delta']", 'service_introspection': args.introspection})
+        'robots': "['puma560', 'delta']", 'service_introspection': f"'{args.introspection}'"})
     empty = subprocess.Popen([sys.executable, __file__, '--empty-node'], env=env)
     rclpy.init()
     node = rclpy.create_node('bench_requests')
