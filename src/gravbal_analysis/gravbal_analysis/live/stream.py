@@ -6,9 +6,10 @@ and gives the BalanceTorque CDR of every state that can be evaluated, in order, 
 JointState's header, and the reason for every state it skips. ``evaluate_batch(Q, V, T, moving)``
 is the same on arrays, ``evaluate(names, position, velocity, effort)`` on one state.
 
-One batch costs two calls of the batched robot interface whatever its size: ``robot.terms(Q, V)``
-(M, c + g, g of the unbalanced robot) and ``balanced.terms(Q, V)`` (M_b, c_b + residual, the
-standing residual), then
+One batch costs at most two calls of the batched robot interface whatever its size:
+``robot.terms(Q, V)`` (M, c + g, g of the unbalanced robot) and ``balanced.terms(Q, V)`` (M_b,
+c_b + residual, the standing residual; when the balanced robot's dynamics are the robot's own,
+as with the pantograph or massless springs, the first call's terms are reused), then
 
 * qdd = M^-1 (tau - c - g): the unbalanced robot's forward dynamics of the JointState's effort
   (which the simulator fills with its inverse-dynamics torque), Cheng 2011 eq. 20 solved for qdd;
@@ -21,8 +22,8 @@ standing residual), then
 ``live.joint_state.balance`` computes the same through the per-state calls (ABA, RNEA); the
 tests hold the two equal to 1e-9 N m.
 
-A state is skipped, with its reason, when its message cannot be decoded, its names are not the
-robot's joints, its arrays have the wrong lengths, a value is not finite, its posture cannot be
+A state is skipped, with its reason, when its message cannot be decoded, its names do not include
+the robot's joints (others are ignored) or repeat one, its arrays have the wrong lengths, a value is not finite, its posture cannot be
 evaluated (the Delta: unreachable or singular), or it is beyond the robot's physical limits: its
 effort, its velocity torques c(q, qd) + g(q) or any torque computed for it exceeds
 ``limit_factor`` times the robot's torque limit at a joint (a velocity of 1e100 rad/s would
