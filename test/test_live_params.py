@@ -157,7 +157,7 @@ def test_absurd_and_huge_states_are_skipped_with_short_warnings(link, ros_node):
     nan = float('nan')
     bad = [(J, [0.0, -0.5, 2.5], [1e100, 0.0, 0.0], [0.0, 0.0, 0.0]),     # beyond the limits
            (J, [0.0, -0.5, 2.5], [0.0] * 3, [1e9, 0.0, 0.0]),
-           ([f'joint_{k}' for k in range(100_000)], [0.0] * 100_000, [], []),
+           ([f'elbow_{k}' for k in range(100_000)], [0.0] * 100_000, [], []),
            (J, [nan, 0.0, 0.0], [], [])]
     good = (J, [0.1, -0.5, 2.5], [], [])
     bt, _ = send(ros_node, link, bad + [good], 1)
