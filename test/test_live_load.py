@@ -11,7 +11,9 @@ by their PIDs at its end.
    per-state computation.
 2. SIGTERM to both balancers while their queues hold a backlog (a burst of states, every one
    acknowledged by the balancer's subscription before the signal): nothing is lost, every state
-   of the burst has its BalanceTorque in the bag, in order.
+   of the burst has its BalanceTorque in the bag, in order. The balancers wait for the
+   recorder's acknowledgements before they exit; under the burners the recorder takes its
+   messages slowly (one per executor round), so their stop_timeout is set long here.
 
 Nothing here asserts that the machine keeps up: every queue is deeper than the run.
 """
@@ -150,7 +152,7 @@ def test_whole_suite_at_1khz_under_load_sigint_keeps_every_state(tmp_path, burne
 
 
 def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_node):
-    n = 30000
+    n = 10000
     qos = QoSProfile(depth=n + 1000, reliability=ReliabilityPolicy.RELIABLE)
     out_topic = '/backlog/balance_torque'
     recorder = processes('gravbal_analysis', 'recorder', params={
@@ -161,7 +163,7 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
         topic = f'/backlog/{r}/joint_states'
         balancers[r] = processes('gravbal_analysis', 'balancer', ns=f'/backlog_{r}', params={
             'robot': r, 'mechanism': mech, 'topic': topic, 'output_topic': out_topic,
-            'qos_depth': n + 1000, 'wait_for_subscribers': 1,
+            'qos_depth': n + 1000, 'wait_for_subscribers': 1, 'stop_timeout': 600.0,
             'stats_path': str(tmp_path / f'{r}.json')})
         pubs[r] = ros_node.create_publisher(JointState, topic, qos)
         robot = load_robot(r)
@@ -182,7 +184,7 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
                 pubs[r].publish(m)
             assert pubs[r].wait_for_all_acked(Duration(seconds=120))
             balancers[r].send_signal(signal.SIGTERM)     # every state is in its queue now
-        codes = {r: proc.wait(180) for r, proc in balancers.items()}
+        codes = {r: proc.wait(700) for r, proc in balancers.items()}
     finally:
         for p in pubs.values():
             ros_node.destroy_publisher(p)

@@ -13,6 +13,9 @@ ask the node to stop. The runtime then
    hooks stop at once);
 3. destroys the node (its last log lines still reach /rosout) and shuts rclpy down.
 
+If the stop ends before ``stop_done()`` (the timeout, or a second signal), the node logs a warning
+that unacknowledged messages may be lost: a lossy stop is never silent.
+
 A second SIGINT or SIGTERM during the stop ends it at once (step 3). The executor is spun with a
 short timeout, so a signal is acted on within 0.1 s of the current callback's end; a signal that
 arrives while the node is being constructed is acted on right after.
@@ -130,8 +133,17 @@ def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError))
                 node.begin_stop()
             done = getattr(node, 'stop_done', None)
             if done is not None:
-                _spin(executor, lambda: stop.forced or done(), stop,
-                      time.monotonic() + timeout)
+                finished = {'done': False}
+
+                def until():
+                    finished['done'] = finished['done'] or done()
+                    return finished['done'] or stop.forced
+                _spin(executor, until, stop, time.monotonic() + timeout)
+                if not finished['done']:
+                    why = 'a second signal' if stop.forced else f'stop_timeout {timeout:g} s'
+                    node.get_logger().warning(
+                        f'stopped before it had finished ({why}): what its subscribers had not '
+                        'acknowledged may be lost')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001 - the shutdown race surfaces as RCLError
