@@ -69,10 +69,7 @@ NODES = [
     NodeEntry('balancer', 'gravbal_analysis', 'balancer',
               params={'topic': f'{NS}/joint_states', 'output_topic': f'{NS}/balance_torque'},
               valid={'robot': ['puma560'], 'mechanism': ['none', 'parallelogram'],
-                     'design': ['physical', 'thesis'], 'acceleration': ['effort', 'none']},
-              known_failure='issue 9 (the balancer\'s parameters): robot set to a name of 300 '
-              'characters (OSError ENAMETOOLONG) or to a YAML file with a syntax error '
-              '(yaml ParserError) kills the process; remove this when fixed'),
+                     'design': ['physical', 'thesis'], 'acceleration': ['effort', 'none']}),
     NodeEntry('sim', 'gravbal_sim', 'sim',
               params={'autostart': False, 'topic': f'{NS}/sim_joint_states'},
               valid={'rate': [250.0, 1000.0], 'loop': [True, False]}),

@@ -1,6 +1,17 @@
 """The bring-up of the suite (``gravbal up``, the demo): nodes of a parameter file, started as
 processes consumers first, the simulators started once everything they feed is subscribed,
 stopped producers first.
+
+Nothing is lost at the start: once the graph shows the balancers and the recorder subscribed,
+each simulator is told to hold its trajectory until its publisher is matched by every
+subscription the graph then shows on its topic, and each balancer to queue the states it takes
+until its /balance_torque publisher is matched by every subscription on that topic (their
+``wait_for_subscribers``; a count of all, so that a subscriber the bring-up does not know of
+cannot stand in for the recorder); then the simulators start. The first JointState of a run
+and its BalanceTorque are both in the bag. Nothing is lost at the stop: the nodes get SIGTERM
+producers first (simulators, player, balancers, analyser, recorder), each kind waited for; a simulator exits once its subscribers
+have acknowledged every state, a balancer once it has published what it had queued and that is
+acknowledged, and the recorder once no message has come for a while (``runtime.run_node``).
 """
 from __future__ import annotations
 
@@ -19,7 +30,7 @@ __all__ = ['NodeSpec', 'Suite', 'load_suite', 'default_params_file', 'START_ORDE
 PACKAGES = {'sim': 'gravbal_sim', 'balancer': 'gravbal_analysis', 'analyser': 'gravbal_analysis',
             'recorder': 'gravbal_analysis', 'player': 'gravbal_analysis'}
 START_ORDER = ('analyser', 'recorder', 'balancer', 'player', 'sim')
-STOP_ORDER = ('sim', 'player', 'balancer', 'recorder', 'analyser')
+STOP_ORDER = ('sim', 'player', 'balancer', 'analyser', 'recorder')
 
 
 def default_params_file() -> Path:
@@ -56,6 +67,16 @@ def load_suite(params_file) -> list:
     return sorted(specs, key=lambda s: START_ORDER.index(s.name))
 
 
+def _set_integer(caller, fqn: str, name: str, value: int, timeout: float):
+    """Set an integer parameter of a node; the reason if refused, else ''."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=int(value))
+    r = caller.call(SetParameters, f'{fqn}/set_parameters', timeout=timeout,
+                    parameters=[Parameter(name=name, value=v)]).results[0]
+    return '' if r.successful else r.reason
+
+
 def _die_with_parent():
     """Children get SIGTERM when the bring-up dies (Linux), even by SIGKILL."""
     try:
@@ -90,6 +111,8 @@ class Suite:
         if spec.name == 'sim':
             p['autostart'] = 'false'
             p['wait_for_subscribers'] = self.expected_subscribers(spec)
+        if spec.name == 'balancer' and any(s.name == 'recorder' for s in self.specs):
+            p['wait_for_subscribers'] = 1
         if spec.name == 'recorder':
             p['bag_name'] = self.bag_name
             if self.output_dir:
@@ -123,10 +146,11 @@ class Suite:
         return sum(s.name == 'balancer' and robot_name(s.params.get('robot', 'puma560')) == robot
                    for s in self.specs) + any(s.name == 'recorder' for s in self.specs)
 
-    def wait_ready(self, node, timeout: float = 60.0) -> list:
+    def wait_ready(self, node, timeout: float = 60.0, should_stop=lambda: False) -> list:
         """Wait until every sim's topic has its balancers and the recorder subscribed, and the
         balancers' output the recorder; then start the sims (which also hold their trajectory
-        until their publisher has matched those subscribers). Returns warnings."""
+        until their publisher has matched those subscribers). Returns warnings. Returns at once,
+        without starting the sims, when ``should_stop()`` becomes true (a signal)."""
         import rclpy
         from std_srvs.srv import Trigger
 
@@ -144,12 +168,30 @@ class Suite:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not all(
                 node.count_subscribers(t) >= n for t, n in want.items()):
+            if should_stop():
+                return []
             rclpy.spin_once(node, timeout_sec=0.1)
             self.check_alive()
+        if should_stop():
+            return []
         warnings = [f'{t}: {node.count_subscribers(t)} of {n} subscribers'
                     for t, n in want.items() if node.count_subscribers(t) < n]
         caller = ServiceCaller(node)
+        # every subscription the graph shows now (ours and any other, a probe, rqt) must be
+        # matched before the first state goes out: the sims and balancers hold for that many
+        for spec, topic in [(b, b.params.get('output_topic', '/balance_torque'))
+                            for b in self.specs if b.name == 'balancer'] + [
+                (sim, sim.params.get('topic') or f'/{sim.params.get("robot", "puma560")}'
+                      '/joint_states') for sim in self.sims()]:
+            n = node.count_subscribers(topic)
+            if n and not should_stop():
+                why = _set_integer(caller, spec.fqn, 'wait_for_subscribers', n,
+                                   max(1.0, deadline - time.monotonic()))
+                if why:
+                    warnings.append(f'{spec.fqn}: wait_for_subscribers {n}: {why}')
         for sim in self.sims():
+            if should_stop():
+                break
             r = caller.call(Trigger, f'{sim.fqn}/start', timeout=max(1.0, deadline
                                                                      - time.monotonic()))
             if not r.success:
@@ -162,8 +204,9 @@ class Suite:
             raise RuntimeError(f'nodes exited early: {dead} (see their output'
                                + (f' in {self.log_dir}' if self.log_dir else '') + ')')
 
-    def stop(self, timeout: float = 20.0) -> dict:
-        """SIGTERM producers first, each waited for; SIGKILL what does not stop."""
+    def stop(self, timeout: float = 120.0) -> dict:
+        """SIGTERM producers first, each kind waited for; SIGKILL what does not stop within
+        ``timeout`` (longer than the nodes' own stop timeouts)."""
         codes = {}
         for kind in STOP_ORDER:
             group = [s.fqn for s in self.specs if s.name == kind and s.fqn in self.procs]
@@ -178,6 +221,4 @@ class Suite:
                     p.kill()
                     p.wait(timeout)
                 codes[fqn] = p.returncode
-            if kind == 'balancer' and group:
-                time.sleep(0.5)       # the recorder takes the last messages off the wire
         return codes

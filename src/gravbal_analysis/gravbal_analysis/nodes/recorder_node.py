@@ -24,9 +24,12 @@ Parameters (declared with defaults):
   max_bag_duration (double, 0.0)     s per file before a split, 0 = no limit
   discovery_period (double, 0.2)     s between graph checks for new topics
 
-On SIGINT/SIGTERM the bag is closed (footer, index, metadata.yaml). After a SIGKILL every
-completed chunk is on disk and metadata.yaml says what they hold (it is rewritten at every
-flush): ``gravbal bag reindex <bag>`` finishes the last file and metadata.yaml.
+On SIGINT/SIGTERM the recorder keeps recording until its publishers have finished: until no
+message has arrived for STOP_QUIET seconds (at most ``stop_timeout``, 60 s; a second signal
+ends it at once), then it takes what is left in its subscriptions' queues and closes the bag
+(footer, index, metadata.yaml). After a SIGKILL every completed chunk is on disk and
+metadata.yaml says what they hold (it is rewritten at every flush): ``gravbal bag reindex
+<bag>`` finishes the last file and metadata.yaml.
 
 A write that fails (a full disk) stops the recording: the node logs the error and how to
 recover (free space, ``gravbal bag reindex <bag>``), closes the file as it is, keeps
@@ -50,6 +53,7 @@ from .service_events import event_topic
 
 __all__ = ['RecorderNode', 'main', 'message_class', 'DEFAULT_TOPICS', 'DEFAULT_SERVICES']
 
+STOP_QUIET = 0.5      # s without a message before a stopping recorder closes the bag
 DEFAULT_TOPICS = ['/balance_torque', '/puma560/joint_states', '/delta/joint_states']
 DEFAULT_SERVICES = ['/evaluate_posture', '/design_balancer', '/evaluate_workspace',
                     '/project_service_life']
@@ -173,7 +177,37 @@ class RecorderNode(Node):
             self.subs = {k: None for k in self.subs}
             rclpy.try_shutdown()
 
+    # -- stop (runtime.run_node): record until the publishers have finished ----------------------
+    stop_timeout = 60.0
+
+    def _count(self) -> int:
+        return sum(t.count for t in self.writer.topics.values())
+
+    def begin_stop(self):
+        self._stop_seen = (self._count(), time.monotonic())
+
+    def stop_done(self) -> bool:
+        self._drain(5000)
+        n, since = self._stop_seen
+        if self._count() != n:
+            self._stop_seen = (self._count(), time.monotonic())
+            return False
+        return time.monotonic() - since >= STOP_QUIET
+
+    def _drain(self, limit: int):
+        """Take what the subscriptions hold, at most ``limit`` messages each (stopping only)."""
+        for name, sub in self.subs.items():
+            if sub is None:
+                continue
+            with sub.handle:
+                for _ in range(limit):
+                    r = sub.handle.take_message(sub.msg_type, True)
+                    if r is None:
+                        break
+                    self.on_message(name, *r)
+
     def destroy_node(self):
+        self._drain(10 ** 9)                    # what is still in the subscriptions' queues
         self.writer.close()
         counts = {n: t.count for n, t in self.writer.topics.items()}
         if self.writer.failed is None:
