@@ -139,6 +139,14 @@ class Suite:
     def sims(self):
         return [s for s in self.specs if s.name == 'sim']
 
+    @staticmethod
+    def sim_topic(sim) -> str:
+        """The JointState topic of a sim: its ``topic``, or /<robot>/joint_states (a URDF's
+        robot is its <robot name>)."""
+        from ..robots.loader import robot_name
+        return sim.params.get('topic') or \
+            f'/{robot_name(sim.params.get("robot", "puma560"))}/joint_states'
+
     def expected_subscribers(self, sim) -> int:
         """Balancers of the sim's robot, plus the recorder."""
         from ..robots.loader import robot_name       # a URDF's robot is its <robot name>
@@ -155,13 +163,8 @@ class Suite:
         from std_srvs.srv import Trigger
 
         from ..nodes.client import ServiceCaller
-        from ..robots.loader import robot_name
         recorder = any(s.name == 'recorder' for s in self.specs)
-        want = {}
-        for sim in self.sims():
-            robot = robot_name(sim.params.get('robot', 'puma560'))      # a URDF: <robot name>
-            want[sim.params.get('topic') or f'/{robot}/joint_states'] = \
-                self.expected_subscribers(sim)
+        want = {self.sim_topic(sim): self.expected_subscribers(sim) for sim in self.sims()}
         if recorder:
             for b in (s for s in self.specs if s.name == 'balancer'):
                 want[b.params.get('output_topic', '/balance_torque')] = 1
@@ -181,8 +184,7 @@ class Suite:
         # matched before the first state goes out: the sims and balancers hold for that many
         for spec, topic in [(b, b.params.get('output_topic', '/balance_torque'))
                             for b in self.specs if b.name == 'balancer'] + [
-                (sim, sim.params.get('topic') or f'/{sim.params.get("robot", "puma560")}'
-                      '/joint_states') for sim in self.sims()]:
+                (sim, self.sim_topic(sim)) for sim in self.sims()]:
             n = node.count_subscribers(topic)
             if n and not should_stop():
                 why = _set_integer(caller, spec.fqn, 'wait_for_subscribers', n,
