@@ -70,7 +70,11 @@ def _posture_reply(**fields):
                 acceleration_radius_unbalanced=4.0, maneuverability_ratio=0.25,
                 deterioration_rate=0.0, gravity_torque=[0.0, -38.0, -5.0],
                 residual_torque=[0.0, 0.0, 0.0], compensation_torque=[0.0, -38.0, -5.0],
-                angular_error_deg=0.0, length_error=[0.0, 0.0], end_point_position=[0.6, 0, 0])
+                angular_error_deg=0.0, length_error=[0.0, 0.0], end_point_position=[0.6, 0, 0],
+                generalized_weight=[1.0, 0.0, -60.0], generalized_weight_residual=[0.0] * 3,
+                force_radius=140.0, force_radius_unbalanced=130.0, payload_capacity=20.0,
+                payload_capacity_unbalanced=17.0, elastic_displacement=[],
+                elastic_displacement_unbalanced=[])
     base.update(fields)
     return SimpleNamespace(**base)
 
@@ -85,6 +89,10 @@ def _posture_reply(**fields):
     ('deterioration_rate', 1.0 + 1e-12),
     ('angular_error_deg', 200.0),
     ('length_error', [-1e-6, 0.0]),
+    ('force_radius', -1e-9),
+    ('payload_capacity_unbalanced', math.inf),
+    ('generalized_weight', [0.0, math.nan, 1.0]),
+    ('elastic_displacement', [0.0] * 5 + [math.inf]),
 ])
 def test_reply_check_names_the_field_and_its_range(field, value):
     assert check_reply('EvaluatePosture', _posture_reply()) is None
@@ -95,11 +103,23 @@ def test_reply_check_names_the_field_and_its_range(field, value):
 def test_reply_check_of_the_workspace_arrays():
     ok = SimpleNamespace(maneuverability_ratio_mean=0.1, deterioration_rate_mean=0.0,
                          acceleration_radius=[1.0] * 6, acceleration_radius_unbalanced=[1.0] * 6,
-                         shape=[2, 3])
+                         shape=[2, 3], inside=[True] * 6, force_radius_mean=1.0,
+                         force_radius_unbalanced_mean=1.0, payload_capacity_mean=1.0,
+                         payload_capacity_unbalanced_mean=1.0, force_radius=[1.0] * 6,
+                         force_radius_unbalanced=[1.0] * 6, payload_capacity=[1.0] * 6,
+                         payload_capacity_unbalanced=[1.0] * 6, elastic_displacement=[],
+                         elastic_displacement_unbalanced=[], elastic_displacement_max=[],
+                         elastic_displacement_unbalanced_max=[])
     assert check_reply('EvaluateWorkspace', ok) is None
     ok.acceleration_radius = [1.0] * 5
     assert 'acceleration_radius has 5 values for a grid of 6' in check_reply('EvaluateWorkspace',
                                                                                ok)
+    ok.acceleration_radius = [1.0] * 6
+    ok.elastic_displacement = [0.0] * 35               # six per grid point, or none
+    assert 'elastic_displacement has 35 values' in check_reply('EvaluateWorkspace', ok)
+    ok.elastic_displacement = [0.0] * 36
+    ok.elastic_displacement_max = [-1.0] + [0.0] * 5    # a largest |component| is >= 0
+    assert 'elastic_displacement_max' in check_reply('EvaluateWorkspace', ok)
 
 
 # -- the examples, and the class they stand for ----------------------------------------

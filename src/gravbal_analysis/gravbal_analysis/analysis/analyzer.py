@@ -10,6 +10,10 @@ maneuverability ratio, and, for robots with an error model, ageing and service l
 * g(q), the residual and compensation torques (N m),
 
 and, after t years of service, r_e and the deterioration rate (eq. 50, :mod:`deterioration`).
+``capability`` adds Mahjoub's generalized weight (ch. 3), force radius and payload capacity
+(ch. 4) of the same standing torque the radius used, and ``elastic`` the Delta's elastic errors
+(Baradat et al. 2008 eqs. 22-23) for robots with a stiffness model. Every evaluation takes a
+``payload`` (kg at the end point; :meth:`robots.base.Robot.balanced`).
 ``workspace`` and ``service_life`` give the region means (eqs. 32, 51) and the service-life
 projection (ch. IV). What a robot does not have (an error and wear model, a default analysis
 region) is a RequestError naming what is missing. The checked entry points the ROS services
@@ -18,6 +22,7 @@ wrap are in :mod:`.requests`.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,7 +32,10 @@ from ..mechanisms.balancer import BalancedArm
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             sign_vectors)
+from .elastic import elastic_parts
 from .error_model import perturbed_arm
+from .force_capability import force_radius, payload_capacity
+from .generalized_weight import generalized_weight
 from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
                      hadamard_ratio, shown)
 from .radius import RadiusResult, balanced_radius
@@ -35,8 +43,16 @@ from .report import PostureReport, check_request, maneuverability_ratio
 from .service_life import project_service_life
 from .workspace import default_region, evaluate_region, grid, make_region
 
-__all__ = ['Analyzer']
+__all__ = ['Analyzer', 'Capability']
 
+
+@dataclass
+class Capability:
+    """Mahjoub's static measures at N postures (ch. 3-4), of one balanced robot."""
+
+    generalized_weight: np.ndarray      # (N, 3) N, base frame: -J^-T of the residual
+    force_radius: np.ndarray            # (N,) N
+    payload_capacity: np.ndarray        # (N,) kg, besides the payload held
 
 class Analyzer:
     """One robot and the design its evaluations use (balancers sized once, on first use)."""
@@ -74,22 +90,62 @@ class Analyzer:
     def name(self) -> str:
         return self.robot.name
 
-    def balanced(self, mechanism: str, design: str | None = None):
-        return self.robot.balanced(mechanism, design or self.design)
+    def balanced(self, mechanism: str, design: str | None = None, payload: float = 0.0):
+        return self.robot.balanced(mechanism, design or self.design, payload)
 
     def radius(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid',
-               design: str | None = None) -> RadiusResult:
+               design: str | None = None, payload: float = 0.0) -> RadiusResult:
         """Acceleration radius of the robot with ``mechanism`` fitted, for every posture."""
         if bound not in BOUNDS:
             raise RequestError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
-        return balanced_radius(self.balanced(mechanism, design), Q, V, bound,
+        return balanced_radius(self.balanced(mechanism, design, payload), Q, V, bound,
                                rows=getattr(self.robot, 'task_rows', None))
 
-    def evaluate(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid'):
+    def evaluate(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid',
+                 payload: float = 0.0):
         """(r_o, r_i, MR_p, balanced RadiusResult, unbalanced RadiusResult) for every posture."""
-        ro = self.radius('none', Q, V, bound)
-        ri = self.radius(mechanism, Q, V, bound) if mechanism != 'none' else ro
+        ro = self.radius('none', Q, V, bound, payload=payload)
+        ri = self.radius(mechanism, Q, V, bound, payload=payload) if mechanism != 'none' else ro
         return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro
+
+    def capability(self, res: RadiusResult, bound: str = 'ellipsoid', Q=None) -> Capability:
+        """Generalized weight of the residual (Mahjoub sec. 3.3), force radius and payload
+        capacity (ch. 4) of a RadiusResult's robot, from the standing torque its radius used
+        (``res.static``: the residual; zero, or the payload's, for an idealised design).
+
+        The payload capacity is unbounded only where the payload loads no actuator (J^T g_vec
+        = 0: a singular posture where the structure carries it); such a posture (a row of
+        ``Q``) is a RequestError: a reply holds finite numbers."""
+        t = res.terms
+        rows = getattr(self.robot, 'task_rows', None)
+        limits = self.robot.torque_limits
+        W, _ = generalized_weight(t.J, res.residual, rows)
+        fr = force_radius(t.J, res.static, limits, bound, rows)
+        pc = payload_capacity(t.J, res.static, limits, self.robot.gravity_vector, bound)
+        bad = ~np.isfinite(pc) | ~np.isfinite(fr)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            at = '' if Q is None else f' at {shown(list(np.asarray(Q)[k]))}'
+            raise RequestError(f'position{at}: the end point cannot move vertically (a singular '
+                               'posture where the structure carries any payload): the force '
+                               'radius or payload capacity is unbounded there')
+        return Capability(W, fr, pc)
+
+    def elastic(self, mechanism: str, Q, payload: float = 0.0):
+        """The platform's elastic displacement (Baradat et al. 2008 eqs. 22-23) at checked
+        postures Q: (with the mechanism's vertical force, without), each (N, 6) (dx, dy, dz m,
+        dphi_x, dphi_y, dphi_z rad), under the robot's own weight (the 79 kg platform with its
+        70 kg device, the legs) and ``payload`` kg more at the platform; None for a robot
+        without a stiffness model. A constraint-singular posture raises SingularPostureError."""
+        s = self.robot.stiffness
+        if s is None:
+            return None
+        F = np.asarray(self.balanced(mechanism).force, float)
+        if np.any(F[:2]):
+            raise RequestError(f'{mechanism}: the elastic model takes a vertical platform force')
+        theta, P = s.posture(theta=np.atleast_2d(Q))
+        dg, d1 = elastic_parts(s, theta, P, payload=s.data.payload + payload)
+        return dg + float(F[2]) * d1, dg
 
     # -- ageing and wear (robots with an error model) -------------------------------------------
     def require_error_model(self, what: str):
@@ -148,10 +204,12 @@ class Analyzer:
         return self.robot.design_parameters(mechanism)
 
     def report(self, mechanism: str, position, velocity=(), service_years: float = 0.0,
-               torque_bound: str = '') -> PostureReport:
+               torque_bound: str = '', payload: float = 0.0) -> PostureReport:
         """One posture, checked: every bad input raises RequestError naming the problem."""
         bound = check_request(mechanism, self.robot.mechanisms, service_years, torque_bound,
                               self.name)
+        check_fields('EvaluatePosture', payload=payload)
+        payload = self.robot.check_payload(payload)
         if service_years > 0:
             self.require_error_model('service_years > 0')
             self.check_wear(mechanism, service_years, 'service_years')
@@ -159,7 +217,7 @@ class Analyzer:
         v = self.robot.check_values(velocity, 'velocity', allow_empty=True)
         check_fields('EvaluatePosture', position=q, **({} if v is None else {'velocity': v}))
         V = None if v is None else v[None]
-        ro, ri, mr, res, unbal = self.evaluate(mechanism, q[None], V, bound)
+        ro, ri, mr, res, unbal = self.evaluate(mechanism, q[None], V, bound, payload)
         singular = bool(res.singular[0])
         if service_years > 0:
             h = float(hadamard_ratio(res.terms.J)[0])
@@ -171,13 +229,25 @@ class Analyzer:
                     'errors move the singularity and the deterioration rate (r_i - r_e) / r_i is '
                     'not meaningful; ask with service_years 0, or farther from the singularity')
         end = self.robot.end_position(q[None])[0]
-        bal = self.balanced(mechanism)
-        msg = ('singular posture: the end point cannot accelerate in every direction, radii are 0'
-               if singular else 'ok: end point at (' + ', '.join(f'{x:.4f}' for x in end) + ') m')
+        bal = self.balanced(mechanism, payload=payload)
+        cap_i = self.capability(res, bound, q[None])
+        cap_o = self.capability(unbal, bound, q[None]) if mechanism != 'none' else cap_i
+        msg = ('singular posture: the end point cannot accelerate in every direction, '
+               'acceleration radii are 0' if singular
+               else 'ok: end point at (' + ', '.join(f'{x:.4f}' for x in end) + ') m')
         if np.any(bal.force):
             msg += f', platform force {np.linalg.norm(bal.force):.1f} N'
+        if payload:
+            msg += f', holding {payload:g} kg'
         if not singular and ri[0] == 0.0:
             msg = 'the actuators cannot hold the robot in this posture: acceleration radius 0'
+        elastic = ([], [])
+        if self.robot.stiffness is not None:
+            try:
+                e_i, e_o = self.elastic(mechanism, q[None], payload)
+                elastic = (e_i[0].tolist(), e_o[0].tolist())
+            except RequestError as exc:      # constraint singularity: K is singular there
+                msg += f'; no elastic displacement: {exc}'
         grav = unbal.residual[0]
         r_e, dr, residual = ri[0], 0.0, res.residual[0]
         angular, lengths = 0.0, []
@@ -187,7 +257,7 @@ class Analyzer:
                                                  self.deterioration_method)
             r_e, dr = re_[0], d[0]
             E = error_state(self.desc, state, used[0])
-            aged = BalancedArm(perturbed_arm(self.robot.model, E), bal.design)
+            aged = BalancedArm(perturbed_arm(bal.base, E), bal.design)
             residual = aged.residual_torque(q[None])[0]
             angular, lengths = state.angular_error_deg, list(state.length_error)
         elif self.robot.error_model is not None:
@@ -200,13 +270,24 @@ class Analyzer:
             residual_torque=residual.tolist(),
             compensation_torque=(grav - residual).tolist(), singular=singular, message=msg,
             angular_error_deg=angular, length_error=lengths, end_point_position=end.tolist(),
-            force=bal.force.tolist())
+            force=bal.force.tolist(), payload=payload,
+            generalized_weight=cap_o.generalized_weight[0].tolist(),
+            generalized_weight_residual=cap_i.generalized_weight[0].tolist(),
+            force_radius=float(cap_i.force_radius[0]),
+            force_radius_unbalanced=float(cap_o.force_radius[0]),
+            payload_capacity=float(cap_i.payload_capacity[0]),
+            payload_capacity_unbalanced=float(cap_o.payload_capacity[0]),
+            elastic_displacement=elastic[0], elastic_displacement_unbalanced=elastic[1])
 
     def workspace(self, mechanism: str, service_years: float = 0.0, torque_bound: str = '',
-                  lower=(), upper=(), samples=()) -> tuple:
-        """Checked workspace evaluation (eqs. 32, 51): (Region, evaluate_region result)."""
+                  lower=(), upper=(), samples=(), payload: float = 0.0) -> tuple:
+        """Checked workspace evaluation (eqs. 32, 51, and the maps of force radius, payload
+        capacity and, with a stiffness model, elastic errors): (Region, evaluate_region
+        result)."""
         bound = check_request(mechanism, self.robot.mechanisms, service_years, torque_bound,
                               self.name, 'EvaluateWorkspace')
+        check_fields('EvaluateWorkspace', payload=payload)
+        payload = self.robot.check_payload(payload)
         if self.robot.analysis_region is None:
             raise RequestError(f'workspace maps: {self.name} has no analysis region (an '
                                f'analysis_region section: add one to {self.robot.supply_hint})')
@@ -215,9 +296,10 @@ class Analyzer:
             self.require_error_model('service_years > 0')
             self.check_wear(mechanism, service_years, 'service_years')
             combinations = len(sign_vectors(self.desc, self.error_signs))
-        region = make_region(self.desc, lower, upper, samples, combinations)
+        region = make_region(self.robot, lower, upper, samples, combinations)
         return region, evaluate_region(self, mechanism, region, service_years, bound,
-                                       self.error_signs, self.deterioration_method)
+                                       self.error_signs, self.deterioration_method,
+                                       maps=True, payload=payload)
 
     def service_life(self, mechanism: str, years: float):
         """Checked service-life projection over the default region (ch. IV, sec. 5.4)."""

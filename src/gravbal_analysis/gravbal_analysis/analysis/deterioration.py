@@ -105,6 +105,7 @@ def sign_vectors(desc, signs) -> list:
 def _r_e(bal: BalancedArm, Q, V, bound, E, method):
     base = error_model.perturbed_arm(bal.base, E)
     pbal = BalancedArm(base, bal.design)
+    pbal.payload_weight = getattr(bal, 'payload_weight', None)   # the payload stays (radius.py)
     J = error_model.first_order_jacobian(bal.base.desc, Q, E) if method == 'first_order' else None
     return balanced_radius(pbal, Q, V, bound, J=J).radius
 

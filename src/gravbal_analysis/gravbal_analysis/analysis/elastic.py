@@ -227,8 +227,9 @@ def paper_table5(desc) -> ElasticMaxima:
 def plot_elastic_maps(path, emap: ElasticMap, title: str = '') -> Path:
     """Fig. 11: six surfaces over (x, y), one panel per component of dX (mm, mrad), the
     unbalanced robot dark gray and the balanced one light gray, as in the paper."""
-    from .workspace import _plt
-    plt = _plt()
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
     fig = plt.figure(figsize=(10, 13), constrained_layout=True)
     X, Y = np.meshgrid(emap.x, emap.y, indexing='ij')
     scale = (1e3,) * 6                      # m -> mm, rad -> mrad

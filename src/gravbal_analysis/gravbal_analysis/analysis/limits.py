@@ -22,6 +22,9 @@ The limits, and why:
   to better than about 1e-13 rad and the posture it names is arbitrary.
 * ``MAX_JOINT_SPEED`` = 1000 rad/s: far above any arm; the velocity terms then already exceed
   every actuator, and the radius is 0, long before this.
+* ``MAX_PAYLOAD`` = 10000 kg at the end point: far above what any of these arms holds (the
+  PUMA's capacity is tens of kg, the Delta's a few hundred); the torques then exceed every
+  actuator and the radii and capacities are 0 long before this, while every number stays finite.
 * ``NEAR_SINGULAR`` = 0.01: the deterioration rate DR = (r_i - r_e)/r_i (eq. 50) is a ratio of
   two radii that both vanish at a singular posture, where the kinematic errors move the
   singularity itself: at 1e-7 rad from the PUMA's elbow singularity, DR after 12 years is about
@@ -44,13 +47,14 @@ import numpy as np
 from ..core.errors import RequestError, echo as shown
 
 __all__ = ['MAX_YEARS', 'MAX_RELATIVE_LENGTH_ERROR', 'MAX_JOINT_ANGLE', 'MAX_JOINT_SPEED',
-           'MAX_POINTS', 'NEAR_SINGULAR', 'Range', 'REQUESTS', 'REPLIES', 'check_request',
+           'MAX_PAYLOAD', 'MAX_POINTS', 'NEAR_SINGULAR', 'Range', 'REQUESTS', 'REPLIES', 'check_request',
            'check_reply', 'hadamard_ratio', 'shown']
 
 MAX_YEARS = 100.0
 MAX_RELATIVE_LENGTH_ERROR = 0.1
 MAX_JOINT_ANGLE = 1000.0
 MAX_JOINT_SPEED = 1000.0
+MAX_PAYLOAD = 10000.0
 #: largest number of postures one request may evaluate (grid points, times the error-sign
 #: combinations when service_years > 0)
 MAX_POINTS = 10 ** 6
@@ -112,6 +116,12 @@ _DR = Range(-1.0, 1.0)
 _YEARS = Range(0.0, MAX_YEARS, 'years')
 _ANGLE_DEG = Range(0.0, 180.0, 'deg')
 _LENGTH = Range(0.0, unit='m')
+_PAYLOAD = Range(0.0, MAX_PAYLOAD, 'kg')
+_FORCE = Range(0.0, unit='N')
+_MASS = Range(0.0, unit='kg')
+_WEIGHT = Range(unit='N')
+_ELASTIC = Range(unit='m, rad')
+_ELASTIC_MAX = Range(0.0, unit='m, rad')
 
 #: request field -> Range (the numeric fields; strings are checked by the robot and analyser)
 REQUESTS = {
@@ -119,12 +129,14 @@ REQUESTS = {
         'position': Range(-MAX_JOINT_ANGLE, MAX_JOINT_ANGLE, 'rad'),
         'velocity': Range(-MAX_JOINT_SPEED, MAX_JOINT_SPEED, 'rad/s'),
         'service_years': _YEARS,
+        'payload': _PAYLOAD,
     },
     'EvaluateWorkspace': {
         'service_years': _YEARS,
         'lower': Range(-MAX_JOINT_ANGLE, MAX_JOINT_ANGLE, 'rad'),
         'upper': Range(-MAX_JOINT_ANGLE, MAX_JOINT_ANGLE, 'rad'),
         'samples': Range(1, MAX_POINTS),
+        'payload': _PAYLOAD,
     },
     'ProjectServiceLife': {
         'years': Range(1.0, MAX_YEARS, 'years'),
@@ -146,6 +158,14 @@ REPLIES = {
         'angular_error_deg': _ANGLE_DEG,
         'length_error': _LENGTH,
         'end_point_position': Range(unit='m'),
+        'generalized_weight': _WEIGHT,
+        'generalized_weight_residual': _WEIGHT,
+        'force_radius': _FORCE,
+        'force_radius_unbalanced': _FORCE,
+        'payload_capacity': _MASS,
+        'payload_capacity_unbalanced': _MASS,
+        'elastic_displacement': _ELASTIC,
+        'elastic_displacement_unbalanced': _ELASTIC,
     },
     'EvaluateWorkspace': {
         'maneuverability_ratio_mean': _MR,
@@ -153,6 +173,18 @@ REPLIES = {
         'acceleration_radius': _RADIUS,
         'acceleration_radius_unbalanced': _RADIUS,
         'shape': Range(1, MAX_POINTS),
+        'force_radius_mean': _FORCE,
+        'force_radius_unbalanced_mean': _FORCE,
+        'payload_capacity_mean': _MASS,
+        'payload_capacity_unbalanced_mean': _MASS,
+        'force_radius': _FORCE,
+        'force_radius_unbalanced': _FORCE,
+        'payload_capacity': _MASS,
+        'payload_capacity_unbalanced': _MASS,
+        'elastic_displacement': _ELASTIC,
+        'elastic_displacement_unbalanced': _ELASTIC,
+        'elastic_displacement_max': _ELASTIC_MAX,
+        'elastic_displacement_unbalanced_max': _ELASTIC_MAX,
     },
     'ProjectServiceLife': {
         'year': Range(1.0, MAX_YEARS, 'years'),
@@ -166,6 +198,14 @@ REPLIES = {
         'parameter_values': Range(),
     },
 }
+
+
+#: the workspace reply's arrays with one value per grid point
+WORKSPACE_MAPS = ('acceleration_radius', 'acceleration_radius_unbalanced', 'force_radius',
+                  'force_radius_unbalanced', 'payload_capacity', 'payload_capacity_unbalanced',
+                  'inside')
+#: the workspace reply's arrays with six values per grid point, or none (no stiffness model)
+WORKSPACE_ELASTIC_MAPS = ('elastic_displacement', 'elastic_displacement_unbalanced')
 
 
 def check_request(service: str, **values):
@@ -186,10 +226,20 @@ def check_reply(service: str, reply) -> str | None:
             return f'the reply is not meaningful: {why}'
     if service == 'EvaluateWorkspace':
         size = math.prod(int(s) for s in reply.shape)
-        for name in ('acceleration_radius', 'acceleration_radius_unbalanced'):
-            if len(getattr(reply, name)) != size:
-                return (f'the reply is not meaningful: {name} has {len(getattr(reply, name))} '
-                        f'values for a grid of {size}')
+        sizes = {name: (size,) for name in WORKSPACE_MAPS}
+        sizes.update({name: (0, 6 * size) for name in WORKSPACE_ELASTIC_MAPS})
+        sizes.update({f'{name}_max': (0, 6) for name in WORKSPACE_ELASTIC_MAPS})
+    elif service == 'EvaluatePosture':
+        sizes = {'generalized_weight': (3,), 'generalized_weight_residual': (3,),
+                 'elastic_displacement': (0, 6), 'elastic_displacement_unbalanced': (0, 6)}
+    else:
+        sizes = {}
+    for name, allowed in sizes.items():
+        n = len(getattr(reply, name))
+        if n not in allowed:
+            grid = f' for a grid of {size}' if service == 'EvaluateWorkspace' else ''
+            return (f'the reply is not meaningful: {name} has {n} values{grid} (expected '
+                    f'{" or ".join(map(str, allowed))})')
     return None
 
 

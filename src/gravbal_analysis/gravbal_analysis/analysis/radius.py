@@ -6,7 +6,10 @@ Any balanced robot (``Robot.balanced``: :class:`mechanisms.balancer.BalancedArm`
 number of joints) and :func:`core.acceleration_radius.image_radius` into the radius. The thesis
 designs are idealised (the balanced robot's gravity taken as zero, Cheng's assumption): their
 standing torque is then zero in the radius, while the residual torque reported stays what the
-mechanism leaves.
+mechanism leaves. A payload (``Robot.balanced(..., payload=m)``) is not the mechanism's to
+balance: an idealised design's standing torque is then the payload's alone, -J^T (m g_vec).
+``RadiusResult.static`` is the standing torque the radius used (the force capability uses the
+same).
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ import numpy as np
 
 from ..core.acceleration_radius import image_map, image_radius
 
-__all__ = ['RadiusResult', 'balanced_radius']
+__all__ = ['RadiusResult', 'balanced_radius', 'idealised_static']
 
 
 @dataclass
@@ -25,6 +28,7 @@ class RadiusResult:
     singular: np.ndarray        # (N,) bool
     residual: np.ndarray        # (N, n) torque still needed with the mechanism, standing
     terms: object = None        # the balanced robot's DynamicTerms
+    static: np.ndarray = None   # (N, n) the standing torque the radius used (module doc)
 
 
 def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
@@ -35,11 +39,20 @@ def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
     eqs. 39-47); ``rows``: the task coordinates (a planar arm's two; None: all three)."""
     Q = np.atleast_2d(np.asarray(Q, float))
     t = bal.terms(Q, V)
-    static = np.zeros_like(t.g) if bal.design.idealised else t.g
+    static = idealised_static(bal, t) if bal.design.idealised else t.g
     J = t.J if J is None else J
     jdqd = t.jdqd
     if rows is not None:
         J, jdqd = J[:, list(rows)], jdqd[:, list(rows)]
     A, a0, singular = image_map(t.M, J, static, velocity_terms=t.nle - t.g, jdqd=jdqd,
                                 limits=bal.limits)
-    return RadiusResult(image_radius(A, a0, bound), singular, t.g, t)
+    return RadiusResult(image_radius(A, a0, bound), singular, t.g, t, static)
+
+
+def idealised_static(bal, t) -> np.ndarray:
+    """The standing torque of an idealised design (gravity taken as balanced): zero, or the
+    payload's -J^T (m g_vec) when the balanced robot holds one (``payload_weight``)."""
+    w = getattr(bal, 'payload_weight', None)
+    if w is None:
+        return np.zeros_like(t.g)
+    return -np.einsum('kij,i->kj', t.J, np.asarray(w, float))

@@ -38,6 +38,15 @@ class PostureReport:
     length_error: list = field(default_factory=list)
     end_point_position: list = field(default_factory=list)   # m, base frame
     force: list = field(default_factory=list)      # N, a platform balancer's force, base frame
+    payload: float = 0.0                           # kg held at the end point
+    generalized_weight: list = field(default_factory=list)          # N, base frame (Mahjoub W)
+    generalized_weight_residual: list = field(default_factory=list)  # N, of the residual
+    force_radius: float = 0.0                      # N, with the mechanism (Mahjoub ch. 4)
+    force_radius_unbalanced: float = 0.0           # N
+    payload_capacity: float = 0.0                  # kg, besides the payload
+    payload_capacity_unbalanced: float = 0.0       # kg
+    elastic_displacement: list = field(default_factory=list)        # (6,) m, rad: eq. 23
+    elastic_displacement_unbalanced: list = field(default_factory=list)   # (6,): eq. 22
 
 
 def maneuverability_ratio(r_balanced, r_unbalanced):

@@ -57,18 +57,20 @@ class Analyzers(dict):
 
 
 def evaluate_posture(analyzers: dict, robot: str, mechanism: str, position, velocity=(),
-                     service_years: float = 0.0, torque_bound: str = '') -> PostureReport:
+                     service_years: float = 0.0, torque_bound: str = '',
+                     payload: float = 0.0) -> PostureReport:
     """Checked single-posture evaluation (the /evaluate_posture service's core); ``analyzers``
-    maps robot names to analysers."""
+    maps robot names to analysers; ``payload`` kg at the end point."""
     return _analyzer(analyzers, robot).report(mechanism, position, velocity, service_years,
-                                              torque_bound)
+                                              torque_bound, payload)
 
 
 def evaluate_workspace(analyzers: dict, robot: str, mechanism: str, service_years: float = 0.0,
-                       torque_bound: str = '', lower=(), upper=(), samples=()):
+                       torque_bound: str = '', lower=(), upper=(), samples=(),
+                       payload: float = 0.0):
     """Checked region evaluation (the /evaluate_workspace service's core): (Region, result)."""
     return _analyzer(analyzers, robot).workspace(mechanism, service_years, torque_bound, lower,
-                                                 upper, samples)
+                                                 upper, samples, payload)
 
 
 def project_life(analyzers: dict, robot: str, mechanism: str, years: float):

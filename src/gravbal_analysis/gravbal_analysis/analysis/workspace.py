@@ -5,6 +5,16 @@ grid (the integrals of eqs. 32 and 51 by the midpoint rule on a uniform grid). F
 region is q2 x q3: q1 does not change any radius (the gravity field is symmetric about joint 1's
 axis). The thesis's Fig. 13 region is not in its text. The default, in the data file's
 ``analysis_region``, is a pick-and-place region in front of the arm, away from singular postures.
+
+With ``maps=True`` the region also gets Mahjoub's static measures (force radius and payload
+capacity with and without the mechanism, and their means: the static counterparts of r_o, r_i
+and MR_w) and, for a robot with a stiffness model (the Delta), the elastic displacement maps
+with and without the mechanism and their largest components (Baradat et al. 2008 Table 5).
+
+The Delta's regions are grids of platform positions x, y, z (m; ``Robot.region_postures``): an
+axis with one sample is a single value, so lower = upper = z and samples 1 on z give a plane
+(Fig. 11's z = -1 m). Grid points outside the robot's workspace are not evaluated: ``inside`` is
+False there, their map values are 0, and every mean and maximum is over the inside points.
 """
 from __future__ import annotations
 
@@ -18,16 +28,17 @@ import numpy as np
 from ..core.errors import RequestError
 from .limits import MAX_POINTS, NEAR_SINGULAR, check_request, hadamard_ratio, shown
 
-__all__ = ['MAX_POINTS', 'Region', 'default_region', 'make_region', 'grid', 'resolve_plot_path',
-           'plot_maps', 'plot_run_chart']
+__all__ = ['MAX_POINTS', 'Region', 'default_region', 'make_region', 'grid', 'region_points',
+           'resolve_plot_path', 'maps_path', 'plot_maps', 'plot_run_chart']
 
 
 @dataclass(frozen=True)
 class Region:
-    axes: tuple            # joint names
-    lower: tuple           # rad
-    upper: tuple           # rad
+    axes: tuple            # joint names (the Delta: platform coordinates x, y, z)
+    lower: tuple           # rad (m)
+    upper: tuple           # rad (m)
     samples: tuple         # grid points per axis
+    unit: str = 'rad'      # of the axes
 
     @property
     def shape(self):
@@ -39,13 +50,15 @@ class Region:
 
 
 def default_region(desc) -> Region:
+    """The data file's ``analysis_region`` of a description or robot (``region_unit``: the axes'
+    unit, rad unless the robot says otherwise)."""
     r = desc.analysis_region
     return Region(tuple(r['axes']), tuple(map(float, r['lower'])), tuple(map(float, r['upper'])),
-                  tuple(map(int, r['samples'])))
+                  tuple(map(int, r['samples'])), getattr(desc, 'region_unit', 'rad'))
 
 
 def make_region(desc, lower=(), upper=(), samples=(), evaluations: int = 1) -> Region:
-    """A checked region; empty fields take the data file's default.
+    """A checked region of a description or robot; empty fields take the data file's default.
 
     Bounds and sample counts are checked against :mod:`.limits` (finite, within
     MAX_JOINT_ANGLE, 1 <= samples); the grid's size times ``evaluations`` (the error-sign
@@ -60,16 +73,16 @@ def make_region(desc, lower=(), upper=(), samples=(), evaluations: int = 1) -> R
     lower = tuple(float(x) for x in lower) or d.lower
     upper = tuple(float(x) for x in upper) or d.upper
     samples = tuple(int(x) for x in samples) or d.samples
-    for ax, lo, hi in zip(d.axes, lower, upper):
-        if not lo < hi:
+    for ax, lo, hi, n in zip(d.axes, lower, upper, samples):
+        if not (lo < hi or (lo == hi and n == 1)):
             raise RequestError(f'region bounds inverted or empty on {ax}: lower {lo} >= upper '
-                               f'{hi}')
+                               f'{hi} (lower = upper only with 1 sample on the axis)')
     size = math.prod(samples)              # Python integers: no overflow
     if size * evaluations > MAX_POINTS:
         per = f' x {evaluations} error-sign combinations' if evaluations > 1 else ''
         raise RequestError(f'samples {shown(list(samples))}: a grid of {size} points{per} is '
                            f'larger than the limit of {MAX_POINTS} postures per request')
-    return Region(d.axes, lower, upper, samples)
+    return Region(d.axes, lower, upper, samples, d.unit)
 
 
 def axis_values(region: Region):
@@ -86,6 +99,13 @@ def grid(desc, region: Region) -> np.ndarray:
     for i, m in zip(idx, mesh):
         Q[:, i] = m.ravel()
     return Q
+
+
+def region_points(robot, region: Region):
+    """(Q, inside) of the region's grid, row-major: ``inside`` (size,) marks the grid points in
+    the robot's workspace, Q (inside.sum(), nq) their postures (``Robot.region_postures``)."""
+    mesh = np.meshgrid(*axis_values(region), indexing='ij')
+    return robot.region_postures(region.axes, [m.ravel() for m in mesh])
 
 
 def resolve_plot_path(output_dir: str, plot_path: str) -> Path:
@@ -107,6 +127,16 @@ def resolve_plot_path(output_dir: str, plot_path: str) -> Path:
     return p
 
 
+def maps_path(plot: Path) -> Path:
+    """The flat maps' PNG beside a Fig. 11 PNG: <name>_maps.png (checked for the name's length
+    as plot paths are)."""
+    p = plot.with_name(plot.stem + '_maps.png')
+    if len(p.name.encode('utf-8', 'surrogatepass')) > 255:
+        raise RequestError(f'plot_path: {p.name[:40]}...: the maps file name would be longer '
+                           'than 255 bytes')
+    return p
+
+
 def _plt():
     import matplotlib
     matplotlib.use('Agg')
@@ -114,19 +144,39 @@ def _plt():
     return plt
 
 
-def plot_maps(path: Path, region: Region, maps: dict, title: str) -> Path:
-    """Side-by-side maps over the region (like Cheng Figs. 14, 16, 18, 19-30)."""
+def plot_axes(region: Region) -> tuple:
+    """The two axes a map PNG shows: the first two; every other axis must have one sample."""
+    if len(region.axes) < 2 or any(n != 1 for n in region.samples[2:]):
+        raise RequestError('plot_path: a map shows two axes: give the other axes '
+                           f'({", ".join(region.axes[2:])}) one sample each, or no plot_path')
+    return 0, 1
+
+
+def plot_maps(path: Path, region: Region, maps: dict, title: str, inside=None,
+              columns: int = 4) -> Path:
+    """Maps over the region, ``columns`` to a row (like Cheng Figs. 14, 16, 18, 19-30); points
+    not ``inside`` are left blank."""
     plt = _plt()
-    x, y = axis_values(region)
-    fig, axes = plt.subplots(1, len(maps), figsize=(4.6 * len(maps), 4.0), constrained_layout=True)
-    axes = np.atleast_1d(axes)
-    for ax, (name, values) in zip(axes, maps.items()):
-        im = ax.pcolormesh(y, x, np.asarray(values).reshape(region.shape), shading='auto',
-                           cmap='viridis')
-        ax.set_xlabel(f'{region.axes[1]} (rad)')
-        ax.set_ylabel(f'{region.axes[0]} (rad)')
+    i, j = plot_axes(region)
+    vals = axis_values(region)
+    x, y = vals[i], vals[j]
+    shape = (region.samples[i], region.samples[j])
+    ncol = min(columns, len(maps))
+    nrow = -(-len(maps) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 4.0 * nrow),
+                             constrained_layout=True, squeeze=False)
+    mask = None if inside is None else ~np.asarray(inside, bool).reshape(shape)
+    for ax, (name, values) in zip(axes.ravel(), maps.items()):
+        v = np.asarray(values, float).reshape(shape)
+        if mask is not None:
+            v = np.where(mask, np.nan, v)
+        im = ax.pcolormesh(y, x, v, shading='auto', cmap='viridis')
+        ax.set_xlabel(f'{region.axes[j]} ({region.unit})')
+        ax.set_ylabel(f'{region.axes[i]} ({region.unit})')
         ax.set_title(name)
         fig.colorbar(im, ax=ax)
+    for ax in axes.ravel()[len(maps):]:
+        ax.set_visible(False)
     fig.suptitle(title)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -153,28 +203,63 @@ def plot_run_chart(path: Path, series: dict, title: str) -> Path:
 
 def evaluate_region(an, mechanism: str, region: Region, years: float = 0.0,
                     bound: str = 'ellipsoid', signs='positive', method: str = 'exact',
-                    wear_ratios=None) -> dict:
+                    wear_ratios=None, maps: bool = False, payload: float = 0.0) -> dict:
     """MR_w (eq. 32) and DR_w (eq. 51) over ``region`` for the analyser ``an``'s design.
 
     Returns the grids (row-major): r_o, r_i, mr and, when years > 0, r_e and dr, plus the means
-    and the ageing state used.
+    and the ageing state used. With ``maps`` also ``inside`` (size,) bool and the grids f_o, f_i
+    (force radius without and with the mechanism, N), p_o, p_i (payload capacity, kg), their
+    means f_o_w, f_i_w, p_o_w, p_i_w, and for a robot with a stiffness model e_o, e_i (size, 6)
+    (elastic displacement without and with the mechanism) and their maxima e_o_max, e_i_max
+    (6,); None without one. Points outside the workspace hold 0 and are left out of the means.
     """
     from . import deterioration as de
-    Q = grid(an.desc, region)
-    r_o, r_i, mr, res, _ = an.evaluate(mechanism, Q, None, bound)
+    if maps:
+        Q, inside = region_points(an.robot, region)
+        if not inside.any():
+            raise RequestError(f'lower/upper: none of the {region.size} grid points lies in '
+                               f'{an.name}\'s workspace')
+    else:
+        Q, inside = grid(an.desc, region), None
+    r_o, r_i, mr, res, unbal = an.evaluate(mechanism, Q, None, bound, payload)
     out = {'r_o': r_o, 'r_i': r_i, 'mr': mr, 'mr_w': float(np.mean(mr)),
            'r_e': r_i, 'dr': np.zeros_like(r_i), 'dr_w': 0.0, 'state': None}
+    if maps:
+        cap_i = an.capability(res, bound, Q)
+        cap_o = an.capability(unbal, bound, Q) if mechanism != 'none' else cap_i
+        out.update(f_o=cap_o.force_radius, f_i=cap_i.force_radius,
+                   p_o=cap_o.payload_capacity, p_i=cap_i.payload_capacity)
+        for k in ('f_o', 'f_i', 'p_o', 'p_i'):
+            out[f'{k}_w'] = float(np.mean(out[k]))
+        e = an.elastic(mechanism, Q, payload)
+        out['e_i'], out['e_o'] = (None, None) if e is None else e
+        for k in ('e_o', 'e_i'):
+            out[f'{k}_max'] = None if out[k] is None else np.abs(out[k]).max(axis=0)
     if years > 0:
         _refuse_where(Q, region, hadamard_ratio(res.terms.J) < NEAR_SINGULAR,
                       f'within the near-singular zone (Hadamard ratio of J < {NEAR_SINGULAR:g})')
         ratios = an.wear_ratios(mechanism) if wear_ratios is None else wear_ratios
         state = de.ageing_state(an.desc, years, ratios)
-        dr, _, r_e, _ = de.deterioration_rate(an.balanced(mechanism), Q, state, None, bound,
-                                              signs, method, per='region', r_i=r_i)
+        dr, _, r_e, _ = de.deterioration_rate(an.balanced(mechanism, payload=payload), Q, state,
+                                              None, bound, signs, method, per='region', r_i=r_i)
         _refuse_where(Q, region, ~((dr >= -1.0) & (dr <= 1.0)),
                       'where r_i is too close to 0 for a deterioration rate in [-1, 1]')
         out.update(r_e=r_e, dr=dr, dr_w=float(np.mean(dr)), state=state)
+    if maps:
+        out['inside'] = inside
+        for k in ('r_o', 'r_i', 'mr', 'r_e', 'dr', 'f_o', 'f_i', 'p_o', 'p_i', 'e_o', 'e_i'):
+            out[k] = _scatter(out[k], inside)
     return out
+
+
+def _scatter(values, inside):
+    """Values of the inside points spread over the whole grid, 0 outside (None stays None)."""
+    if values is None or inside.all():
+        return values
+    v = np.asarray(values)
+    full = np.zeros((len(inside),) + v.shape[1:], v.dtype)
+    full[inside] = v
+    return full
 
 
 def _refuse_where(Q, region: Region, bad, what: str):
@@ -192,3 +277,47 @@ def _refuse_where(Q, region: Region, bad, what: str):
 def _axis_point(region: Region, k: int):
     idx = np.unravel_index(k, region.shape)
     return [v[i] for v, i in zip(axis_values(region), idx)]
+
+
+def plot_region(plot: Path, an, mechanism: str, region: Region, r: dict, years: float = 0.0,
+                payload: float = 0.0) -> list:
+    """The PNGs of an evaluate_region(maps=True) result ``r``: the flat maps (r_o, r_i, MR_p,
+    DR_p after ``years``, force radius and payload capacity without and with the mechanism) at
+    ``plot``; for a robot with elastic maps (the Delta) Fig. 11's six panels at ``plot`` and the
+    flat maps at :func:`maps_path`. Returns the paths written; RequestError when one cannot be.
+    """
+    plot_axes(region)
+    maps = {'r_o (m/s^2)': r['r_o'], 'r_i (m/s^2)': r['r_i'], 'MR_p': r['mr']}
+    if years > 0:
+        maps[f'DR_p after {years:g} years'] = r['dr']
+    maps.update({'force radius, unbalanced (N)': r['f_o'],
+                 f'force radius, {mechanism} (N)': r['f_i'],
+                 'payload capacity, unbalanced (kg)': r['p_o'],
+                 f'payload capacity, {mechanism} (kg)': r['p_i']})
+    held = f', holding {payload:g} kg' if payload else ''
+    title = (f'{an.name} {mechanism}{held}: MR_w = {r["mr_w"]:+.4f}, DR_w = '
+             f'{100 * r["dr_w"]:.4f} %, mean force radius {r["f_o_w"]:.1f} -> {r["f_i_w"]:.1f} '
+             f'N, mean payload {r["p_o_w"]:.2f} -> {r["p_i_w"]:.2f} kg')
+    written = []
+    try:
+        if r.get('e_o') is not None:
+            from .elastic import ElasticMap, plot_elastic_maps
+            flat = maps_path(plot)
+            x, y = axis_values(region)[:2]
+            shape = (len(x), len(y))
+            inside = r['inside'].reshape(shape)
+
+            def grid6(e):
+                return np.where(inside[..., None], e.reshape(shape + (6,)), np.nan)
+            s = an.robot.stiffness
+            emap = ElasticMap(z=float(axis_values(region)[2][0]), x=x, y=y, inside=inside,
+                              unbalanced=grid6(r['e_o']), balanced=grid6(r['e_i']),
+                              force=float(an.balanced(mechanism).force[2]),
+                              payload=s.data.payload + payload, self_weight=True,
+                              radius=an.robot.force_workspace.radius)
+            written.append(plot_elastic_maps(plot, emap))
+            plot = flat
+        written.append(plot_maps(plot, region, maps, title, r['inside']))
+    except OSError as exc:
+        raise RequestError(f'plot_path: cannot write {plot}: {exc.strerror or exc}') from exc
+    return written

@@ -230,6 +230,7 @@ class DeltaDescription:
     path: str = ''
     kind: str = 'delta'
     stiffness: DeltaStiffnessData | None = None   # sec. 5 (Table 4); None: no stiffness model
+    analysis_region: dict = field(default_factory=dict)   # platform positions x, y, z (m)
 
 
 def _load_delta(raw: dict, p: Path) -> DeltaDescription:
@@ -260,7 +261,8 @@ def _load_delta(raw: dict, p: Path) -> DeltaDescription:
                                 trajectory=dict(raw.get('trajectory', {})),
                                 paper=dict(raw.get('paper', {})), path=str(p),
                                 stiffness=(_delta_stiffness(raw['stiffness'], p, num)
-                                           if 'stiffness' in raw else None))
+                                           if 'stiffness' in raw else None),
+                                analysis_region=dict(raw.get('analysis_region') or {}))
     except (KeyError, TypeError) as exc:
         raise ValueError(f'{p}: malformed Delta description ({exc!r})') from exc
     if len(names) != 3 or min(limits) <= 0:

@@ -32,7 +32,7 @@ from ..analysis.limits import check_reply
 from ..analysis.analyzer import Analyzer
 from ..analysis.requests import (Analyzers, balanced_joints, design_parameters, evaluate_posture,
                                  evaluate_workspace, project_life)
-from ..analysis.workspace import plot_maps, resolve_plot_path
+from ..analysis.workspace import plot_region, resolve_plot_path
 from ..core.errors import RequestError, echo
 from ..mechanisms.balancer import DESIGNS
 from ..robots.loader import load_robot
@@ -210,7 +210,7 @@ class AnalyserNode(Node):
     @_answers('EvaluatePosture')
     def on_evaluate_posture(self, req, resp):
         r = evaluate_posture(self.analyzers, req.robot, req.mechanism, req.position,
-                             req.velocity, req.service_years, req.torque_bound)
+                             req.velocity, req.service_years, req.torque_bound, req.payload)
         resp.message, resp.design, resp.singular = r.message, r.design, r.singular
         resp.acceleration_radius = r.acceleration_radius
         resp.acceleration_radius_as_built = r.acceleration_radius_as_built
@@ -223,6 +223,14 @@ class AnalyserNode(Node):
         resp.angular_error_deg = r.angular_error_deg
         resp.length_error = r.length_error
         resp.end_point_position = r.end_point_position
+        resp.generalized_weight = r.generalized_weight
+        resp.generalized_weight_residual = r.generalized_weight_residual
+        resp.force_radius = r.force_radius
+        resp.force_radius_unbalanced = r.force_radius_unbalanced
+        resp.payload_capacity = r.payload_capacity
+        resp.payload_capacity_unbalanced = r.payload_capacity_unbalanced
+        resp.elastic_displacement = r.elastic_displacement
+        resp.elastic_displacement_unbalanced = r.elastic_displacement_unbalanced
 
     @_answers('DesignBalancer')
     def on_design_balancer(self, req, resp):
@@ -240,24 +248,29 @@ class AnalyserNode(Node):
         plot = resolve_plot_path(self.output_dir, req.plot_path) if req.plot_path else None
         region, r = evaluate_workspace(self.analyzers, req.robot, req.mechanism,
                                        req.service_years, req.torque_bound, req.lower,
-                                       req.upper, req.samples)
-        resp.message = f'{region.size} postures over {", ".join(region.axes)}'
+                                       req.upper, req.samples, req.payload)
+        resp.message = (f'{region.size} postures over {", ".join(region.axes)}, '
+                        f'{int(r["inside"].sum())} in the workspace')
         if plot is not None:
-            maps = {'r_o (m/s^2)': r['r_o'], 'r_i (m/s^2)': r['r_i'], 'MR_p': r['mr']}
-            if req.service_years > 0:
-                maps[f'DR_p after {req.service_years:g} years'] = r['dr']
-            try:
-                plot_maps(plot, region, maps, f'{req.robot} {req.mechanism}: MR_w = '
-                          f'{r["mr_w"]:+.4f}, DR_w = {100 * r["dr_w"]:.4f} %')
-            except OSError as exc:
-                raise RequestError(f'plot_path {echo(req.plot_path)}: cannot write {plot}: '
-                                   f'{exc.strerror or exc}') from exc
-            resp.message += f'; map written to {plot}'
+            paths = plot_region(plot, self.analyzers[req.robot], req.mechanism, region, r,
+                                req.service_years, req.payload)
+            resp.message += f'; maps written to {", ".join(map(str, paths))}'
         resp.maneuverability_ratio_mean = r['mr_w']
         resp.deterioration_rate_mean = r['dr_w']
         resp.acceleration_radius = r['r_e'].tolist()
         resp.acceleration_radius_unbalanced = r['r_o'].tolist()
         resp.shape = list(region.shape)
+        resp.inside = r['inside'].tolist()
+        resp.force_radius_mean, resp.force_radius_unbalanced_mean = r['f_i_w'], r['f_o_w']
+        resp.payload_capacity_mean, resp.payload_capacity_unbalanced_mean = r['p_i_w'], r['p_o_w']
+        resp.force_radius, resp.force_radius_unbalanced = r['f_i'].tolist(), r['f_o'].tolist()
+        resp.payload_capacity = r['p_i'].tolist()
+        resp.payload_capacity_unbalanced = r['p_o'].tolist()
+        for field, key in (('elastic_displacement', 'e_i'),
+                           ('elastic_displacement_unbalanced', 'e_o')):
+            if r[key] is not None:
+                setattr(resp, field, r[key].ravel().tolist())
+                setattr(resp, f'{field}_max', r[f'{key}_max'].tolist())
 
     @_answers('ProjectServiceLife')
     def on_project_service_life(self, req, resp):

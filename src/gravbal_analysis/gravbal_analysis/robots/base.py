@@ -15,14 +15,26 @@ balanced robot (the interface of :class:`mechanisms.balancer.BalancedArm`: terms
 compensation, inverse dynamics, platform force, its design's parameters), sized once and cached;
 ``design_parameters(mechanism)`` lists the (name, value, unit) of both designs.
 
+Payload (an operating condition): ``balanced(mechanism, design, payload=m)`` is the same
+balanced robot holding a point mass m (kg) at its end point (the point ``end_position`` gives and
+J moves). The mechanism stays as sized for the robot without it; only the model changes, by the
+model's own means (``_loaded``: a Pinocchio point mass fixed to the end point's joint, the
+Delta's platform mass, Mahjoub's m_p). The loaded balanced robot carries ``payload`` (kg) and
+``payload_weight`` (N, base frame: m times gravity).
+
 Capabilities some robots have and others not (None / False otherwise): ``error_model`` (the
 kinematic error, ageing and wear model of Cheng ch. IV, needed for service_years > 0),
 ``analysis_region`` (the default region of workspace maps), ``joint_motion`` (joint motion of a
 Cartesian end-point motion, for Cartesian trajectories), ``task_rows`` (a planar arm's end point
 moves in these rows of its base-frame coordinates; None: all three), ``position_limits``
 ((lower, upper) arrays, rad or m, +-inf where unlimited) and ``velocity_limits`` (array; a
-URDF's ``<limit>``). ``supply_hint`` says where data the robot lacks (an error model, wear
-ratios) can be supplied.
+URDF's ``<limit>``), ``stiffness`` (a Cartesian stiffness model of the end point, the Delta's
+:class:`models.delta_stiffness.DeltaStiffness`). ``supply_hint`` says where data the robot lacks
+(an error model, wear ratios) can be supplied.
+
+Regions of workspace maps: ``analysis_region`` names its axes (joint names; the Delta: the
+platform coordinates x, y, z, ``region_unit`` 'm'), and ``region_postures(axes, columns)`` turns
+the grid's coordinates into postures and says which grid points lie in the robot's workspace.
 """
 from __future__ import annotations
 
@@ -47,6 +59,10 @@ class Robot:
     task_rows = None          # rows of the end point's base-frame coordinates it moves in (all)
     position_limits = None
     velocity_limits = None
+    stiffness = None
+    region_unit = 'rad'
+    #: how many loaded (payload) balanced robots are kept
+    LOADED_CACHE = 16
     #: what the robot was loaded from: a description name, a file, a topic (robots.loader)
     source = ''
 
@@ -57,7 +73,9 @@ class Robot:
         self.joint_names = tuple(desc.joint_names)
         self.nq = len(self.joint_names)
         self.torque_limits = np.asarray(desc.torque_limits, float)
+        self.gravity_vector = np.asarray(desc.gravity, float)
         self._balanced = {}
+        self._loaded_cache = {}
 
     def __repr__(self):
         return f'<{type(self).__name__} {self.name}: {", ".join(self.joint_names)}>'
@@ -93,8 +111,9 @@ class Robot:
         """Where data this robot lacks can be supplied (for error messages)."""
         return f'its description ({getattr(self.desc, "path", "")})'
 
-    def balanced(self, mechanism: str, design: str = 'physical'):
-        """The robot with ``mechanism`` fitted in ``design`` (sized on first use, then cached)."""
+    def balanced(self, mechanism: str, design: str = 'physical', payload: float = 0.0):
+        """The robot with ``mechanism`` fitted in ``design`` (sized on first use, then cached),
+        holding ``payload`` kg at its end point (module doc; the mechanism sized without it)."""
         key = (self.check_mechanism(mechanism), self.check_design(design))
         if key not in self._balanced:
             try:
@@ -103,10 +122,50 @@ class Robot:
                 raise
             except ValueError as exc:
                 raise RequestError(str(exc)) from exc
-        return self._balanced[key]
+        payload = self.check_payload(payload)
+        if payload == 0.0:
+            return self._balanced[key]
+        lkey = key + (payload,)
+        loaded = self._loaded_cache.get(lkey)
+        if loaded is None:
+            loaded = self._loaded(self._balanced[key], payload)
+            loaded.payload = payload
+            loaded.payload_weight = payload * self.gravity_vector
+            while len(self._loaded_cache) >= self.LOADED_CACHE:
+                self._loaded_cache.pop(next(iter(self._loaded_cache)))
+            self._loaded_cache[lkey] = loaded
+        return loaded
+
+    def check_payload(self, payload) -> float:
+        """A payload mass (kg): finite and >= 0, else RequestError."""
+        try:
+            m = float(payload)
+        except (TypeError, ValueError):
+            raise RequestError(f'payload must be a mass in kg, got {payload!r}') from None
+        if not (np.isfinite(m) and m >= 0.0):
+            raise RequestError(f'payload must be a finite mass >= 0 kg, got {m!r}')
+        return m + 0.0
 
     def _balance(self, mechanism: str, design: str):
         raise NotImplementedError
+
+    def _loaded(self, balanced, payload: float):
+        """``balanced`` (this robot's balanced robot without payload) with ``payload`` kg at the
+        end point, its mechanism unchanged."""
+        raise RequestError(f'{self.name}: a payload is not modelled for this kind of robot')
+
+    # -- regions of workspace maps ---------------------------------------------------------------
+    def region_postures(self, axes, columns):
+        """(Q (k, nq), inside (N,) bool) of N grid points: ``columns`` holds one (N,) array per
+        axis of ``axes``; Q holds the postures of the points inside the robot's workspace, in
+        order. Joint-space regions: the named joints take the grid's values, the others 0, and
+        every point is inside."""
+        names = list(self.joint_names)
+        n = len(columns[0]) if columns else 0
+        Q = np.zeros((n, self.nq))
+        for a, c in zip(axes, columns):
+            Q[:, names.index(a)] = c
+        return Q, np.ones(n, bool)
 
     def design_parameters(self, mechanism: str) -> list:
         """(name, value, unit) of both designs of ``mechanism`` (physical first)."""

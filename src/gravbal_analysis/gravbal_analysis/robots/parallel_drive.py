@@ -29,6 +29,13 @@ class ParallelDriveRobot(Robot):
         return ParallelDriveBalance(self.model, *design_parallel_drive(self.model, mechanism,
                                                                        design))
 
+    def _loaded(self, balanced: ParallelDriveBalance, payload: float) -> ParallelDriveBalance:
+        """The payload added to the description's m_p (a point mass at the end point, eq. 3.2),
+        in the bare and in the counterweighted arm."""
+        return ParallelDriveBalance(self.model.with_payload(self.model.payload + payload),
+                                    balanced.design,
+                                    balanced.arm.with_payload(balanced.arm.payload + payload))
+
     def design_parameters(self, mechanism: str) -> list:
         """The counterweights of both designs; for ``none``, the arm's field: its local and
         global field index (Mahjoub eqs. 6.1-6.5, dimensionless) and A1, A2 (eq. 3.2, kg m)."""

@@ -11,7 +11,7 @@ import numpy as np
 from ..core.errors import RequestError
 from ..mechanisms.balancer import MECHANISMS, BalancedArm, design_balancer
 from ..mechanisms.decoupling import candidate_joints
-from ..models.serial_arm import ArmModel
+from ..models.serial_arm import ArmModel, ExtraMass
 from ..models.urdf import UrdfArm
 from .base import Robot
 
@@ -53,6 +53,14 @@ class SerialRobot(Robot):
 
     def _balance(self, mechanism: str, design: str) -> BalancedArm:
         return BalancedArm(self.model, design_balancer(self.model, mechanism, design))
+
+    def _loaded(self, balanced: BalancedArm, payload: float) -> BalancedArm:
+        """The payload as a point mass fixed to the end point's joint at the end point (the
+        PUMA's wrist centre): Pinocchio's model of the arm with the extra mass."""
+        arm = self.model
+        mass = ExtraMass(arm.model.names[arm.end_parent], payload,
+                         tuple(float(x) for x in arm.end_placement.translation))
+        return BalancedArm(arm.with_masses([mass]), balanced.design)
 
 
 class UrdfRobot(SerialRobot):
