@@ -4,6 +4,9 @@ parallel_drive): the closed-form model of :mod:`models.parallel_drive`, point co
 as the parameters of /design_balancer with mechanism ``none``."""
 from __future__ import annotations
 
+import math
+from dataclasses import replace
+
 from ..mechanisms.parallel_drive import MECHANISMS, ParallelDriveBalance, design_parallel_drive
 from ..models.field_index import field_indices
 from ..models.parallel_drive import ParallelDriveModel
@@ -26,8 +29,14 @@ class ParallelDriveRobot(Robot):
         self.analysis_region = desc.analysis_region or None
 
     def _balance(self, mechanism: str, design: str) -> ParallelDriveBalance:
-        return ParallelDriveBalance(self.model, *design_parallel_drive(self.model, mechanism,
-                                                                       design))
+        d, balanced = design_parallel_drive(self.model, mechanism, design)
+        if mechanism == 'none' and not math.isfinite(self._field()['local_field_index']):
+            d = replace(d, notes=('field.local_field_index is infinite (A2 = 0: tau_2 = 0 in '
+                                  'every posture, Mahjoub sec. 6.6) and not listed',))
+        return ParallelDriveBalance(self.model, d, balanced)
+
+    def _field(self) -> dict:
+        return field_indices(self.model)
 
     def _loaded(self, balanced: ParallelDriveBalance, payload: float) -> ParallelDriveBalance:
         """The payload added to the description's m_p (a point mass at the end point, eq. 3.2),
@@ -38,10 +47,13 @@ class ParallelDriveRobot(Robot):
 
     def design_parameters(self, mechanism: str) -> list:
         """The counterweights of both designs; for ``none``, the arm's field: its local and
-        global field index (Mahjoub eqs. 6.1-6.5, dimensionless) and A1, A2 (eq. 3.2, kg m)."""
+        global field index (Mahjoub eqs. 6.1-6.5, dimensionless) and A1, A2 (eq. 3.2, kg m). A
+        local index that is infinite (A2 = 0, Fig. 6.22) is left out (a reply holds finite
+        numbers; /design_balancer's message says so)."""
         if self.check_mechanism(mechanism) != 'none':
             return super().design_parameters(mechanism)
-        f = field_indices(self.model)
-        return [('field.local_field_index', f['local_field_index'], '1'),
-                ('field.global_field_index', f['global_field_index'], '1'),
-                ('field.A1', f['A1'], 'kg m'), ('field.A2', f['A2'], 'kg m')]
+        f = self._field()
+        out = [('field.local_field_index', f['local_field_index'], '1'),
+               ('field.global_field_index', f['global_field_index'], '1'),
+               ('field.A1', f['A1'], 'kg m'), ('field.A2', f['A2'], 'kg m')]
+        return [p for p in out if math.isfinite(p[1])]
