@@ -25,6 +25,9 @@ ARMS = {'mahjoub_fig3_4': (20.0, 15.0, 0.15, 0.30, 0.5, 0.7),
         'mahjoub_fig6_1': (20.0, 8.0, -0.20, 0.30, 0.5, 0.7),
         'mahjoub_fig6_22': (20.0, 15.0, 0.15, 0.00, 0.5, 0.7)}
 DELTA_POSTURES = [(0.6, 0.7, 0.8), (0.7, 0.7, 0.7), (0.2, 0.9, 0.4), (0.5, 0.8, 0.6)]
+#: platform positions on the Delta's mirror plane y = 0 (to rounding, as the map's grid has
+#: them), where the radius's secular equation is at its hard case
+MIRROR = [(0.46, 1.1e-16, -1.0), (0.48, 1.1e-16, -1.0), (0.61, 0.0, -1.0)]
 
 
 def data(name):
@@ -200,7 +203,8 @@ def test_force_radius_and_payload_puma_brute_force(analyser, caller):
 
 def test_force_radius_and_payload_delta_brute_force(analyser, caller):
     lim = limits_of('delta')
-    for q in DELTA_POSTURES:
+    model = delta_core().model
+    for q in DELTA_POSTURES + [tuple(x) for x in model.inverse_kinematics(MIRROR)]:
         for mech in ('none', 'pantograph'):
             check_capability(caller, 'delta', mech, q, (0, 1, 2), lim)
 

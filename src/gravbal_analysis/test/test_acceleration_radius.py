@@ -128,3 +128,25 @@ def test_elbow_singularity_is_flagged_not_nan(puma):
 def test_unknown_bound():
     with pytest.raises(ValueError, match='torque_bound'):
         acceleration_radius(np.eye(3)[None], np.zeros((1, 3)), 'sphere')
+
+
+@pytest.mark.parametrize('p0', [0.0, 1e-17, -8.3e-17, 1e-16, -1e-15, 1e-14, 1e-13, 3e-13,
+                                1e-12, 1e-10, 1e-6])
+def test_near_the_hard_case_the_radius_is_brute_forces(p0):
+    """The secular equation's hard case (Moré and Sorensen 1983): the set's centre has (almost)
+    no part along the ellipsoid's longest axis. A symmetric posture gives such a part from
+    rounding alone (the Delta's y = 0 plane: 1e-16), where Newton's start 1 - |p_0| rounded to
+    the pole and the radius came out 2.4 times too large. Every p_0 down to 0 must give the
+    brute-force distance, for one posture and in a batch."""
+    s = np.array([1.0 / 0.00095119, 1.0 / 0.00072444, 1.0 / 0.00055236])   # descending
+    p = np.array([p0, 0.602345418, 0.246579922])
+    Q, _ = np.linalg.qr(np.random.default_rng(7).normal(size=(3, 3)))
+    # the set ||W a + h|| <= 1 whose SVD frame (W = U diag(1/s) V^T) gives U^T h = p
+    W = Q @ np.diag(1.0 / s)
+    h = Q @ p
+    A, b = np.linalg.inv(W), -np.linalg.solve(W, h)
+    ref = brute_ellipsoid(A, b)
+    one = radius_ellipsoid(W[None], h[None])[0]
+    batch = radius_ellipsoid(np.stack([W, W, np.eye(3)]), np.stack([h, -h, np.zeros(3)]))
+    assert one == pytest.approx(ref, rel=1e-7)
+    assert batch[:2] == pytest.approx([ref, ref], rel=1e-7)

@@ -47,6 +47,14 @@ SINGULAR_TOL = 1e-8
 SECULAR_TOL = 1e-15
 #: at most this many iterations (a bisection step when Newton's leaves the bracket)
 SECULAR_ITERATIONS = 80
+#: the hard case is taken when the part of p along the largest s is at most this (||p|| < 1):
+#: then the root u lies within about HARD_CASE_TOL of the pole u = 1, closer than Newton's
+#: iterates can resolve (1 - u rounds to 0 below 1.1e-16, and z_0 = p_0 / (1 - u) divides by 0),
+#: and the distance differs from the hard case's by O(HARD_CASE_TOL). Symmetric postures give
+#: such p_0 from rounding alone (the Delta's y = 0 plane: p_0 ~ 1e-16).
+HARD_CASE_TOL = 1e-13
+#: Newton starts no closer to the pole than this (1 - u stays representable)
+_POLE_GAP = 4.0 * np.finfo(float).eps
 
 
 def singular_postures(J, singular_tol: float = SINGULAR_TOL) -> np.ndarray:
@@ -107,7 +115,8 @@ def _nearest_boundary(s, p):
     rows at once until |F| < SECULAR_TOL or the step is below the float spacing at u (typically
     3-5 steps). The component along the largest
     s is then taken from the constraint itself, which also covers the degenerate case p_0 = 0
-    where the root is u = 1 (Moré and Sorensen's "hard case").
+    where the root is u = 1 (Moré and Sorensen's "hard case"), and its neighbourhood
+    |p_0| <= HARD_CASE_TOL, where the root is closer to the pole than floats resolve.
     """
     N = len(s)
     if N == 1:                     # one posture (a single request): the same in plain floats
@@ -118,8 +127,8 @@ def _nearest_boundary(s, p):
     top = rho >= 1.0 - 1e-14
     rest = np.divide(p, 1.0 - rho, out=np.zeros_like(p), where=~top)
     ptop = np.sqrt(np.einsum('ki,ki->k', np.where(top, p, 0.0), np.where(top, p, 0.0)))
-    hard = (ptop == 0.0) & (np.einsum('ki,ki->k', rest, rest) <= 1.0)
-    u = np.where(hard, 1.0, 1.0 - ptop)            # right of the root (F >= 0)
+    hard = (ptop <= HARD_CASE_TOL) & (np.einsum('ki,ki->k', rest, rest) <= 1.0)
+    u = np.where(hard, 1.0, np.minimum(1.0 - ptop, 1.0 - _POLE_GAP))   # right of the root
     active = ~hard
     with np.errstate(divide='ignore', invalid='ignore'):    # rows already done may divide by 0
         for _ in range(SECULAR_ITERATIONS):
@@ -159,10 +168,10 @@ def _nearest_boundary_one(s, p) -> float:
     def z_of(u):
         return [x / (1.0 - u * r) if x != 0.0 and 1.0 - u * r > 0.0 else 0.0
                 for x, r in zip(p, rho)]
-    if ptop == 0.0 and rest <= 1.0:
+    if ptop <= HARD_CASE_TOL and rest <= 1.0:
         u = 1.0
     else:
-        u = 1.0 - ptop
+        u = min(1.0 - ptop, 1.0 - _POLE_GAP)
         for _ in range(SECULAR_ITERATIONS):
             z = z_of(u)
             n2 = sum(x * x for x in z)
