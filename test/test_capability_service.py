@@ -61,14 +61,14 @@ def posture(caller, robot, mechanism, q, ns=NS, **kw):
     return r
 
 
-def fd_jacobian(caller, robot, q, h=1e-5):
+def fd_jacobian(caller, robot, q, h=1e-5, ns=NS):
     """dP/dq (3, n) by central differences of the replies' end_point_position."""
     q = np.asarray(q, float)
     cols = []
     for i in range(len(q)):
         dq = np.zeros(len(q))
         dq[i] = h
-        p = [np.array(posture(caller, robot, 'none', q + s * dq).end_point_position)
+        p = [np.array(posture(caller, robot, 'none', q + s * dq, ns=ns).end_point_position)
              for s in (1, -1)]
         cols.append((p[0] - p[1]) / (2 * h))
     return np.stack(cols, axis=1)
@@ -134,11 +134,13 @@ def bisect_payload(J_t, up, s, limits, bound):
     return lo
 
 
-def check_capability(caller, robot, mechanism, q, rows, limits):
-    J = fd_jacobian(caller, robot, q)[list(rows)]
+def check_capability(caller, robot, mechanism, q, rows, limits, ns=NS):
+    """Both bounds: the reply's force radius and payload capacity, with and without the
+    mechanism, against brute force from its own residual and gravity torques."""
+    J = fd_jacobian(caller, robot, q, ns=ns)[list(rows)]
     up = np.array([0.0, 0.0, 1.0])[list(rows)]
     for bound in ('ellipsoid', 'box'):
-        r = posture(caller, robot, mechanism, q, torque_bound=bound)
+        r = posture(caller, robot, mechanism, q, ns=ns, torque_bound=bound)
         for static, radius, payload in (
                 (np.array(r.residual_torque), r.force_radius, r.payload_capacity),
                 (np.array(r.gravity_torque), r.force_radius_unbalanced,
@@ -199,6 +201,11 @@ def test_force_radius_and_payload_puma_brute_force(analyser, caller):
         q = [rng.uniform(-np.pi, np.pi), rng.uniform(-1.4, 0.3), rng.uniform(1.9, 3.4)]
         for mech in ('none', 'counterweight', 'parallelogram'):
             check_capability(caller, 'puma560', mech, q, (0, 1, 2), lim)
+    # the thesis designs leave a residual (their printed masses and springs, Tables 5-6): the
+    # static measures take it as it is (Cheng's idealisation is the acceleration radius's)
+    for mech in ('counterweight', 'parallelogram'):
+        assert max(map(abs, posture(caller, 'puma560', mech, q, ns=THESIS).residual_torque)) > 0.1
+        check_capability(caller, 'puma560', mech, q, (0, 1, 2), lim, ns=THESIS)
 
 
 def test_force_radius_and_payload_delta_brute_force(analyser, caller):

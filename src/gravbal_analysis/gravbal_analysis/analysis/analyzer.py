@@ -109,9 +109,12 @@ class Analyzer:
         return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro
 
     def capability(self, res: RadiusResult, bound: str = 'ellipsoid', Q=None) -> Capability:
-        """Generalized weight of the residual (Mahjoub sec. 3.3), force radius and payload
-        capacity (ch. 4) of a RadiusResult's robot, from the standing torque its radius used
-        (``res.static``: the residual; zero, or the payload's, for an idealised design).
+        """Generalized weight (Mahjoub sec. 3.3), force radius and payload capacity (ch. 4) of a
+        RadiusResult's robot, from the torque that holds it standing (``res.residual``: g(q)
+        without a mechanism, what the mechanism leaves with one, the payload included). The
+        thesis designs' idealisation (Cheng's gravity taken as balanced) belongs to the
+        acceleration radius only: these static measures take the residual their mechanism
+        really leaves.
 
         The payload capacity is unbounded only where the payload loads no actuator (J^T g_vec
         = 0: a singular posture where the structure carries it); such a posture (a row of
@@ -120,8 +123,8 @@ class Analyzer:
         rows = getattr(self.robot, 'task_rows', None)
         limits = self.robot.torque_limits
         W, _ = generalized_weight(t.J, res.residual, rows)
-        fr = force_radius(t.J, res.static, limits, bound, rows)
-        pc = payload_capacity(t.J, res.static, limits, self.robot.gravity_vector, bound)
+        fr = force_radius(t.J, res.residual, limits, bound, rows)
+        pc = payload_capacity(t.J, res.residual, limits, self.robot.gravity_vector, bound)
         bad = ~np.isfinite(pc) | ~np.isfinite(fr)
         if np.any(bad):
             k = int(np.argmax(bad))

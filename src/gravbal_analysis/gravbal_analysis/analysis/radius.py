@@ -8,8 +8,6 @@ designs are idealised (the balanced robot's gravity taken as zero, Cheng's assum
 standing torque is then zero in the radius, while the residual torque reported stays what the
 mechanism leaves. A payload (``Robot.balanced(..., payload=m)``) is not the mechanism's to
 balance: an idealised design's standing torque is then the payload's alone, -J^T (m g_vec).
-``RadiusResult.static`` is the standing torque the radius used (the force capability uses the
-same).
 """
 from __future__ import annotations
 
@@ -28,7 +26,6 @@ class RadiusResult:
     singular: np.ndarray        # (N,) bool
     residual: np.ndarray        # (N, n) torque still needed with the mechanism, standing
     terms: object = None        # the balanced robot's DynamicTerms
-    static: np.ndarray = None   # (N, n) the standing torque the radius used (module doc)
 
 
 def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
@@ -46,7 +43,7 @@ def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
         J, jdqd = J[:, list(rows)], jdqd[:, list(rows)]
     A, a0, singular = image_map(t.M, J, static, velocity_terms=t.nle - t.g, jdqd=jdqd,
                                 limits=bal.limits)
-    return RadiusResult(image_radius(A, a0, bound), singular, t.g, t, static)
+    return RadiusResult(image_radius(A, a0, bound), singular, t.g, t)
 
 
 def idealised_static(bal, t) -> np.ndarray:

@@ -315,7 +315,13 @@ def plot_region(plot: Path, an, mechanism: str, region: Region, r: dict, years: 
                               force=float(an.balanced(mechanism).force[2]),
                               payload=s.data.payload + payload, self_weight=True,
                               radius=an.robot.force_workspace.radius)
-            written.append(plot_elastic_maps(plot, emap))
+            z = emap.z
+            written.append(plot_elastic_maps(plot, emap, (
+                f'{an.name} {mechanism}: elastic errors at z = {z:g} m (Baradat et al. 2008 '
+                f'Fig. 11)\nown weight and {emap.payload:g} kg payload; unbalanced (dark), '
+                f'F = {emap.force:.1f} N (light); max |dz| '
+                f'{1e3 * np.abs(r["e_o"][:, 2]).max():.3f} -> '
+                f'{1e3 * np.abs(r["e_i"][:, 2]).max():.3f} mm')))
             plot = flat
         written.append(plot_maps(plot, region, maps, title, r['inside']))
     except OSError as exc:

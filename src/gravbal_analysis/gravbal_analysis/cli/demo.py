@@ -103,6 +103,55 @@ def _print_service_life(caller, ns, out_dir):
 DELTA_POSTURES = [(0.7, 0.7, 0.7), (0.6, 0.7, 0.8), (0.2, 0.9, 0.4)]
 
 
+def _print_force_capability(caller):
+    """Mahjoub 1990 ch. 4 for the PUMA 560: force radius and payload capacity at the README's
+    posture and their means over the default region, without and with each mechanism."""
+    from gravbal_msgs.srv import EvaluatePosture, EvaluateWorkspace
+    q = POSTURES[0]
+    print('\n== force radius and payload capacity (robot puma560, Mahjoub 1990 ch. 4, ellipsoid '
+          'bound, at the wrist centre; unbalanced -> with the mechanism) ==')
+    print(f'{"mechanism":<14s} {"F_r at q (N)":>18s} {"payload at q (kg)":>18s}  '
+          f'{"mean F_r (N)":>18s} {"mean payload (kg)":>18s}  q = {q}, default region')
+    for mech in MECHANISMS[1:]:
+        r = caller.call(EvaluatePosture, 'evaluate_posture', robot='puma560', mechanism=mech,
+                        position=list(q))
+        w = caller.call(EvaluateWorkspace, 'evaluate_workspace', robot='puma560', mechanism=mech)
+        if not (r.success and w.success):
+            print(f'{mech:<14s} FAILED: {r.message if not r.success else w.message}')
+            continue
+        print(f'{mech:<14s} {r.force_radius_unbalanced:8.2f} -> {r.force_radius:6.2f} '
+              f'{r.payload_capacity_unbalanced:8.2f} -> {r.payload_capacity:6.2f}  '
+              f'{w.force_radius_unbalanced_mean:8.2f} -> {w.force_radius_mean:6.2f} '
+              f'{w.payload_capacity_unbalanced_mean:8.2f} -> {w.payload_capacity_mean:6.2f}')
+
+
+def _print_table5(caller):
+    """Baradat et al. 2008 Table 5 through /evaluate_workspace: the largest elastic errors over
+    the z = -1 m plane, unbalanced and with the pantograph, gravbal's and the paper's."""
+    from gravbal_msgs.srv import EvaluateWorkspace
+
+    from ..analysis.elastic import COMPONENTS, paper_table5
+    from ..models.description import load_description
+    paper = paper_table5(load_description('delta'))
+    for ns, what in (('/thesis', "the paper's F = 931 N"), ('', "gravbal's eq. 12 force")):
+        r = caller.call(EvaluateWorkspace, f'{ns}/evaluate_workspace', robot='delta',
+                        mechanism='pantograph', plot_path=f'delta_fig11{ns.replace("/", "_")}.png')
+        print(f'\n== {ns}/evaluate_workspace (robot delta, pantograph, {what}): Table 5, max '
+              '|error| over the z = -1 m plane ==')
+        if not r.success:
+            print(f'  FAILED: {r.message}')
+            continue
+        print(f'  {sum(r.inside)} platform positions (r <= 0.7 m, 0.01 m grid); {r.message}')
+        print(f'  {"":<8s} {"gravbal: unbalanced":>20s} {"balanced":>10s} {"gain":>7s}   '
+              f'{"paper: unbalanced":>18s} {"balanced":>10s} {"gain":>7s}')
+        for k, c in enumerate(COMPONENTS):
+            unit, scale = ('mm', 1e3) if k < 3 else ('mrad', 1e3)
+            u, b = r.elastic_displacement_unbalanced_max[k], r.elastic_displacement_max[k]
+            print(f'  {c:<8s} {scale * u:15.3f} {unit:<4s} {scale * b:10.3f} '
+                  f'{100 * (1 - b / u):6.1f}%   {scale * paper.unbalanced[k]:13.3f} {unit:<4s} '
+                  f'{scale * paper.balanced[k]:10.3f} {100 * paper.gain[k]:6.1f}%')
+
+
 def _print_delta(caller):
     """The Delta of Baradat et al. 2008: the pantograph's force (eq. 12), its torque reductions
     over the workspace, and the torques and acceleration radius at a few postures."""
@@ -191,7 +240,9 @@ def main(argv=None) -> int:
         _print_design(caller, DesignBalancer)
         _print_postures(caller, EvaluatePosture, 'ellipsoid')
         _print_postures(caller, EvaluatePosture, 'box')
+        _print_force_capability(caller)
         _print_delta(caller)
+        _print_table5(caller)
         bad = caller.call(EvaluatePosture, 'evaluate_posture', robot='puma560',
                           mechanism='counterweight', position=[0.0, float('nan'), 1.0])
         print(f'\nbad request (NaN position): success={bad.success}: {bad.message}')
