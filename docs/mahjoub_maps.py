@@ -5,6 +5,12 @@
 Writes the PNG (force radius without and with full balance, payload capacity, magnitude index,
 with the equipotential lines of Fig. 3.5 and the generalized weight arrows of Fig. 3.7) and
 prints the tables of the doc: field indices, values at a few postures, map extremes.
+
+The maps are computed by the services' path: the ``Analyzer`` that /evaluate_posture and
+/evaluate_workspace run (``Analyzer.radius`` and ``Analyzer.capability``), over the postures of
+a Cartesian grid (inverse kinematics); "fully balanced" is the arm with its physical
+counterweights (A1 = A2 = 0). The script checks them against the phase-1 functions called
+directly (bare static torque g(q), and zero).
 """
 import argparse
 from pathlib import Path
@@ -17,6 +23,7 @@ from gravbal_analysis.analysis.generalized_weight import generalized_weight
 from gravbal_analysis.models.description import load_description
 from gravbal_analysis.models.parallel_drive import ParallelDriveModel
 from gravbal_analysis.models.serial_arm import ArmModel
+from gravbal_analysis.analysis.requests import make_analyzer
 
 ROWS = (0, 2)
 NAMES = ['mahjoub_fig3_4', 'mahjoub_fig6_1', 'mahjoub_fig6_8', 'mahjoub_fig6_15',
@@ -95,6 +102,13 @@ def maps(out: Path):
     inside &= np.where(inside, sin12 > 1e-6, False)
     t = m.terms(Q[inside])
     e = evaluate(m, t.J, t.g, ROWS)
+    # the services' path: the analyser of /evaluate_posture and /evaluate_workspace
+    an = make_analyzer('mahjoub_fig3_4')
+    for mech, radius, payload in (('none', 'r_e', 'p_e'), ('counterweight', 'r_e0', 'p_e0')):
+        cap = an.capability(an.radius(mech, Q[inside]), 'ellipsoid', Q[inside])
+        assert np.allclose(cap.force_radius, e[radius], rtol=1e-12, atol=1e-9), mech
+        assert np.allclose(cap.payload_capacity, e[payload], rtol=1e-12, atol=1e-9), mech
+        e[radius], e[payload] = cap.force_radius, cap.payload_capacity
 
     def grid(v):
         out = np.full(n * n, np.nan)
@@ -109,7 +123,8 @@ def maps(out: Path):
           f"payload {e['p_e'].min():.2f}..{np.percentile(e['p_e'], 99):.2f} (99th pct) "
           f"median {np.median(e['p_e']):.2f} kg, balanced median {np.median(e['p_e0']):.2f} kg; "
           f"eta_m max {e['eta_m'].max():.3f}; r_e0 >= r_e everywhere: "
-          f"{bool(np.all(e['r_e0'] >= e['r_e']))}")
+          f"{bool(np.all(e['r_e0'] >= e['r_e']))}; the services' Analyzer = the phase-1 "
+          "functions to 1e-12")
     fig, axs = plt.subplots(2, 2, figsize=(12, 11))
     panels = [(grid(e['r_e']), 'force radius, unbalanced (N, ellipsoid bound)', 'viridis'),
               (grid(e['r_e0']), 'force radius, fully balanced (N): the minor semi-axis',
