@@ -66,7 +66,8 @@ def main() -> int:
                     pr_w = pointwise(r.payload_capacity, r.payload_capacity_unbalanced)
                     print(f'| {design} | {bound} | {mech} | {fo:.2f} | {fi:.2f} | '
                           f'{pct(fi / fo - 1)} | {fr_w:+.4f} | {po:.2f} | {pi:.2f} | '
-                          f'{pct(pi / po - 1)} | {pr_w:+.4f} | {r.maneuverability_ratio_mean:+.4f} |')
+                          f'{pct(pi / po - 1)} | {pr_w:+.4f} | '
+                          f'{r.maneuverability_ratio_mean:+.4f} |')
         paper = paper_table5(load_description('delta'))
         print('\n| component | design (F) | gravbal unbalanced | gravbal balanced | gain | '
               'paper unbalanced | paper balanced | paper gain |')

@@ -54,10 +54,10 @@ workspace:                          # eqs. 10-12 (reconstruction)
   z_min: -1.3                       # m
   z_max: -0.7                       # m
   spacing: 0.025                    # m, grid step
-analysis_region:                    # default region of /evaluate_workspace: platform positions (m),
-  axes: [x, y, z]                   # Fig. 11 / Table 5's z = -1 m plane on a 0.01 m grid, cut to
-  lower: [-0.7, -0.7, -1.0]         # the workspace cylinder above (r <= 0.7 m): 15,373 points
-  upper: [0.7, 0.7, -1.0]
+analysis_region:                    # default region of /evaluate_workspace: platform positions
+  axes: [x, y, z]                   # (m), Fig. 11 / Table 5's z = -1 m plane on a 0.01 m grid,
+  lower: [-0.7, -0.7, -1.0]         # cut to the workspace cylinder above (r <= 0.7 m): 15,373
+  upper: [0.7, 0.7, -1.0]           # points; one sample on z, lower = upper: the plane
   samples: [141, 141, 1]
 trajectory:                         # eqs. 15-21, Tables 2-3 (reconstruction of Fig. 14)
   line_top: [0.3, 0.0, -0.65]       # m

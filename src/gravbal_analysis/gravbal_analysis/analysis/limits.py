@@ -47,7 +47,8 @@ import numpy as np
 from ..core.errors import RequestError, echo as shown
 
 __all__ = ['MAX_YEARS', 'MAX_RELATIVE_LENGTH_ERROR', 'MAX_JOINT_ANGLE', 'MAX_JOINT_SPEED',
-           'MAX_PAYLOAD', 'MAX_POINTS', 'NEAR_SINGULAR', 'Range', 'REQUESTS', 'REPLIES', 'check_request',
+           'MAX_PAYLOAD', 'MAX_POINTS', 'NEAR_SINGULAR', 'Range', 'REQUESTS', 'REPLIES',
+           'WORKSPACE_MAPS', 'WORKSPACE_ELASTIC_MAPS', 'check_request',
            'check_reply', 'hadamard_ratio', 'shown']
 
 MAX_YEARS = 100.0
