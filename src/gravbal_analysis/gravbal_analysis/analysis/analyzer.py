@@ -11,9 +11,9 @@ maneuverability ratio, and, for robots with an error model, ageing and service l
 
 and, after t years of service, r_e and the deterioration rate (eq. 50, :mod:`deterioration`).
 ``capability`` adds Mahjoub's generalized weight (ch. 3), force radius and payload capacity
-(ch. 4) of the same standing torque the radius used, and ``elastic`` the Delta's elastic errors
-(Baradat et al. 2008 eqs. 22-23) for robots with a stiffness model. Every evaluation takes a
-``payload`` (kg at the end point; :meth:`robots.base.Robot.balanced`).
+(ch. 4) of the torque that holds the robot standing (as built), and ``elastic`` the Delta's
+elastic errors (Baradat et al. 2008 eqs. 22-23) for robots with a stiffness model. Every
+evaluation takes a ``payload`` (kg at the end point; :meth:`robots.base.Robot.balanced`).
 ``workspace`` and ``service_life`` give the region means (eqs. 32, 51) and the service-life
 projection (ch. IV). What a robot does not have (an error and wear model, a default analysis
 region) is a RequestError naming what is missing. The checked entry points the ROS services
@@ -53,6 +53,7 @@ class Capability:
     generalized_weight: np.ndarray      # (N, 3) N, base frame: -J^-T of the residual
     force_radius: np.ndarray            # (N,) N
     payload_capacity: np.ndarray        # (N,) kg, besides the payload held
+
 
 class Analyzer:
     """One robot and the design its evaluations use (balancers sized once, on first use)."""

@@ -29,7 +29,8 @@ from ..core.errors import RequestError
 from .limits import MAX_POINTS, NEAR_SINGULAR, check_request, hadamard_ratio, shown
 
 __all__ = ['MAX_POINTS', 'Region', 'default_region', 'make_region', 'grid', 'region_points',
-           'resolve_plot_path', 'maps_path', 'plot_maps', 'plot_run_chart']
+           'resolve_plot_path', 'maps_path', 'plot_axes', 'plot_maps', 'plot_region',
+           'plot_run_chart']
 
 
 @dataclass(frozen=True)
@@ -314,7 +315,8 @@ def plot_region(plot: Path, an, mechanism: str, region: Region, r: dict, years: 
                               unbalanced=grid6(r['e_o']), balanced=grid6(r['e_i']),
                               force=float(an.balanced(mechanism).force[2]),
                               payload=s.data.payload + payload, self_weight=True,
-                              radius=an.robot.force_workspace.radius)
+                              radius=getattr(getattr(an.robot, 'force_workspace', None),
+                                             'radius', np.inf))
             z = emap.z
             written.append(plot_elastic_maps(plot, emap, (
                 f'{an.name} {mechanism}: elastic errors at z = {z:g} m (Baradat et al. 2008 '
