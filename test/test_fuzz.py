@@ -73,7 +73,25 @@ NODES = [
     NodeEntry('sim', 'gravbal_sim', 'sim',
               params={'autostart': False, 'topic': f'{NS}/sim_joint_states'},
               valid={'rate': [250.0, 1000.0], 'loop': [True, False]}),
+    NodeEntry('player', 'gravbal_analysis', 'player',        # 'bag': written by ``started``
+              params={'exit_when_done': False}),
 ]
+
+
+def small_bag(directory: Path) -> Path:
+    """A closed bag of three JointStates on one topic, for the player."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from gravbal_analysis.bag.writer import BagWriter
+    w = BagWriter(directory / 'small_bag')
+    topic = f'{NS}/played_joint_states'
+    w.add_topic(topic, 'sensor_msgs/msg/JointState')
+    for k in range(3):
+        msg = JointState(name=['joint_1'], position=[0.1 * k])
+        w.write(topic, serialize_message(msg), log_time=(k + 1) * 10 ** 6)
+    w.close()
+    return w.path
 
 
 # -- the documented ranges, read from the .srv comments ------------------------------------------
@@ -377,6 +395,8 @@ def started(caller, tmp_path_factory):
             params = dict(e.params)
             if e.name == 'analyser':
                 params['output_dir'] = str(cwd / 'output')
+            if e.name == 'player':
+                params['bag'] = str(small_bag(cwd))
             procs[e.name] = start_node(executable(e.package, e.executable), env=dict(os.environ),
                                        params=params, ns=NS, cwd=str(cwd))
         for e in NODES:

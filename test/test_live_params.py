@@ -55,7 +55,8 @@ def link(caller, ros_node, tmp_path_factory):
     proc = start_node(executable('gravbal_analysis', 'balancer'), params={
         'robot': 'puma560', 'mechanism': 'none', 'topic': '/lp/js', 'output_topic': '/lp/out',
         'effort_command_topic': '/lp/effort', 'effort_command_joints': str(ORDER),
-        'warn_period': 0.2, 'diagnostics_period': 0.5}, ns='/lp', stdout=out,
+        'warn_period': 0.2, 'diagnostics_period': 0.5,
+        'wait_for_subscribers': 1}, ns='/lp', stdout=out,    # our subscribers matched first
         stderr=subprocess.STDOUT)
     got = {'bt': [], 'eff': [], 'diag': []}
     subs = [ros_node.create_subscription(BalanceTorque, '/lp/out', got['bt'].append, QOS),
@@ -214,13 +215,15 @@ def test_simulator_refuses_bad_parameters_and_keeps_its_clock(processes, caller,
     assert set(np.diff(stamps)) == {10_000_000}         # 100 Hz: t0 + k / rate, no drift
 
 
-def test_readme_lists_every_balancer_and_simulator_parameter():
+def test_readme_lists_every_balancer_simulator_and_player_parameter():
     from pathlib import Path
 
     from gravbal_analysis.nodes.balancer_node import PARAMETERS as BALANCER
+    from gravbal_analysis.nodes.player_node import PARAMETERS as PLAYER
     from gravbal_sim.sim_node import PARAMETERS as SIM
     text = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
-    for title, specs in (('### Balancer parameters', BALANCER), ('### Simulator parameters', SIM)):
+    for title, specs in (('### Balancer parameters', BALANCER), ('### Simulator parameters', SIM),
+                         ('### Player parameters', PLAYER)):
         table = text.split(title, 1)[1].split('\n###', 1)[0]
         rows = {line.split('|')[1].strip().strip('`'): line for line in table.splitlines()
                 if line.startswith('| `')}

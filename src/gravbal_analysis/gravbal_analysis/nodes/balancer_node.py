@@ -101,7 +101,8 @@ PARAMETERS = [
     Param('latency_warning', 0.1, 'warn when the oldest state of a batch waited longer',
           unit='s', read_only=True, range=(0.001, 3600.0)),
     Param('wait_for_subscribers', 0, 'queue the states until the output has this many matched '
-          'subscribers (gravbal up: the recorder and any other subscriber)', range=(0, 1000)),
+          'subscribers (gravbal up: the recorder and any other subscriber), and the effort '
+          'command topic, when set, one', range=(0, 1000)),
     Param('diagnostics_period', 1.0, 'period of the DiagnosticArray on /diagnostics; 0 = off',
           unit='s', read_only=True, range=(0.0, 3600.0)),
     Param('effort_command_topic', '', "std_msgs/Float64MultiArray of the standing residual "
@@ -229,7 +230,10 @@ class BalancerNode(Node):
 
     def _holding(self) -> bool:
         n = self.params['wait_for_subscribers']
-        return (n > 0 and not self._stopping and self.pub.get_subscription_count() < n)
+        if n <= 0 or self._stopping:
+            return False
+        return self.pub.get_subscription_count() < n or (
+            self.effort_pub is not None and self.effort_pub.get_subscription_count() < 1)
 
     def _run(self):
         try:

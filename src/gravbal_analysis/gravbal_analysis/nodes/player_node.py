@@ -10,16 +10,9 @@ logs what it recovered and that ``gravbal bag reindex`` finalises the bag. A bag
 read at all (not MCAP, a FIFO, a directory that is no bag), an unknown topic or nothing to play
 is a start-up error (exit code 2) with the reason.
 
-Parameters (declared with defaults):
-  bag (string, '')                   bag directory (or .mcap file); required
-  topics (string[], unset)           topics to play; unset = every topic except service events
-  rate (double, 1.0)                 time factor: 2.0 plays twice as fast; 0 = as fast as possible
-  wait_for_subscribers (int, 0)      wait until every played topic has this many subscribers
-  wait_timeout (double, 30.0)        s to wait for them before playing anyway
-  qos_depth (int, 1000)              keep-last depth of the publishers (reliable unless the bag
-                                     says every recorded publisher was best effort)
-  exit_when_done (bool, true)        shut the node down once everything is played and
-                                     acknowledged
+Parameters: ``PARAMETERS`` below (declared through ``nodes.parameters``; the README's player
+table is generated from them and a test keeps the two equal). All are read-only: a player
+plays one bag with one configuration; start another to play it differently.
 
 The node logs how many messages it played per topic.
 """
@@ -33,16 +26,32 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterUninitializedException
-from rclpy.parameter import Parameter
 
 from ..bag.reader import inspect_bag
 from ..bag.schema import BagError
-from .runtime import run_node
+from .parameters import Param, Parameters
 from .recorder_node import message_class
+from .runtime import run_node
 
-__all__ = ['PlayerNode', 'main', 'playback_schedule']
+__all__ = ['PlayerNode', 'PARAMETERS', 'main', 'playback_schedule']
+
+PARAMETERS = (
+    Param('bag', '', 'the bag to play: a bag directory or one .mcap file (required)',
+          read_only=True, check=lambda v: None if v else 'is required (a bag directory or '
+          '.mcap file)'),
+    Param('topics', [], 'topics to play; [] = every topic except service events',
+          type='string_array', read_only=True),
+    Param('rate', 1.0, 'time factor: 2.0 plays twice as fast; 0 = as fast as possible',
+          range=(0.0, 1000.0), read_only=True),
+    Param('wait_for_subscribers', 0, 'before playing, wait until every played topic has this '
+          'many subscribers', range=(0, 1000), read_only=True),
+    Param('wait_timeout', 30.0, 'the longest wait for those subscribers before playing anyway',
+          unit='s', range=(0.0, 3600.0), read_only=True),
+    Param('qos_depth', 1000, 'keep-last depth of the publishers (reliable unless the bag says '
+          'every recorded publisher was best effort)', range=(1, 10 ** 7), read_only=True),
+    Param('exit_when_done', True, 'shut the node down once everything is played and '
+          'acknowledged', read_only=True),
+)
 
 
 def playback_schedule(log_times, rate: float):
@@ -59,21 +68,9 @@ class PlayerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('player', **kwargs)
-        # declared by type: an empty list default would make it a byte array
-        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            description='topics to play; unset or empty = every topic except service events'))
-        p = {name: self.declare_parameter(name, default).value for name, default in (
-            ('bag', ''), ('rate', 1.0), ('wait_for_subscribers', 0), ('wait_timeout', 30.0),
-            ('qos_depth', 1000), ('exit_when_done', True))}
-        try:
-            p['topics'] = list(self.get_parameter('topics').value or [])
-        except ParameterUninitializedException:
-            p['topics'] = []
-        if not p['bag']:
-            raise ValueError('parameter bag is required (a bag directory or .mcap file)')
+        self.params = Parameters(self, PARAMETERS)
+        p = dict(self.params.values)
         rate = float(p['rate'])
-        if not rate >= 0:
-            raise ValueError(f'rate must be >= 0, got {rate}')
         topics = [t for t in p['topics'] if t]
         try:
             report = inspect_bag(p['bag'])
