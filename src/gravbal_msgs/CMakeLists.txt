@@ -5,6 +5,7 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BalanceTorque.msg"
@@ -12,7 +13,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/DesignBalancer.srv"
   "srv/EvaluateWorkspace.srv"
   "srv/ProjectServiceLife.srv"
-  DEPENDENCIES std_msgs geometry_msgs
+  "action/SweepDesigns.action"
+  "action/MapWorkspace.action"
+  DEPENDENCIES std_msgs geometry_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

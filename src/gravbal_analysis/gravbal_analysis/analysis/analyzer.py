@@ -202,9 +202,9 @@ class Analyzer:
             angular_error_deg=angular, length_error=lengths, end_point_position=end.tolist(),
             force=bal.force.tolist())
 
-    def workspace(self, mechanism: str, service_years: float = 0.0, torque_bound: str = '',
-                  lower=(), upper=(), samples=()) -> tuple:
-        """Checked workspace evaluation (eqs. 32, 51): (Region, evaluate_region result)."""
+    def workspace_request(self, mechanism: str, service_years: float = 0.0,
+                          torque_bound: str = '', lower=(), upper=(), samples=()) -> tuple:
+        """The checks of :meth:`workspace`: (Region, torque bound), or RequestError."""
         bound = check_request(mechanism, self.robot.mechanisms, service_years, torque_bound,
                               self.name, 'EvaluateWorkspace')
         if self.robot.analysis_region is None:
@@ -215,15 +215,25 @@ class Analyzer:
             self.require_error_model('service_years > 0')
             self.check_wear(mechanism, service_years, 'service_years')
             combinations = len(sign_vectors(self.desc, self.error_signs))
-        region = make_region(self.desc, lower, upper, samples, combinations)
+        return make_region(self.desc, lower, upper, samples, combinations), bound
+
+    def workspace(self, mechanism: str, service_years: float = 0.0, torque_bound: str = '',
+                  lower=(), upper=(), samples=()) -> tuple:
+        """Checked workspace evaluation (eqs. 32, 51): (Region, evaluate_region result)."""
+        region, bound = self.workspace_request(mechanism, service_years, torque_bound, lower,
+                                               upper, samples)
         return region, evaluate_region(self, mechanism, region, service_years, bound,
                                        self.error_signs, self.deterioration_method)
 
-    def service_life(self, mechanism: str, years: float):
-        """Checked service-life projection over the default region (ch. IV, sec. 5.4)."""
+    def service_life_request(self, mechanism: str, years: float):
+        """The checks of :meth:`service_life` (RequestError naming the problem)."""
         check_request(mechanism, self.robot.mechanisms, 0.0, '', self.name)
         self.require_error_model('service-life projection')
         check_fields('ProjectServiceLife', years=years)
         self.check_wear(mechanism, years, 'years')
+
+    def service_life(self, mechanism: str, years: float):
+        """Checked service-life projection over the default region (ch. IV, sec. 5.4)."""
+        self.service_life_request(mechanism, years)
         return project_service_life(self, mechanism, years, default_region(self.desc),
                                     'ellipsoid', self.error_signs, self.deterioration_method)

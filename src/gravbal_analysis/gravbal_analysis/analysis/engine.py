@@ -20,13 +20,16 @@ from __future__ import annotations
 import os
 import threading
 
+from ..core.errors import RequestError
+
 __all__ = ['Engine', 'Job', 'JobCancelled', 'INPROCESS', 'chunked']
 
 INPROCESS = 'inprocess'
 
 
-class JobCancelled(RuntimeError):
-    """The job was cancelled before it finished."""
+class JobCancelled(RequestError):
+    """The job was cancelled before it finished (a RequestError: the request gets its
+    message)."""
 
 
 class Job:
@@ -67,6 +70,11 @@ class Job:
     def cancel(self):
         self._cancelled = True
         self._finished.set()
+
+    def partial(self) -> list:
+        """(chunk index, result) of the chunks finished so far, in chunk order."""
+        with self._lock:
+            return [(k, r) for k, (r, d) in enumerate(zip(self._results, self._done)) if d]
 
     def wait(self, timeout=None) -> bool:
         return self._finished.wait(timeout)
@@ -161,7 +169,7 @@ class Engine:
             return self._client
 
     def submit(self, fn, chunks, *args) -> Job:
-        chunks = [list(c) for c in chunks]
+        chunks = [c if isinstance(c, range) else list(c) for c in chunks]
         if self.inprocess:
             return _InProcessJob(fn, chunks, args)
         return _DaskJob(self.client(), fn, chunks, args)

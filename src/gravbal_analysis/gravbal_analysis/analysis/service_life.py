@@ -25,7 +25,7 @@ from . import deterioration as de
 from .limits import check_request
 from .workspace import Region, evaluate_region
 
-__all__ = ['ServiceLife', 'project_service_life']
+__all__ = ['ServiceLife', 'project_service_life', 'evaluations']
 
 
 @dataclass
@@ -47,15 +47,24 @@ class ServiceLife:
     baseline: dict = field(default_factory=dict)
 
 
-def _baseline(an, region, bound, signs, method):
+def evaluations(an, region, bound, signs, method):
+    """The in-process ``evaluate`` of :func:`project_service_life`: a list of (mechanism, year,
+    wear ratios) -> the list of their :func:`evaluate_region` results (``dr_w``, ``mr_w``,
+    ``state``). The engine (analysis.jobs) runs the same tasks on its workers."""
+    def evaluate(tasks):
+        return [evaluate_region(an, m, region, y, bound, signs, method, r) for m, y, r in tasks]
+    return evaluate
+
+
+def _baseline(an, region, bound, signs, method, evaluate):
     em = an.desc.error_model
     horizon = float(em['ageing']['horizon_years'])
     key = ('baseline', region, bound, str(signs), method)
     cache = an.__dict__.setdefault('_service_life_cache', {})
     if key not in cache:
         years = np.arange(1, int(math.floor(horizon)) + 1, dtype=float)
-        drs = [evaluate_region(an, 'none', region, y, bound, signs, method, [1.0, 1.0])['dr_w']
-               for y in years]
+        ones = [1.0] * len(em['wear']['links'])
+        drs = [r['dr_w'] for r in evaluate([('none', float(y), ones) for y in years])]
         lengths = de.wearing_link_lengths(an.desc)
         cache[key] = {
             'dr_w_max': float(max(drs)),
@@ -68,15 +77,19 @@ def _baseline(an, region, bound, signs, method):
 
 def project_service_life(an, mechanism: str, years: float, region: Region,
                          bound: str = 'ellipsoid', signs='positive',
-                         method: str = 'exact') -> ServiceLife:
-    """Year-by-year projection up to ``years`` (integer years 1..floor(years))."""
+                         method: str = 'exact', evaluate=None) -> ServiceLife:
+    """Year-by-year projection up to ``years`` (integer years 1..floor(years)).
+
+    ``evaluate`` runs the region evaluations (see :func:`evaluations`, the default: one after
+    the other in this process); the unbalanced baseline's are cached in ``an``."""
     check_request('ProjectServiceLife', years=years)      # 1 <= years <= MAX_YEARS
-    base = _baseline(an, region, bound, signs, method)
+    evaluate = evaluate or evaluations(an, region, bound, signs, method)
+    base = _baseline(an, region, bound, signs, method, evaluate)
     ratios = an.wear_ratios(mechanism)
     yrs = list(np.arange(1, int(math.floor(years)) + 1, dtype=float))
     ang, le, drw, ok, reasons = [], [], [], [], []
-    for y in yrs:
-        res = evaluate_region(an, mechanism, region, y, bound, signs, method, ratios)
+    results = evaluate([(mechanism, float(y), ratios) for y in yrs] + [(mechanism, 0.0, None)])
+    for y, res in zip(yrs, results):
         st = res['state']
         ang.append(st.angular_error_deg)
         le.append(list(st.length_error))
@@ -94,7 +107,7 @@ def project_service_life(an, mechanism: str, years: float, region: Region,
         reasons.append('; '.join(why))
     failed = [i for i, a in enumerate(ok) if not a]
     horizon = float(an.desc.error_model['wear']['horizon_years'])
-    mr_w = evaluate_region(an, mechanism, region, 0.0, bound)['mr_w']
+    mr_w = results[-1]['mr_w']
     verdict = (f'{"accepted" if mr_w >= 0 else "rejected"} at delivery: MR_w = {mr_w:+.4f} '
                f'({"no dynamic loss" if mr_w >= 0 else "dynamic loss"} against the unbalanced arm)')
     return ServiceLife(

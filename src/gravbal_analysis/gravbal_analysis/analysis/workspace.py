@@ -19,7 +19,7 @@ from ..core.errors import RequestError
 from .limits import MAX_POINTS, NEAR_SINGULAR, check_request, hadamard_ratio, shown
 
 __all__ = ['MAX_POINTS', 'Region', 'default_region', 'make_region', 'grid', 'resolve_plot_path',
-           'plot_maps', 'plot_run_chart']
+           'plot_maps', 'plot_run_chart', 'evaluate_region', 'grid_rows', 'region_points', 'combine_region']
 
 
 @dataclass(frozen=True)
@@ -85,6 +85,16 @@ def grid(desc, region: Region) -> np.ndarray:
     Q = np.zeros((region.size, len(names)))
     for i, m in zip(idx, mesh):
         Q[:, i] = m.ravel()
+    return Q
+
+
+def grid_rows(desc, region: Region, start: int, stop: int) -> np.ndarray:
+    """Rows ``start:stop`` of :func:`grid` (the same values), without building the whole grid."""
+    names = list(desc.joint_names)
+    idx = np.unravel_index(np.arange(start, stop), region.shape)
+    Q = np.zeros((stop - start, len(names)))
+    for a, v, i in zip(region.axes, axis_values(region), idx):
+        Q[:, names.index(a)] = v[i]
     return Q
 
 
@@ -157,34 +167,75 @@ def evaluate_region(an, mechanism: str, region: Region, years: float = 0.0,
     """MR_w (eq. 32) and DR_w (eq. 51) over ``region`` for the analyser ``an``'s design.
 
     Returns the grids (row-major): r_o, r_i, mr and, when years > 0, r_e and dr, plus the means
-    and the ageing state used.
+    and the ageing state used. The same as :func:`region_points` over the whole grid followed
+    by :func:`combine_region` (the engine runs region_points on chunks of the grid's rows).
     """
-    from . import deterioration as de
+    if years > 0 and wear_ratios is None:
+        wear_ratios = an.wear_ratios(mechanism)
     Q = grid(an.desc, region)
+    return combine_region(region, [region_points(an, mechanism, Q, years, bound, signs, method,
+                                                 wear_ratios)])
+
+
+def region_points(an, mechanism: str, Q, years: float = 0.0, bound: str = 'ellipsoid',
+                  signs='positive', method: str = 'exact', wear_ratios=None) -> dict:
+    """The pointwise part of :func:`evaluate_region` for the postures ``Q`` (rows of the grid, or
+    a chunk of them): r_o, r_i, mr and, when years > 0, whether each posture is near-singular
+    and DR_p and r_e of every error-sign combination (``signs``: 'worst' picks one combination
+    for the whole region in :func:`combine_region`, eq. 51)."""
+    from . import deterioration as de
     r_o, r_i, mr, res, _ = an.evaluate(mechanism, Q, None, bound)
-    out = {'r_o': r_o, 'r_i': r_i, 'mr': mr, 'mr_w': float(np.mean(mr)),
-           'r_e': r_i, 'dr': np.zeros_like(r_i), 'dr_w': 0.0, 'state': None}
+    out = {'r_o': r_o, 'r_i': r_i, 'mr': mr, 'years': years}
     if years > 0:
-        _refuse_where(Q, region, hadamard_ratio(res.terms.J) < NEAR_SINGULAR,
-                      f'within the near-singular zone (Hadamard ratio of J < {NEAR_SINGULAR:g})')
         ratios = an.wear_ratios(mechanism) if wear_ratios is None else wear_ratios
         state = de.ageing_state(an.desc, years, ratios)
-        dr, _, r_e, _ = de.deterioration_rate(an.balanced(mechanism), Q, state, None, bound,
-                                              signs, method, per='region', r_i=r_i)
-        _refuse_where(Q, region, ~((dr >= -1.0) & (dr <= 1.0)),
-                      'where r_i is too close to 0 for a deterioration rate in [-1, 1]')
-        out.update(r_e=r_e, dr=dr, dr_w=float(np.mean(dr)), state=state)
+        bal = an.balanced(mechanism)
+        drs, res_ = [], []
+        for s in de.sign_vectors(an.desc, signs):
+            dr, _, r_e, _ = de.deterioration_rate(bal, Q, state, None, bound, list(s), method,
+                                                  per='region', r_i=r_i)
+            drs.append(dr)
+            res_.append(r_e)
+        out.update(near_singular=hadamard_ratio(res.terms.J) < NEAR_SINGULAR, state=state,
+                   dr_by_sign=np.array(drs), r_e_by_sign=np.array(res_))
     return out
 
 
-def _refuse_where(Q, region: Region, bad, what: str):
+def combine_region(region: Region, parts: list) -> dict:
+    """:func:`evaluate_region`'s result from the :func:`region_points` of consecutive chunks of
+    the region's grid rows (in order): the grids joined, the means over the whole region, and
+    the refusals of postures where DR is not meaningful (:mod:`.limits`)."""
+    cat = (lambda key: np.concatenate([p[key] for p in parts])) if len(parts) > 1 else (
+        lambda key: parts[0][key])
+    r_o, r_i, mr = cat('r_o'), cat('r_i'), cat('mr')
+    out = {'r_o': r_o, 'r_i': r_i, 'mr': mr, 'mr_w': float(np.mean(mr)),
+           'r_e': r_i, 'dr': np.zeros_like(r_i), 'dr_w': 0.0, 'state': None}
+    if parts[0]['years'] > 0:
+        _refuse_where(region, cat('near_singular'),
+                      f'within the near-singular zone (Hadamard ratio of J < {NEAR_SINGULAR:g})')
+        drs = (np.concatenate([p['dr_by_sign'] for p in parts], axis=1) if len(parts) > 1
+               else parts[0]['dr_by_sign'])
+        res_ = (np.concatenate([p['r_e_by_sign'] for p in parts], axis=1) if len(parts) > 1
+                else parts[0]['r_e_by_sign'])
+        best = 0             # deterioration_rate(per='region'): the first largest mean DR
+        for k in range(1, len(drs)):
+            if drs[k].mean() > drs[best].mean():
+                best = k
+        dr, r_e = drs[best], res_[best]
+        _refuse_where(region, ~((dr >= -1.0) & (dr <= 1.0)),
+                      'where r_i is too close to 0 for a deterioration rate in [-1, 1]')
+        out.update(r_e=r_e, dr=dr, dr_w=float(np.mean(dr)), state=parts[0]['state'])
+    return out
+
+
+def _refuse_where(region: Region, bad, what: str):
     """RequestError naming how many grid postures are ``what`` and the first of them: the
     deterioration rate (eq. 50) is not meaningful there (see :mod:`.limits`)."""
     if not np.any(bad):
         return
     k = int(np.argmax(bad))
     at = ', '.join(f'{a} = {x:.6g}' for a, x in zip(region.axes, _axis_point(region, k)))
-    raise RequestError(f'lower/upper: {int(np.sum(bad))} of {len(Q)} grid postures are {what} '
+    raise RequestError(f'lower/upper: {int(np.sum(bad))} of {len(bad)} grid postures are {what} '
                        f'(first at {at} rad): the deterioration rate is not meaningful there; '
                        'choose a region away from them, or service_years 0')
 

@@ -2,6 +2,7 @@
 
     gravbal up [--params FILE] [--output-dir DIR] [--duration S] [--log-dir DIR]
     gravbal demo [demo options]
+    gravbal sweep ROBOT MECHANISM [sweep options]   (docs/sweep.md)
     gravbal bag info BAG
     gravbal bag reindex BAG
 
@@ -98,6 +99,9 @@ def main(argv=None) -> int:
     if argv[:1] == ['demo']:
         from .demo import main as demo_main
         return demo_main(argv[1:])
+    if argv[:1] == ['sweep']:
+        from .sweep import main as sweep_main
+        return sweep_main(argv[1:])
     ap = argparse.ArgumentParser(prog='gravbal', description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest='command', required=True)
     up = sub.add_parser('up', help='bring up the whole suite until SIGINT/SIGTERM')
@@ -108,6 +112,7 @@ def main(argv=None) -> int:
     up.add_argument('--log-dir', help='write each node\'s output to DIR/<node>.log')
     up.add_argument('--timeout', type=float, default=60.0, help='s to wait for the nodes')
     sub.add_parser('demo', help='the demo (gravbal demo --help)')
+    sub.add_parser('sweep', help='a design sweep (gravbal sweep --help)')
     bag = sub.add_parser('bag', help='inspect or repair a bag')
     bag.add_argument('action', choices=('info', 'reindex'))
     bag.add_argument('bag', help='bag directory (or one .mcap file)')

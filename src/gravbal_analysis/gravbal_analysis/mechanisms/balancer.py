@@ -10,6 +10,7 @@ the torque it still needs to stand (residual), and the torque the mechanism supp
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,7 +22,7 @@ from ..models.serial_arm import SerialArm
 from ..core.errors import check_mechanism
 
 __all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'design_balancer',
-           'thesis_sizing']
+           'thesis_sizing', 'SweepParameter', 'sweep_parameters', 'design_variant']
 
 MECHANISMS = ('none', 'counterweight', 'parallelogram')
 DESIGNS = ('physical', 'thesis')
@@ -201,3 +202,92 @@ def design_balancer(arm: SerialArm, mechanism: str, design: str = 'physical') ->
         (f'thesis.eq9_10_spring_stiffness_{i}', v, 'N/m') for i, v in enumerate(k, 1)]
     return BalancerDesign(mechanism, design, springs=tuple(springs), idealised=True,
                           parameters=tuple(params), balanced_joints=tuple(joints))
+
+
+@dataclass(frozen=True)
+class SweepParameter:
+    """A design parameter a sweep varies: its physical-design value (``default``), unit, and the
+    default grid (``lower``..``upper`` in ``steps`` values; steps 1: the default only)."""
+
+    name: str
+    default: float
+    unit: str
+    lower: float
+    upper: float
+    steps: int
+    meaning: str
+
+
+def _sizes(arm, mechanism):
+    """(requested joints, explicit, {size name: joint -> m}) of the physical design."""
+    joints, explicit = requested_joints(arm)
+    par = arm.desc.balancing.get(mechanism) or {}
+    names = ('distance',) if mechanism == 'counterweight' else ('lp', 'lc')
+    what = {'distance': 'counterweight distance', 'lp': 'parallelogram lp',
+            'lc': 'parallelogram lc'}
+    return joints, explicit, {n: per_joint(arm, par.get(n), DEFAULT_SIZE[n], what[n])
+                              for n in names}
+
+
+def sweep_parameters(arm: SerialArm, mechanism: str, balanced_joints) -> list:
+    """The design parameters of a sweep of ``mechanism`` on a serial arm, per balanced joint i
+    (1 = the first on the chain, as the design's parameters): counterweight ``mass_fraction_i``
+    (of the mass that balances the joint fully, eq. 3) and ``distance_i`` (wc_i); parallelogram
+    ``stiffness_fraction_i`` (of eqs. 9-11's k_i) and ``lp_i``, ``lc_i``. Defaults: the
+    physical design (fractions 1).
+
+    The default grid varies every fraction over [0, 1] and the first two lengths over
+    [0.5, 1.5] x their value in 3 steps, with as many fraction steps as give at least 1,000
+    designs (11 each for two balanced joints: 11 x 11 x 3 x 3 = 1,089)."""
+    check_mechanism(mechanism, MECHANISMS[1:], arm.desc.name)
+    _, _, sizes = _sizes(arm, mechanism)
+    n = len(balanced_joints)
+    if n == 0:
+        raise ValueError(f'{arm.desc.name}: the {mechanism} balances no joint: nothing to sweep')
+    frac = 'mass_fraction' if mechanism == 'counterweight' else 'stiffness_fraction'
+    lengths = [(f'{s}_{i}', sizes[s](j)) for i, j in enumerate(balanced_joints, 1)
+               for s in sizes]
+    varied = lengths[:2]
+    steps = max(2, math.ceil((1000 / 3 ** len(varied)) ** (1.0 / n) - 1e-9))
+    meaning = {'distance': 'counterweight distance wc from the joint axis',
+               'lp': 'auxiliary link height lp', 'lc': 'spring attachment distance lc'}
+    out = [SweepParameter(f'{frac}_{i}', 1.0, '1', 0.0, 1.0, steps,
+                          f'fraction of the full balance of {j}')
+           for i, j in enumerate(balanced_joints, 1)]
+    for name, v in lengths:
+        k = 3 if (name, v) in varied else 1
+        out.append(SweepParameter(name, v, 'm', 0.5 * v if k > 1 else v,
+                                  1.5 * v if k > 1 else v, k,
+                                  f'{meaning[name.rsplit("_", 1)[0]]} of balanced joint '
+                                  f'{balanced_joints[int(name.rsplit("_", 1)[1]) - 1]}'))
+    return out
+
+
+def design_variant(arm: SerialArm, mechanism: str, balanced_joints, values: dict
+                   ) -> BalancerDesign:
+    """The physical design of ``mechanism`` with the sweep parameters ``values`` ({name: value},
+    names of :func:`sweep_parameters`; a parameter not given keeps the physical value): partial
+    counterweights (``counterweight.physical_counterweights`` with a fraction) or springs
+    (``parallelogram.physical_springs`` with a fraction), at the given lengths."""
+    joints, explicit, sizes = _sizes(arm, mechanism)
+    index = {j: i for i, j in enumerate(balanced_joints, 1)}
+    frac = 'mass_fraction' if mechanism == 'counterweight' else 'stiffness_fraction'
+
+    def value(name, default):
+        return lambda j: float(values.get(f'{name}_{index[j]}', default(j))
+                               if j in index else default(j))
+    fraction = value(frac, lambda j: 1.0)
+    if mechanism == 'counterweight':
+        masses, notes = cw.physical_counterweights(arm, joints, value('distance', sizes['distance']),
+                                                   close=not explicit, fraction=fraction)
+        return BalancerDesign(
+            mechanism, 'physical', counterweights=tuple(m for m in masses.values() if m),
+            parameters=tuple(_cw_parameters('sweep', masses, masses)),
+            balanced_joints=tuple(masses), notes=tuple(notes))
+    lp, lc = value('lp', sizes['lp']), value('lc', sizes['lc'])
+    springs, notes = pg.physical_springs(arm, joints, lp, lc, close=not explicit,
+                                         fraction=fraction)
+    return BalancerDesign(
+        mechanism, 'physical', springs=tuple(s for s in springs.values() if s),
+        parameters=tuple(_spring_parameters('sweep', springs, springs, lp, lc)),
+        balanced_joints=tuple(springs), notes=tuple(notes))

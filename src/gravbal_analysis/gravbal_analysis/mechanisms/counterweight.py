@@ -44,9 +44,15 @@ def link_direction(arm: SerialArm, joint: str) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def physical_counterweights(arm: SerialArm, joints, distance, close: bool = False):
+def physical_counterweights(arm: SerialArm, joints, distance, close: bool = False,
+                            fraction=None):
     """Point counterweights that put each balanced subtree's centre of mass on its joint axis
     (eq. 3, from the tip inward; :mod:`.decoupling`).
+
+    ``fraction(joint)`` (partial balancing, the design sweep): the counterweight cancels this
+    fraction of the first moment across the axis of what the joint carries (the distal
+    counterweights included), i.e. its mass is fraction |S| / wc at the same place; None is 1,
+    full balance. A joint whose fraction is 0 gets no counterweight.
 
     ``distance(joint)``: wc of the joint's counterweight (m). ``close``: also balance the joints
     distal to one of ``joints`` whose subtrees would otherwise move (the default set). Returns
@@ -82,9 +88,10 @@ def physical_counterweights(arm: SerialArm, joints, distance, close: bool = Fals
                              'are off their axes (prismatic: move along it); balance them too')
             continue
         cw = None
-        if norm > ON_AXIS:
+        f = 1.0 if fraction is None else float(fraction(name))
+        if norm > ON_AXIS and f > 0.0:
             wc = float(distance(name))
-            cw = ExtraMass(name, norm / wc, tuple(-wc * S / norm))
+            cw = ExtraMass(name, f * norm / wc, tuple(-wc * S / norm))
             placed.append(cw)
         balanced[name] = cw
         if extra:

@@ -22,12 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .balancer import DESIGNS, BalancerDesign
+from .balancer import DESIGNS, BalancerDesign, SweepParameter
 
 __all__ = ['Workspace', 'Reductions', 'StaticStudy', 'Trajectory', 'DynamicCase',
            'constant_force', 'pointwise_force', 'resultant_force', 'reductions',
            'static_study', 'trapezoid', 'line_circle_trajectory', 'dynamic_case',
-           'dynamic_study', 'PantographBalance', 'design_pantograph', 'MECHANISMS']
+           'dynamic_study', 'PantographBalance', 'design_pantograph', 'MECHANISMS',
+           'sweep_parameters', 'design_variant']
 
 #: the Delta's mechanisms: none, or the pantograph's constant vertical force
 MECHANISMS = ('none', 'pantograph')
@@ -321,3 +322,17 @@ def dynamic_case(model, spec: dict, a_max: float, v_max: float) -> DynamicCase:
 def dynamic_study(model, spec: dict) -> list:
     """Every case (row of Table 2) of the data file's trajectory."""
     return [dynamic_case(model, spec, float(a), float(v)) for a, v in spec['cases']]
+
+
+def sweep_parameters(study: StaticStudy) -> list:
+    """The pantograph's sweep parameter: the constant platform force F (N), default eq. 12's over
+    the force workspace; default grid 0 .. 1.5 F in 1,001 values."""
+    F = float(study.force)
+    return [SweepParameter('platform_force', F, 'N', 0.0, 1.5 * F, 1001,
+                           'constant vertical force of the pantograph on the platform (eq. 9)')]
+
+
+def design_variant(values: dict, study: StaticStudy) -> BalancerDesign:
+    """The pantograph pushing with ``values['platform_force']`` (N; default eq. 12's)."""
+    F = float(values.get('platform_force', study.force))
+    return BalancerDesign('pantograph', 'physical', parameters=(('sweep.platform_force', F, 'N'),))

@@ -95,9 +95,13 @@ def own_first_moment(arm: SerialArm, joint: str) -> np.ndarray:
     return S
 
 
-def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
+def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False, fraction=None):
     """Springs that keep gravity plus elastic energy constant, from the tip inward:
     k_i = g |T_i| / (lp_i lc_i) (see the module doc).
+
+    ``fraction(joint)`` (partial balancing, the design sweep): k_i = fraction g |T_i| /
+    (lp_i lc_i), so that the spring supplies that fraction of the gravity torque across joint
+    i's axis; None is 1, full balance. A joint whose fraction is 0 gets no spring.
 
     ``lp(joint)``, ``lc(joint)``: the auxiliary link's height and the attachment distance (m).
     ``close``: also balance the joints distal to one of ``joints`` whose moment across the axis
@@ -139,9 +143,10 @@ def physical_springs(arm: SerialArm, joints, lp, lc, close: bool = False):
                              'their axes is not balanced (prismatic: slides); balance them too')
             continue
         s = None
-        if norm > ON_AXIS:
+        f = 1.0 if fraction is None else float(fraction(name))
+        if norm > ON_AXIS and f > 0.0:
             p, c = float(lp(name)), float(lc(name))
-            s = Spring(name, g * norm / (p * c), p, c, tuple(T / norm))
+            s = Spring(name, f * g * norm / (p * c), p, c, tuple(T / norm))
         balanced[name] = s
         if extra:
             notes.append(f'{name}: balanced too: the joints before it are balanced only if '

@@ -20,22 +20,30 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 import sys
+import threading
 
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
+from gravbal_msgs.action import MapWorkspace, SweepDesigns
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
                               ProjectServiceLife)
 
 from ..analysis.deterioration import METHODS, SIGN_MODES
+from ..analysis.engine import INPROCESS, Engine
+from ..analysis.jobs import Jobs
 from ..analysis.limits import check_reply
 from ..analysis.analyzer import Analyzer
-from ..analysis.requests import (Analyzers, balanced_joints, design_parameters, evaluate_posture,
-                                 evaluate_workspace, project_life)
+from ..analysis.requests import Analyzers, balanced_joints, design_parameters, evaluate_posture
 from ..analysis.workspace import plot_maps, resolve_plot_path
 from ..core.errors import RequestError, echo
 from ..mechanisms.balancer import DESIGNS
 from ..robots.loader import load_robot
+from .actions import serve_actions
 from .parameters import Param, Parameters
 from .robot_description import is_topic, subscribe_descriptions
 from .runtime import run_node
@@ -60,6 +68,14 @@ def _check_output_dir(path):
     return None
 
 
+def _check_scheduler(addr):
+    if addr in ('', INPROCESS) or re.fullmatch(r'(tcp|tls|inproc|ucx|ws|wss)://[^\s]{1,250}',
+                                               addr):
+        return None
+    return (f'{echo(addr)}: use "" (an embedded LocalCluster), "{INPROCESS}" (no Dask) or a '
+            'scheduler address such as tcp://10.0.0.5:8786')
+
+
 PARAMETERS = (
     Param('robots', ['puma560', 'delta'], 'robots to serve: description names (files in the '
           'package data/), YAML or URDF paths, or topics whose URDF to serve (/robot_description, '
@@ -80,6 +96,22 @@ PARAMETERS = (
     *(Param(f'{m}_wear_ratio', [], f'{m} wear ratio per wearing link (a2, d4: 2 values) '
             'against the unbalanced arm; [] = the joint-force model', type='double_array',
             range=(0.01, 100.0)) for m in WEAR_MECHANISMS),
+    Param('dask_scheduler', '', 'where long jobs run (the workspace map, the service-life '
+          'projection, the design sweep): "" = an embedded Dask LocalCluster of dask_workers '
+          'processes, started on first use and stopped with the node; tcp://host:port = an '
+          'existing cluster (dask scheduler / dask worker); "inprocess" = threads of this node',
+          read_only=True, check=_check_scheduler),
+    Param('dask_workers', 0, 'worker processes of the embedded LocalCluster; 0 = one per core',
+          read_only=True, range=(0, 256)),
+    Param('max_long_jobs', 4, 'long jobs (workspace maps, service-life projections, sweeps) '
+          'served at once; more are refused as busy', read_only=True, range=(1, 64)),
+    Param('max_job_memory_mb', 2048.0, 'memory the running long jobs may hold in this node (a '
+          'workspace map: about 400 bytes per grid posture); a request above it is refused',
+          unit='MB', range=(16.0, 1.0e6)),
+    Param('inline_postures', 50000, 'jobs that evaluate fewer postures run in a thread of this '
+          'node instead of on the cluster (0: every job on the cluster)', range=(0, 10 ** 9)),
+    Param('chunk_postures', 10000, 'postures per task of a workspace map on the cluster',
+          range=(100, 10 ** 6)),
     Param('service_introspection', 'contents', 'requests and replies on each service\'s '
           '_service_event topic (what the recorder and rosbag2 record)',
           choices=tuple(INTROSPECTION_STATES)),
@@ -161,13 +193,27 @@ class AnalyserNode(Node):
         self._robots = {}        # (name, counterweight distances) -> Robot, balancers sized
         self.analyzers = build_analyzers(self.params.values, self._robots)
         self._subscriptions = self._subscribe(self.params.values)
-        self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture)
-        self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer)
-        self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace)
+        v = self.params.values
+        self.engine = Engine(v['dask_scheduler'], v['dask_workers'] or None)
+        self.jobs = Jobs(self.engine, v['max_job_memory_mb'], v['max_long_jobs'],
+                         v['inline_postures'], v['chunk_postures'],
+                         v['counterweight_distances'], stopping=lambda: not rclpy.ok())
+        self._watch = threading.local()      # the action form's progress watch of a request
+        # cheap requests in one group, long ones (each waits for its job in its own executor
+        # thread while the work runs on the engine) in a reentrant group
+        cheap, self.long_group = MutuallyExclusiveCallbackGroup(), ReentrantCallbackGroup()
+        self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture,
+                            callback_group=cheap)
+        self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer,
+                            callback_group=cheap)
+        self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace,
+                            callback_group=self.long_group)
         self.create_service(ProjectServiceLife, 'project_service_life',
-                            self.on_project_service_life)
+                            self.on_project_service_life, callback_group=self.long_group)
+        self._actions = serve_actions(self)  # /sweep_designs, /map_workspace
         enable_service_introspection(self)   # parameter service_introspection (recorder, rosbag2)
-        self.get_logger().info(f'serving {", ".join(self.analyzers)} (design: {self.design})')
+        self.get_logger().info(f'serving {", ".join(self.analyzers)} (design: {self.design}); '
+                               f'long jobs: {self.engine.describe()}')
 
     @property
     def design(self) -> str:
@@ -187,6 +233,11 @@ class AnalyserNode(Node):
         introspection = 'service_introspection' in changes
 
         def apply():
+            jobs = self.jobs
+            jobs.max_memory = values['max_job_memory_mb'] * 2 ** 20
+            jobs.inline_postures = values['inline_postures']
+            jobs.chunk_postures = values['chunk_postures']
+            jobs.counterweight_distances = tuple(values['counterweight_distances'])
             if analyzers is not None:
                 self.analyzers = analyzers
                 self._robots = {k: r for k, r in robots.items()      # the ones in use
@@ -238,9 +289,10 @@ class AnalyserNode(Node):
     @_answers('EvaluateWorkspace')
     def on_evaluate_workspace(self, req, resp):
         plot = resolve_plot_path(self.output_dir, req.plot_path) if req.plot_path else None
-        region, r = evaluate_workspace(self.analyzers, req.robot, req.mechanism,
-                                       req.service_years, req.torque_bound, req.lower,
-                                       req.upper, req.samples)
+        region, r = self.jobs.evaluate_workspace(self.analyzers, req.robot, req.mechanism,
+                                                 req.service_years, req.torque_bound,
+                                                 req.lower, req.upper, req.samples,
+                                                 watch=getattr(self._watch, 'fn', None))
         resp.message = f'{region.size} postures over {", ".join(region.axes)}'
         if plot is not None:
             maps = {'r_o (m/s^2)': r['r_o'], 'r_i (m/s^2)': r['r_i'], 'MR_p': r['mr']}
@@ -261,7 +313,7 @@ class AnalyserNode(Node):
 
     @_answers('ProjectServiceLife')
     def on_project_service_life(self, req, resp):
-        life = project_life(self.analyzers, req.robot, req.mechanism, req.years)
+        life = self.jobs.project_life(self.analyzers, req.robot, req.mechanism, req.years)
         ratios = [round(x, 3) for x in life.wear_ratios]
         resp.message = f'{life.design} design, wear ratios {ratios}; {life.delivery_verdict}'
         resp.year = life.years
@@ -274,6 +326,14 @@ class AnalyserNode(Node):
         resp.failure_reason = life.failure_reason
         resp.maintenance_interval_years = life.maintenance_interval_years
 
+    def destroy_node(self):
+        """Cancel the running jobs' tasks and stop the embedded cluster with the node."""
+        self.jobs.stopping = lambda: True
+        for a in getattr(self, '_actions', ()):
+            a.destroy()
+        self.engine.close()
+        return super().destroy_node()
+
     @staticmethod
     def _fail(resp, message):
         """A fresh reply: success=false and the message, none of the refused numbers."""
@@ -282,8 +342,13 @@ class AnalyserNode(Node):
         return out
 
 
+def make_executor(node) -> MultiThreadedExecutor:
+    """Threads for the cheap services, the parameter services and each long job that waits."""
+    return MultiThreadedExecutor(num_threads=node.params['max_long_jobs'] + 4)
+
+
 def main(args=None):
-    return run_node(AnalyserNode, args)
+    return run_node(AnalyserNode, args, executor=make_executor)
 
 
 if __name__ == '__main__':

@@ -12,7 +12,7 @@ import time
 
 import rclpy
 
-__all__ = ['ServiceCaller', 'executable', 'start_node', 'stop_process']
+__all__ = ['ServiceCaller', 'ActionCaller', 'executable', 'start_node', 'stop_process']
 
 
 class ServiceCaller:
@@ -52,6 +52,59 @@ class ServiceCaller:
                 raise TimeoutError(f'service {name} did not answer within {timeout} s')
             rclpy.spin_once(self.node, timeout_sec=0.05)
         return fut.result()
+
+
+class ActionCaller:
+    """One goal of an action, from one rclpy node: send, feedback, cancel, result. Spin the node
+    (``spin``, or any ServiceCaller call on the same node) to make progress."""
+
+    def __init__(self, node, action_type, name, fields: dict, timeout: float = 30.0):
+        from rclpy.action import ActionClient
+        self.node = node
+        self.client = ActionClient(node, action_type, name)
+        self.feedback = []                  # every feedback message, in arrival order
+        deadline = time.monotonic() + timeout
+        while not self.client.server_is_ready():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'action {name} not available after {timeout} s')
+            rclpy.spin_once(node, timeout_sec=0.05)
+        goal = action_type.Goal()
+        for k, v in fields.items():
+            setattr(goal, k, v)
+        fut = self.client.send_goal_async(goal, feedback_callback=lambda m: self.feedback.append(
+            m.feedback))
+        self.spin_until(fut.done, timeout, f'action {name}: goal not answered')
+        self.handle = fut.result()
+        if not self.handle.accepted:
+            raise RuntimeError(f'action {name}: goal rejected')
+        self._result = self.handle.get_result_async()
+
+    def spin(self, seconds: float = 0.05):
+        rclpy.spin_once(self.node, timeout_sec=seconds)
+
+    def spin_until(self, condition, timeout: float, what: str = 'condition'):
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'{what} after {timeout} s')
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    def done(self) -> bool:
+        return self._result.done()
+
+    def cancel(self, timeout: float = 30.0):
+        fut = self.handle.cancel_goal_async()
+        self.spin_until(fut.done, timeout, 'cancel not answered')
+        return fut.result()
+
+    def result(self, timeout: float = 600.0):
+        """(status, result) once the goal has ended (status: action_msgs GoalStatus)."""
+        self.spin_until(self._result.done, timeout, 'no result')
+        r = self._result.result()
+        return r.status, r.result
+
+    def destroy(self):
+        self.client.destroy()
 
 
 def executable(package: str, name: str) -> list:

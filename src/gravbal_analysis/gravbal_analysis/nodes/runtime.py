@@ -41,11 +41,13 @@ def use_service_profile(environ=os.environ):
     return str(path)
 
 
-def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError)) -> int:
+def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError),
+             executor=None) -> int:
     """Create the node with ``factory()`` and spin it; returns the process exit code.
 
     A configuration error raised by the factory (one of ``startup_errors``) is printed and gives
-    exit code 2.
+    exit code 2. ``executor(node)`` makes the executor (default: a SingleThreadedExecutor; the
+    analyser's is a MultiThreadedExecutor, so that its long jobs wait in their own threads).
     """
     use_service_profile()
     rclpy.init(args=args)
@@ -55,7 +57,7 @@ def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError))
         print(f'{getattr(factory, "__name__", "node")}: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    executor = executor(node) if executor is not None else SingleThreadedExecutor()
     executor.add_node(node)
     try:
         while rclpy.ok():

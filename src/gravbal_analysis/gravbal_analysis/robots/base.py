@@ -13,7 +13,9 @@ Dynamics of the robot without a mechanism (Cheng 2011 eqs. 18-22):
 Mechanisms: ``mechanisms`` lists them ('none' first); ``balanced(mechanism, design)`` gives the
 balanced robot (the interface of :class:`mechanisms.balancer.BalancedArm`: terms, residual,
 compensation, inverse dynamics, platform force, its design's parameters), sized once and cached;
-``design_parameters(mechanism)`` lists the (name, value, unit) of both designs.
+``design_parameters(mechanism)`` lists the (name, value, unit) of both designs;
+``sweep_parameters(mechanism)`` the parameters a design sweep varies and
+``design_variant(mechanism, values)`` the balanced robot of one swept design.
 
 Capabilities some robots have and others not (None / False otherwise): ``error_model`` (the
 kinematic error, ageing and wear model of Cheng ch. IV, needed for service_years > 0),
@@ -107,6 +109,17 @@ class Robot:
 
     def _balance(self, mechanism: str, design: str):
         raise NotImplementedError
+
+    # -- design sweeps (analysis.sweep) ----------------------------------------------------------
+    def sweep_parameters(self, mechanism: str) -> list:
+        """The :class:`mechanisms.balancer.SweepParameter` s a sweep of ``mechanism`` varies."""
+        self.check_mechanism(mechanism)
+        raise RequestError(f'{self.name}: no design parameters to sweep for {mechanism}')
+
+    def design_variant(self, mechanism: str, values: dict):
+        """The balanced robot of ``mechanism`` with the sweep parameters ``values`` (not
+        cached: one per design of a sweep)."""
+        raise RequestError(f'{self.name}: no design parameters to sweep for {mechanism}')
 
     def design_parameters(self, mechanism: str) -> list:
         """(name, value, unit) of both designs of ``mechanism`` (physical first)."""

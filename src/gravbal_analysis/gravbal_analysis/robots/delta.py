@@ -3,8 +3,10 @@ of :mod:`models.delta` and the constant vertical platform force of eq. 12 (physi
 sized over the data file's workspace) or the paper's printed 931 N (thesis design)."""
 from __future__ import annotations
 
+from ..core.errors import RequestError
 from ..mechanisms.pantograph import (MECHANISMS, PantographBalance, Workspace,
-                                     design_pantograph, static_study)
+                                     design_pantograph, design_variant, static_study,
+                                     sweep_parameters)
 from ..models.delta import DeltaModel
 from .base import Robot
 
@@ -38,3 +40,12 @@ class DeltaRobot(Robot):
         study = self.study if mechanism != 'none' else None
         return PantographBalance(self.model, design_pantograph(self.model, mechanism, design,
                                                                study))
+
+    def sweep_parameters(self, mechanism: str) -> list:
+        if self.check_mechanism(mechanism) == 'none':
+            raise RequestError(f'{self.name}: mechanism none has no design parameters to sweep')
+        return sweep_parameters(self.study)
+
+    def design_variant(self, mechanism: str, values: dict) -> PantographBalance:
+        self.sweep_parameters(mechanism)
+        return PantographBalance(self.model, design_variant(values, self.study))

@@ -9,7 +9,8 @@ import math
 import numpy as np
 
 from ..core.errors import RequestError
-from ..mechanisms.balancer import MECHANISMS, BalancedArm, design_balancer
+from ..mechanisms.balancer import (MECHANISMS, BalancedArm, design_balancer, design_variant,
+                                   sweep_parameters)
 from ..mechanisms.decoupling import candidate_joints
 from ..models.serial_arm import ArmModel
 from ..models.urdf import UrdfArm
@@ -53,6 +54,22 @@ class SerialRobot(Robot):
 
     def _balance(self, mechanism: str, design: str) -> BalancedArm:
         return BalancedArm(self.model, design_balancer(self.model, mechanism, design))
+
+    def _swept_joints(self, mechanism: str):
+        self.check_mechanism(mechanism)
+        if mechanism == 'none':
+            raise RequestError(f'{self.name}: mechanism none has no design parameters to sweep')
+        return self.balanced(mechanism).design.balanced_joints
+
+    def sweep_parameters(self, mechanism: str) -> list:
+        try:
+            return sweep_parameters(self.model, mechanism, self._swept_joints(mechanism))
+        except ValueError as exc:
+            raise RequestError(str(exc)) from exc
+
+    def design_variant(self, mechanism: str, values: dict) -> BalancedArm:
+        return BalancedArm(self.model, design_variant(self.model, mechanism,
+                                                      self._swept_joints(mechanism), values))
 
 
 class UrdfRobot(SerialRobot):

@@ -1,0 +1,284 @@
+"""The analyser's long jobs on the engine (issue 13): the workspace map, the service-life
+projection and the design sweep, chunked, with progress, cancel and a memory bound.
+
+A worker does not receive the analyser: it rebuilds it from an :class:`AnalyzerSpec` (the robot's
+description name or file and the analyser options: picklable strings and numbers; Pinocchio
+models are not sent) and keeps it for the next chunks. A robot that a worker cannot rebuild (a
+URDF received on a topic) is evaluated in the analyser's process, in a thread.
+
+* workspace map: the grid's postures in chunks of ``chunk_postures``
+  (:func:`workspace.region_points` on each, :func:`workspace.combine_region` on their results:
+  the values of :func:`workspace.evaluate_region` to the last bit);
+* service life: one task per region evaluation (each year of the design and of the unbalanced
+  baseline, and the as-built MR_w) through :func:`service_life.project_service_life`'s
+  ``evaluate`` hook;
+* sweep: chunks of designs (:func:`sweep.sweep_chunk`).
+
+Jobs smaller than ``inline_postures`` postures run in a thread of the analyser (an embedded
+cluster is not started for them). :class:`Jobs` admits at most ``max_jobs`` long jobs at once and
+refuses a job whose estimated memory in the analyser (``BYTES_PER_POSTURE`` for each grid
+posture it assembles and sends back) would take the running jobs' total above
+``max_memory_mb``, with a message that says how much it needs and what the bound is.
+"""
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+from ..core.errors import RequestError, echo
+from .analyzer import Analyzer
+from .deterioration import sign_vectors
+from .engine import Engine, INPROCESS, JobCancelled, chunked
+from .requests import _analyzer
+from .service_life import project_service_life
+from .workspace import combine_region, default_region, grid_rows, region_points
+
+__all__ = ['AnalyzerSpec', 'Jobs', 'BYTES_PER_POSTURE', 'region_chunk', 'life_chunk',
+           'JobCancelled']
+
+#: bytes the analyser holds per grid posture of a workspace reply while it assembles and sends
+#: it (the grids r_o, r_i, MR_p, r_e, DR_p, the reply's two float lists and their message
+#: copies; bench/bench_sweep.py --memory measures it), and per error-sign combination more
+BYTES_PER_POSTURE = 400
+BYTES_PER_SIGN = 24
+
+
+@dataclass(frozen=True)
+class AnalyzerSpec:
+    """How a worker rebuilds an analyser: the robot's description (name or file), the
+    counterweight distances and the Analyzer options."""
+
+    source: str
+    counterweight_distances: tuple = ()
+    design: str = 'physical'
+    error_signs: object = 'positive'
+    deterioration_method: str = 'exact'
+    wear_ratio_override: tuple = ()          # ((mechanism, (ratios...)), ...)
+
+    @classmethod
+    def of(cls, an: Analyzer, counterweight_distances=()):
+        """The spec of ``an``, or None when a worker could not load its robot (a topic)."""
+        src = getattr(an.robot, 'source', '') or ''
+        if not src or (src.startswith('/') and not os.path.isfile(src)) or src.startswith('<'):
+            return None
+        signs = an.error_signs if isinstance(an.error_signs, str) else tuple(an.error_signs)
+        return cls(src, tuple(float(x) for x in counterweight_distances), an.design, signs,
+                   an.deterioration_method,
+                   tuple((m, tuple(r)) for m, r in sorted(an.wear_ratio_override.items())))
+
+    def build(self) -> Analyzer:
+        from .requests import make_analyzer
+        return make_analyzer(self.source, self.design,
+                             counterweight_distances=list(self.counterweight_distances) or None,
+                             error_signs=self.error_signs,
+                             deterioration_method=self.deterioration_method,
+                             wear_ratio_override={m: list(r) for m, r in
+                                                  self.wear_ratio_override})
+
+
+_ANALYZERS = {}
+_ANALYZERS_LOCK = threading.Lock()
+
+
+def worker_analyzer(spec) -> Analyzer:
+    """The analyser of ``spec`` (built once per process), or ``spec`` itself if it is one."""
+    if isinstance(spec, Analyzer):
+        return spec
+    with _ANALYZERS_LOCK:
+        an = _ANALYZERS.get(spec)
+        if an is None:
+            an = _ANALYZERS[spec] = spec.build()
+            if len(_ANALYZERS) > 8:
+                _ANALYZERS.pop(next(iter(_ANALYZERS)))
+        return an
+
+
+def region_chunk(rows: range, spec, mechanism, region, years, bound, signs, method,
+                 wear_ratios) -> dict:
+    """The engine's task: :func:`workspace.region_points` of grid rows ``rows``."""
+    an = worker_analyzer(spec)
+    Q = grid_rows(an.desc, region, rows.start, rows.stop)
+    return region_points(an, mechanism, Q, years, bound, signs, method, wear_ratios)
+
+
+def life_chunk(tasks, spec, region, bound, signs, method) -> list:
+    """The engine's task: the region evaluations (mechanism, year, wear ratios) of a service-life
+    projection, each reduced to what the projection reads (dr_w, mr_w, state)."""
+    from .workspace import evaluate_region
+    an = worker_analyzer(spec)
+    out = []
+    for m, y, r in tasks:
+        res = evaluate_region(an, m, region, y, bound, signs, method, r)
+        out.append({'dr_w': res['dr_w'], 'mr_w': res['mr_w'], 'state': res['state']})
+    return out
+
+
+class Jobs:
+    """Long jobs of one analyser node on its engine; see the module doc."""
+
+    def __init__(self, engine: Engine, max_memory_mb: float = 2048.0, max_jobs: int = 4,
+                 inline_postures: int = 50_000, chunk_postures: int = 10_000,
+                 counterweight_distances=(), stopping=None):
+        """``stopping()``: True when the owner shuts down (every waiting job is cancelled)."""
+        self.engine = engine
+        self.stopping = stopping or (lambda: False)
+        self.inline = Engine(INPROCESS)
+        self.max_memory = float(max_memory_mb) * 2 ** 20
+        self.max_jobs = int(max_jobs)
+        self.inline_postures = int(inline_postures)
+        self.chunk_postures = max(1, int(chunk_postures))
+        self.counterweight_distances = tuple(counterweight_distances)
+        self._lock = threading.Lock()
+        self._running = {}            # id -> (what, bytes)
+        self._next = 0
+
+    # -- admission --------------------------------------------------------------------------
+    @contextmanager
+    def admit(self, what: str, memory: float = 0.0):
+        """Reserve a job slot and ``memory`` bytes for the block; RequestError if the job is too
+        large for the bound or the analyser is busy with as many jobs as it admits."""
+        mb = memory / 2 ** 20
+        if memory > self.max_memory:
+            raise RequestError(f'{what}: needs about {mb:.0f} MB in the analyser, more than '
+                               f'max_job_memory_mb = {self.max_memory / 2 ** 20:.0f} MB; ask for '
+                               'fewer postures (samples) or raise max_job_memory_mb')
+        with self._lock:
+            used = sum(b for _, b in self._running.values())
+            if len(self._running) >= self.max_jobs:
+                raise RequestError(f'{what}: busy: {len(self._running)} long jobs are running '
+                                   f'(max_long_jobs = {self.max_jobs}); try again when one '
+                                   'has finished')
+            if used + memory > self.max_memory:
+                raise RequestError(
+                    f'{what}: busy: needs about {mb:.0f} MB and the running jobs hold '
+                    f'{used / 2 ** 20:.0f} MB of max_job_memory_mb = '
+                    f'{self.max_memory / 2 ** 20:.0f} MB; try again when one has finished')
+            key = self._next
+            self._next += 1
+            self._running[key] = (what, memory)
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._running.pop(key, None)
+
+    @property
+    def running(self) -> int:
+        with self._lock:
+            return len(self._running)
+
+    def engine_for(self, an: Analyzer, postures: int):
+        """(engine, what the tasks receive) for a job of ``postures`` postures on ``an``."""
+        spec = AnalyzerSpec.of(an, self.counterweight_distances)
+        if spec is None or self.engine.inprocess or postures < self.inline_postures:
+            return self.inline, an
+        return self.engine, spec
+
+    def submit(self, engine, fn, chunks, *args):
+        try:
+            return engine.submit(fn, chunks, *args)
+        except (OSError, TimeoutError) as exc:
+            raise RequestError(f'the Dask cluster ({engine.describe()}) cannot be reached: '
+                               f'{type(exc).__name__}: {echo(str(exc), 200)}') from exc
+
+    def wait(self, job, watch=None, period: float = 0.5):
+        """The job's results; ``watch(job)`` is called about every ``period`` s while it runs
+        and returns False to cancel it (JobCancelled is raised, also when ``stopping()``)."""
+        while not job.wait(period):
+            if self.stopping() or (watch is not None and watch(job) is False):
+                job.cancel()
+                break
+        if watch is not None and not job.cancelled:
+            watch(job)
+        return job.results()
+
+    # -- the workspace map --------------------------------------------------------------------
+    def workspace_plan(self, analyzers, robot, mechanism, service_years=0.0, torque_bound='',
+                       lower=(), upper=(), samples=()):
+        """(analyser, region, bound, wear ratios, postures evaluated) of a checked request."""
+        an = _analyzer(analyzers, robot)
+        region, bound = an.workspace_request(mechanism, service_years, torque_bound, lower,
+                                             upper, samples)
+        ratios = an.wear_ratios(mechanism) if service_years > 0 else None
+        k = len(sign_vectors(an.desc, an.error_signs)) if service_years > 0 else 1
+        return an, region, bound, ratios, region.size * k
+
+    def workspace_memory(self, region, service_years, combinations) -> float:
+        k = combinations if service_years > 0 else 0
+        return region.size * (BYTES_PER_POSTURE + BYTES_PER_SIGN * k)
+
+    def evaluate_workspace(self, analyzers, robot, mechanism, service_years=0.0,
+                           torque_bound='', lower=(), upper=(), samples=(), watch=None):
+        """What :func:`requests.evaluate_workspace` answers, (Region, result), with the grid in
+        chunks on the engine."""
+        an, region, bound, ratios, n = self.workspace_plan(
+            analyzers, robot, mechanism, service_years, torque_bound, lower, upper, samples)
+        what = f'a workspace map of {region.size} postures'
+        with self.admit(what, self.workspace_memory(region, service_years, n // region.size)):
+            engine, spec = self.engine_for(an, n)
+            chunks = [range(a, min(a + self.chunk_postures, region.size))
+                      for a in range(0, region.size, self.chunk_postures)]
+            job = self.submit(engine, region_chunk, chunks, spec, mechanism, region,
+                              service_years, bound, an.error_signs, an.deterioration_method,
+                              ratios)
+            parts = self.wait(job, watch)
+        return region, combine_region(region, parts)
+
+    # -- the service-life projection ----------------------------------------------------------
+    def project_life(self, analyzers, robot, mechanism, years, watch=None):
+        """What :func:`requests.project_life` answers, its region evaluations on the engine."""
+        an = _analyzer(analyzers, robot)
+        an.service_life_request(mechanism, years)
+        region = default_region(an.desc)
+        horizon = int(math.floor(float(an.desc.error_model['ageing']['horizon_years'])))
+        n = region.size * (int(math.floor(years)) + 1 + horizon)
+        with self.admit(f'a service-life projection of {int(math.floor(years))} years'):
+            engine, spec = self.engine_for(an, n)
+            signs, method = an.error_signs, an.deterioration_method
+
+            def evaluate(tasks):
+                job = self.submit(engine, life_chunk, chunked(tasks, 1), spec, region,
+                                  'ellipsoid', signs, method)
+                return [r for part in self.wait(job, watch) for r in part]
+            return project_service_life(an, mechanism, years, region, 'ellipsoid', signs,
+                                        method, evaluate)
+
+    # -- the design sweep ---------------------------------------------------------------------
+    def sweep_plan(self, analyzers, robot, mechanism, names=(), lower=(), upper=(), steps=(),
+                   years=0.0, torque_bound=''):
+        """(SweepSpec, parameter names, designs) of a checked sweep request."""
+        from ..analysis.report import check_request
+        from .sweep import SweepSpec, check_years, design_grid
+        an = _analyzer(analyzers, robot)
+        bound = check_request(mechanism, an.robot.mechanisms, 0.0, torque_bound, an.name)
+        params = an.robot.sweep_parameters(mechanism)
+        cols, designs = design_grid(params, names, lower, upper, steps)
+        n = check_years(an.robot, years)
+        spec = AnalyzerSpec.of(an, self.counterweight_distances)
+        target = an if spec is None or self.engine.inprocess else spec
+        return SweepSpec(target, mechanism, cols, n, bound), cols, designs
+
+    def sweep_job(self, spec, designs, chunk_designs: int = 4):
+        """Submit the sweep (chunks of ``chunk_designs`` designs); returns the Job."""
+        from .sweep import sweep_chunk
+        engine = self.inline if isinstance(spec.analyzer, Analyzer) else self.engine
+        items = [(i, tuple(float(v) for v in x)) for i, x in enumerate(designs)]
+        return self.submit(engine, sweep_chunk, chunked(items, chunk_designs), spec)
+
+
+def progress_printer(stream, label: str, width: int = 40):
+    """A ``watch`` for :meth:`Jobs.wait` that draws a progress bar on ``stream``."""
+    t0 = time.monotonic()
+
+    def watch(job):
+        frac = job.done / job.total if job.total else 1.0
+        bar = '#' * int(round(width * frac))
+        stream.write(f'\r{label} [{bar:<{width}}] {job.done}/{job.total} '
+                     f'{time.monotonic() - t0:6.1f} s')
+        stream.flush()
+        return True
+    return watch
