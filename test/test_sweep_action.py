@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 import pytest
+import rclpy
 
 from action_msgs.msg import GoalStatus
 from gravbal_msgs.action import MapWorkspace, SweepDesigns
@@ -31,7 +32,7 @@ from gravbal_msgs.srv import EvaluatePosture, EvaluateWorkspace
 from gravbal_analysis.analysis import sweep as sw
 from gravbal_analysis.analysis.pareto import dominates
 from gravbal_analysis.analysis.requests import make_analyzer
-from gravbal_analysis.nodes.client import ActionCaller, stop_process
+from gravbal_analysis.nodes.client import ActionCaller, executable, start_node, stop_process
 
 NS = '/sweeptest'
 POSTURE = dict(robot='puma560', mechanism='counterweight', position=[0.0, -0.5, 3.0])
@@ -76,14 +77,19 @@ def cluster(tmp_path_factory):
 
 
 @pytest.fixture(scope='module')
-def analyser(processes, caller, cluster, tmp_path_factory):
+def analyser(caller, cluster, tmp_path_factory):
+    """The analyser on the cluster; stopped (SIGTERM, by PID) before the cluster is."""
     out = tmp_path_factory.mktemp('sweep_out')
-    proc = processes('gravbal_analysis', 'analyser', ns=NS, params={
-        'robots': "['puma560']", 'dask_scheduler': cluster[0], 'inline_postures': 0,
-        'chunk_postures': 20000, 'output_dir': str(out)})
-    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture', 60.0)
-    yield proc, out
-    assert proc.poll() is None, 'the analyser died'
+    proc = start_node(executable('gravbal_analysis', 'analyser'), env=dict(os.environ), ns=NS,
+                      params={'robots': "['puma560']", 'dask_scheduler': cluster[0],
+                              'inline_postures': 0, 'chunk_postures': 20000,
+                              'output_dir': str(out)})
+    try:
+        assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture', 60.0)
+        yield proc, out
+        assert proc.poll() is None, 'the analyser died'
+    finally:
+        assert stop_process(proc, 30.0) in (0, -15), 'the analyser did not stop on SIGTERM'
 
 
 def _scheduler_prefixes(client, now: bool = False) -> dict:
@@ -199,7 +205,8 @@ def test_large_workspace_while_cheap_calls(ros_node, caller, analyser):
                                     lower=[-0.8, 1.9], upper=[0.2, 2.9], samples=[1000, 1000])
     fut = cli.call_async(req)
     answered_first = []
-    qs = [(-0.8 + 0.001 * 37 * k, 1.9 + 0.001 * 53 * k) for k in range(1, 21)]
+    q2s, q3s = np.linspace(-0.8, 0.2, 1000), np.linspace(1.9, 2.9, 1000)   # the grid's axes
+    qs = [(float(q2s[37 * k]), float(q3s[47 * k])) for k in range(1, 21)]
     radii = []
     for q2, q3 in qs:                                    # 20 cheap calls
         r = caller.call(EvaluatePosture, f'{NS}/evaluate_posture', 60.0, robot='puma560',
@@ -211,16 +218,15 @@ def test_large_workspace_while_cheap_calls(ros_node, caller, analyser):
     deadline = time.monotonic() + 900
     while not fut.done():
         assert time.monotonic() < deadline, 'no reply to the 1000 x 1000 map'
-        time.sleep(0.05)
-        caller.wait(EvaluateWorkspace, f'{NS}/evaluate_workspace', 0.01)
+        rclpy.spin_once(ros_node, timeout_sec=0.05)
     resp = fut.result()
     assert resp.success, resp.message
     assert list(resp.shape) == [1000, 1000]
     r_o = np.asarray(resp.acceleration_radius_unbalanced).reshape(1000, 1000)
     r_e = np.asarray(resp.acceleration_radius).reshape(1000, 1000)
     for k, (ro, ri) in enumerate(radii, 1):             # the cheap calls' postures are grid points
-        assert r_o[37 * k, 53 * k] == pytest.approx(ro, rel=1e-9)
-        assert r_e[37 * k, 53 * k] == pytest.approx(ri, rel=1e-9)
+        assert r_o[37 * k, 47 * k] == pytest.approx(ro, rel=1e-9)
+        assert r_e[37 * k, 47 * k] == pytest.approx(ri, rel=1e-9)
 
 
 def test_map_workspace_action_equals_the_service(ros_node, caller, analyser):

@@ -46,8 +46,9 @@ from .service_life import project_service_life
 from .workspace import default_region, grid
 
 __all__ = ['OBJECTIVES', 'PARETO', 'MAX_DESIGNS', 'DELTA_SPACING', 'SweepSpec', 'DesignRobot',
-           'design_grid', 'sweep_postures', 'evaluate_design', 'evaluate_balanced', 'sweep_chunk', 'collect',
-           'pareto_set', 'best_design', 'write_csv', 'read_csv', 'plot_front']
+           'design_grid', 'sweep_postures', 'evaluate_design', 'evaluate_balanced',
+           'sweep_chunk', 'collect', 'pareto_set', 'best_design', 'write_csv', 'read_csv',
+           'plot_front']
 
 OBJECTIVES = ('rms_torque', 'max_torque', 'mr_w', 'dr_w', 'failure_year',
               'maintenance_interval_years', 'added_mass')

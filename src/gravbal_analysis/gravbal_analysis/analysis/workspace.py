@@ -19,7 +19,8 @@ from ..core.errors import RequestError
 from .limits import MAX_POINTS, NEAR_SINGULAR, check_request, hadamard_ratio, shown
 
 __all__ = ['MAX_POINTS', 'Region', 'default_region', 'make_region', 'grid', 'resolve_plot_path',
-           'plot_maps', 'plot_run_chart', 'evaluate_region', 'grid_rows', 'region_points', 'combine_region']
+           'plot_maps', 'plot_run_chart', 'evaluate_region', 'grid_rows', 'region_points',
+           'combine_region']
 
 
 @dataclass(frozen=True)

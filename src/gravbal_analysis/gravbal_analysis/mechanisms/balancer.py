@@ -278,8 +278,9 @@ def design_variant(arm: SerialArm, mechanism: str, balanced_joints, values: dict
                                if j in index else default(j))
     fraction = value(frac, lambda j: 1.0)
     if mechanism == 'counterweight':
-        masses, notes = cw.physical_counterweights(arm, joints, value('distance', sizes['distance']),
-                                                   close=not explicit, fraction=fraction)
+        masses, notes = cw.physical_counterweights(
+            arm, joints, value('distance', sizes['distance']), close=not explicit,
+            fraction=fraction)
         return BalancerDesign(
             mechanism, 'physical', counterweights=tuple(m for m in masses.values() if m),
             parameters=tuple(_cw_parameters('sweep', masses, masses)),

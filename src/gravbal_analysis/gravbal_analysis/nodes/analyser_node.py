@@ -23,6 +23,7 @@ import os
 import re
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -329,6 +330,9 @@ class AnalyserNode(Node):
     def destroy_node(self):
         """Cancel the running jobs' tasks and stop the embedded cluster with the node."""
         self.jobs.stopping = lambda: True
+        deadline = time.monotonic() + 5.0          # the waiting jobs notice within 0.5 s
+        while self.jobs.running and time.monotonic() < deadline:
+            time.sleep(0.05)
         for a in getattr(self, '_actions', ()):
             a.destroy()
         self.engine.close()
