@@ -283,11 +283,10 @@ class Analyzer:
             payload_capacity_unbalanced=float(cap_o.payload_capacity[0]),
             elastic_displacement=elastic[0], elastic_displacement_unbalanced=elastic[1])
 
-    def workspace(self, mechanism: str, service_years: float = 0.0, torque_bound: str = '',
-                  lower=(), upper=(), samples=(), payload: float = 0.0) -> tuple:
-        """Checked workspace evaluation (eqs. 32, 51, and the maps of force radius, payload
-        capacity and, with a stiffness model, elastic errors): (Region, evaluate_region
-        result)."""
+    def workspace_request(self, mechanism: str, service_years: float = 0.0,
+                          torque_bound: str = '', lower=(), upper=(), samples=(),
+                          payload: float = 0.0) -> tuple:
+        """The checks of :meth:`workspace`: (Region, torque bound, payload), or RequestError."""
         bound = check_request(mechanism, self.robot.mechanisms, service_years, torque_bound,
                               self.name, 'EvaluateWorkspace')
         check_fields('EvaluateWorkspace', payload=payload)
@@ -300,16 +299,28 @@ class Analyzer:
             self.require_error_model('service_years > 0')
             self.check_wear(mechanism, service_years, 'service_years')
             combinations = len(sign_vectors(self.desc, self.error_signs))
-        region = make_region(self.robot, lower, upper, samples, combinations)
+        return make_region(self.robot, lower, upper, samples, combinations), bound, payload
+
+    def workspace(self, mechanism: str, service_years: float = 0.0, torque_bound: str = '',
+                  lower=(), upper=(), samples=(), payload: float = 0.0) -> tuple:
+        """Checked workspace evaluation (eqs. 32, 51, and the maps of force radius, payload
+        capacity and, with a stiffness model, elastic errors): (Region, evaluate_region
+        result)."""
+        region, bound, payload = self.workspace_request(mechanism, service_years, torque_bound,
+                                                        lower, upper, samples, payload)
         return region, evaluate_region(self, mechanism, region, service_years, bound,
                                        self.error_signs, self.deterioration_method,
                                        maps=True, payload=payload)
 
-    def service_life(self, mechanism: str, years: float):
-        """Checked service-life projection over the default region (ch. IV, sec. 5.4)."""
+    def service_life_request(self, mechanism: str, years: float):
+        """The checks of :meth:`service_life` (RequestError naming the problem)."""
         check_request(mechanism, self.robot.mechanisms, 0.0, '', self.name)
         self.require_error_model('service-life projection')
         check_fields('ProjectServiceLife', years=years)
         self.check_wear(mechanism, years, 'years')
+
+    def service_life(self, mechanism: str, years: float):
+        """Checked service-life projection over the default region (ch. IV, sec. 5.4)."""
+        self.service_life_request(mechanism, years)
         return project_service_life(self, mechanism, years, default_region(self.desc),
                                     'ellipsoid', self.error_signs, self.deterioration_method)

@@ -28,9 +28,9 @@ import numpy as np
 from ..core.errors import RequestError
 from .limits import MAX_POINTS, NEAR_SINGULAR, check_request, hadamard_ratio, shown
 
-__all__ = ['MAX_POINTS', 'Region', 'default_region', 'make_region', 'grid', 'region_points',
+__all__ = ['MAX_POINTS', 'Region', 'default_region', 'make_region', 'grid', 'region_postures',
            'resolve_plot_path', 'maps_path', 'plot_axes', 'plot_maps', 'plot_region',
-           'plot_run_chart']
+           'plot_run_chart', 'evaluate_region', 'region_points', 'combine_region']
 
 
 @dataclass(frozen=True)
@@ -102,11 +102,13 @@ def grid(desc, region: Region) -> np.ndarray:
     return Q
 
 
-def region_points(robot, region: Region):
-    """(Q, inside) of the region's grid, row-major: ``inside`` (size,) marks the grid points in
-    the robot's workspace, Q (inside.sum(), nq) their postures (``Robot.region_postures``)."""
-    mesh = np.meshgrid(*axis_values(region), indexing='ij')
-    return robot.region_postures(region.axes, [m.ravel() for m in mesh])
+def region_postures(robot, region: Region, start: int = 0, stop: int | None = None):
+    """(Q, inside) of the grid points ``start:stop`` of the region (row-major, the whole grid by
+    default, without building it): ``inside`` marks the points in the robot's workspace, Q
+    (inside.sum(), nq) their postures (``Robot.region_postures``)."""
+    stop = region.size if stop is None else stop
+    idx = np.unravel_index(np.arange(start, stop), region.shape)
+    return robot.region_postures(region.axes, [v[i] for v, i in zip(axis_values(region), idx)])
 
 
 def resolve_plot_path(output_dir: str, plot_path: str) -> Path:
@@ -213,49 +215,111 @@ def evaluate_region(an, mechanism: str, region: Region, years: float = 0.0,
     means f_o_w, f_i_w, p_o_w, p_i_w, and for a robot with a stiffness model e_o, e_i (size, 6)
     (elastic displacement without and with the mechanism) and their maxima e_o_max, e_i_max
     (6,); None without one. Points outside the workspace hold 0 and are left out of the means.
+    The same as :func:`region_points` over the whole grid followed by :func:`combine_region`
+    (the engine runs region_points on chunks of the grid's rows: ``analysis.jobs``).
     """
-    from . import deterioration as de
+    if years > 0 and wear_ratios is None:
+        wear_ratios = an.wear_ratios(mechanism)
     if maps:
-        Q, inside = region_points(an.robot, region)
-        if not inside.any():
-            raise RequestError(f'lower/upper: none of the {region.size} grid points lies in '
-                               f'{an.name}\'s workspace')
+        Q, inside = region_postures(an.robot, region)
     else:
         Q, inside = grid(an.desc, region), None
+    part = region_points(an, mechanism, Q, years, bound, signs, method, wear_ratios, maps,
+                         payload)
+    part['inside'] = inside
+    return combine_region(region, [part], an.name)
+
+
+def region_points(an, mechanism: str, Q, years: float = 0.0, bound: str = 'ellipsoid',
+                  signs='positive', method: str = 'exact', wear_ratios=None, maps: bool = False,
+                  payload: float = 0.0) -> dict:
+    """The pointwise part of :func:`evaluate_region` for the postures ``Q`` (the grid's points
+    in the workspace, or a chunk of them): r_o, r_i, mr; with ``maps`` the force radius,
+    payload capacity and elastic errors without and with the mechanism; when years > 0, whether
+    each posture is near-singular and DR_p and r_e of every error-sign combination (``signs``:
+    'worst' picks one combination for the whole region in :func:`combine_region`, eq. 51)."""
+    from . import deterioration as de
+    out = {'years': years, 'maps': maps}
+    if len(Q) == 0:
+        return out
     r_o, r_i, mr, res, unbal = an.evaluate(mechanism, Q, None, bound, payload)
-    out = {'r_o': r_o, 'r_i': r_i, 'mr': mr, 'mr_w': float(np.mean(mr)),
-           'r_e': r_i, 'dr': np.zeros_like(r_i), 'dr_w': 0.0, 'state': None}
+    out.update(r_o=r_o, r_i=r_i, mr=mr)
     if maps:
         cap_i = an.capability(res, bound, Q)
         cap_o = an.capability(unbal, bound, Q) if mechanism != 'none' else cap_i
         out.update(f_o=cap_o.force_radius, f_i=cap_i.force_radius,
                    p_o=cap_o.payload_capacity, p_i=cap_i.payload_capacity)
-        for k in ('f_o', 'f_i', 'p_o', 'p_i'):
-            out[f'{k}_w'] = float(np.mean(out[k]))
         e = an.elastic(mechanism, Q, payload)
         out['e_i'], out['e_o'] = (None, None) if e is None else e
-        for k in ('e_o', 'e_i'):
-            out[f'{k}_max'] = None if out[k] is None else np.abs(out[k]).max(axis=0)
     if years > 0:
-        _refuse_where(Q, region, hadamard_ratio(res.terms.J) < NEAR_SINGULAR,
-                      f'within the near-singular zone (Hadamard ratio of J < {NEAR_SINGULAR:g})')
         ratios = an.wear_ratios(mechanism) if wear_ratios is None else wear_ratios
         state = de.ageing_state(an.desc, years, ratios)
-        dr, _, r_e, _ = de.deterioration_rate(an.balanced(mechanism, payload=payload), Q, state,
-                                              None, bound, signs, method, per='region', r_i=r_i)
-        _refuse_where(Q, region, ~((dr >= -1.0) & (dr <= 1.0)),
+        bal = an.balanced(mechanism, payload=payload)
+        drs, res_ = [], []
+        for s in de.sign_vectors(an.desc, signs):
+            dr, _, r_e, _ = de.deterioration_rate(bal, Q, state, None, bound, list(s), method,
+                                                  per='region', r_i=r_i)
+            drs.append(dr)
+            res_.append(r_e)
+        out.update(near_singular=hadamard_ratio(res.terms.J) < NEAR_SINGULAR, state=state,
+                   dr_by_sign=np.array(drs), r_e_by_sign=np.array(res_))
+    return out
+
+
+_POINTWISE = ('r_o', 'r_i', 'mr', 'f_o', 'f_i', 'p_o', 'p_i', 'e_o', 'e_i', 'near_singular')
+
+
+def combine_region(region: Region, parts: list, robot: str = 'the robot') -> dict:
+    """:func:`evaluate_region`'s result from the :func:`region_points` of consecutive chunks of
+    the region's grid points (in order; each part's ``inside`` marks which of its grid points
+    it evaluated, None: all): the grids joined, the means over the points in the workspace, the
+    maxima, and the refusals of postures where DR is not meaningful (:mod:`.limits`)."""
+    done = [p for p in parts if 'r_o' in p]
+    if not done:
+        raise RequestError(f'lower/upper: none of the {region.size} grid points lies in '
+                           f'{robot}\'s workspace')
+    inside = (None if all(p.get('inside') is None for p in parts) else
+              np.concatenate([np.ones(len(p['r_o']), bool) if p.get('inside') is None
+                              else p['inside'] for p in parts]))
+
+    def cat(key, axis=0):
+        vals = [p[key] for p in done]
+        if any(v is None for v in vals):
+            return None
+        return np.concatenate(vals, axis=axis) if len(vals) > 1 else vals[0]
+    v = {k: cat(k) for k in _POINTWISE if k in done[0]}
+    out = {'r_o': v['r_o'], 'r_i': v['r_i'], 'mr': v['mr'], 'mr_w': float(np.mean(v['mr'])),
+           'r_e': v['r_i'], 'dr': np.zeros_like(v['r_i']), 'dr_w': 0.0, 'state': None}
+    if done[0]['maps']:
+        for k in ('f_o', 'f_i', 'p_o', 'p_i', 'e_o', 'e_i'):
+            out[k] = v[k]
+        for k in ('f_o', 'f_i', 'p_o', 'p_i'):
+            out[f'{k}_w'] = float(np.mean(v[k]))
+        for k in ('e_o', 'e_i'):
+            out[f'{k}_max'] = None if v[k] is None else np.abs(v[k]).max(axis=0)
+    if parts[0]['years'] > 0:
+        _refuse_where(region, _scatter(v['near_singular'], inside),
+                      f'within the near-singular zone (Hadamard ratio of J < {NEAR_SINGULAR:g})')
+        drs, res_ = cat('dr_by_sign', axis=1), cat('r_e_by_sign', axis=1)
+        best = 0             # deterioration_rate(per='region'): the first largest mean DR
+        for k in range(1, len(drs)):
+            if drs[k].mean() > drs[best].mean():
+                best = k
+        dr, r_e = drs[best], res_[best]
+        _refuse_where(region, _scatter(~((dr >= -1.0) & (dr <= 1.0)), inside),
                       'where r_i is too close to 0 for a deterioration rate in [-1, 1]')
-        out.update(r_e=r_e, dr=dr, dr_w=float(np.mean(dr)), state=state)
-    if maps:
+        out.update(r_e=r_e, dr=dr, dr_w=float(np.mean(dr)), state=done[0]['state'])
+    if inside is not None:
         out['inside'] = inside
         for k in ('r_o', 'r_i', 'mr', 'r_e', 'dr', 'f_o', 'f_i', 'p_o', 'p_i', 'e_o', 'e_i'):
-            out[k] = _scatter(out[k], inside)
+            if k in out:
+                out[k] = _scatter(out[k], inside)
     return out
 
 
 def _scatter(values, inside):
     """Values of the inside points spread over the whole grid, 0 outside (None stays None)."""
-    if values is None or inside.all():
+    if values is None or inside is None or inside.all():
         return values
     v = np.asarray(values)
     full = np.zeros((len(inside),) + v.shape[1:], v.dtype)
@@ -263,14 +327,14 @@ def _scatter(values, inside):
     return full
 
 
-def _refuse_where(Q, region: Region, bad, what: str):
+def _refuse_where(region: Region, bad, what: str):
     """RequestError naming how many grid postures are ``what`` and the first of them: the
     deterioration rate (eq. 50) is not meaningful there (see :mod:`.limits`)."""
     if not np.any(bad):
         return
     k = int(np.argmax(bad))
     at = ', '.join(f'{a} = {x:.6g}' for a, x in zip(region.axes, _axis_point(region, k)))
-    raise RequestError(f'lower/upper: {int(np.sum(bad))} of {len(Q)} grid postures are {what} '
+    raise RequestError(f'lower/upper: {int(np.sum(bad))} of {len(bad)} grid postures are {what} '
                        f'(first at {at} rad): the deterioration rate is not meaningful there; '
                        'choose a region away from them, or service_years 0')
 

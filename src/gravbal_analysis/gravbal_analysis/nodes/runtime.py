@@ -108,11 +108,13 @@ def _spin(executor, until, stop: StopSignals, deadline: float = float('inf')):
         executor.spin_once(timeout_sec=SPIN_PERIOD)
 
 
-def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError)) -> int:
+def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError),
+             executor=None) -> int:
     """Create the node with ``factory()`` and spin it; returns the process exit code.
 
     A configuration error raised by the factory (one of ``startup_errors``) is printed and gives
-    exit code 2.
+    exit code 2. ``executor(node)`` makes the executor (default: a SingleThreadedExecutor; the
+    analyser's is a MultiThreadedExecutor, so that its long jobs wait in their own threads).
     """
     use_service_profile()
     stop = StopSignals()
@@ -123,7 +125,7 @@ def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError))
         print(f'{getattr(factory, "__name__", "node")}: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    executor = executor(node) if executor is not None else SingleThreadedExecutor()
     executor.add_node(node)
     try:
         _spin(executor, lambda: stop.requested, stop)

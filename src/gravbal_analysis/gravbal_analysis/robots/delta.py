@@ -8,8 +8,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..core.errors import RequestError
 from ..mechanisms.pantograph import (MECHANISMS, PantographBalance, Workspace,
-                                     design_pantograph, static_study)
+                                     design_pantograph, design_variant, static_study,
+                                     sweep_parameters)
 from ..models.delta import SINGULAR_TOL, DeltaModel
 from ..models.delta_stiffness import DeltaStiffness
 from .base import Robot
@@ -88,3 +90,12 @@ class DeltaRobot(Robot):
                 ok &= self.stiffness.constraint_measure(theta[idx], P[idx]) >= SINGULAR_TOL
             inside[idx[~ok]] = False
         return theta[inside], inside
+
+    def sweep_parameters(self, mechanism: str) -> list:
+        if self.check_mechanism(mechanism) == 'none':
+            raise RequestError(f'{self.name}: mechanism none has no design parameters to sweep')
+        return sweep_parameters(self.study)
+
+    def design_variant(self, mechanism: str, values: dict) -> PantographBalance:
+        self.sweep_parameters(mechanism)
+        return PantographBalance(self.model, design_variant(values, self.study))
