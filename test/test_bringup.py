@@ -108,22 +108,3 @@ def test_default_suite_and_bad_files(tmp_path):
     bad.write_text(yaml.safe_dump({'/puma560/teleporter': {'ros__parameters': {}}}))
     with pytest.raises(ValueError, match='teleporter'):
         load_suite(bad)
-
-
-def test_launch_file_starts_the_default_suites_nodes():
-    """Not runnable here (no launch_ros from PyPI): it must at least compile and start the same
-    nodes as config/gravbal.yaml."""
-    import ast
-    from pathlib import Path
-    src = (Path(default_params_file()).parent.parent / 'launch' / 'gravbal.launch.py')
-    if not src.is_file():      # source tree layout
-        src = Path(__file__).parent.parent / 'src/gravbal_analysis/launch/gravbal.launch.py'
-    tree = ast.parse(src.read_text())
-    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
-             and getattr(n.func, 'id', '') == 'Node']
-    execs = sorted(next(k.value.value for k in c.keywords if k.arg == 'executable') for c in calls)
-    assert execs == ['analyser', 'balancer', 'recorder', 'sim']
-    robots = next(n for n in ast.walk(tree) if isinstance(n, ast.For)).iter
-    sims = sorted(s.namespace.strip('/') for s in load_suite(default_params_file())
-                  if s.name == 'sim')
-    assert sorted(ast.literal_eval(robots)) == sims

@@ -1,6 +1,7 @@
 """``gravbal``: bring the suite up without ros2 launch, run the demo, inspect and repair bags.
 
     gravbal up [--params FILE] [--output-dir DIR] [--duration S] [--log-dir DIR]
+    gravbal start [--params FILE] [--output-dir DIR] [--log-dir DIR] [--bag-name NAME]
     gravbal demo [demo options]
     gravbal bag info BAG
     gravbal bag reindex BAG
@@ -12,6 +13,10 @@ simulators (their ~/start service), and runs until SIGINT or SIGTERM (or ``--dur
 stops the nodes producers first, each with SIGTERM, so the bag is closed with everything
 published, and prints what was recorded. ``--output-dir DIR`` puts the recorder's bag and the
 analyser's plots in DIR.
+
+``start`` is what ``launch/gravbal.launch.py`` runs beside the nodes it starts (the same nodes,
+from the same ``cli.bringup`` plan): the start step of ``up`` and, when the launch ends, the
+stop of ``up`` (producers first) on the node processes it finds.
 """
 from __future__ import annotations
 
@@ -22,7 +27,8 @@ import sys
 import time
 from pathlib import Path
 
-from .suite import Suite
+from .suite import (NodeProcess, Suite, die_with_parent, find_node_processes, start_step,
+                    stop_in_order)
 from .summary import print_recorded
 
 __all__ = ['main']
@@ -31,10 +37,11 @@ __all__ = ['main']
 def cmd_up(args) -> int:
     """Bring the suite up; SIGINT/SIGTERM at any time, even during the start, stops it (the
     nodes producers first, see cli.suite) within the nodes' own stop times."""
-    stop = {'now': False}
+    stop = {'now': False, 'count': 0}
 
     def on_signal(signum, frame):
         stop['now'] = True
+        stop['count'] += 1
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     suite = Suite(args.params, args.output_dir, None, args.log_dir)
@@ -68,7 +75,7 @@ def cmd_up(args) -> int:
             node.destroy_node()
             rclpy.try_shutdown()
         print('stopping ...', flush=True)
-        codes = suite.stop()
+        codes = suite.stop(forced=lambda: stop['count'] > 1)
         print('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()), flush=True)
         rc = rc or int(any(v not in (0, -signal.SIGTERM) for v in codes.values()))
     if suite.bag_path and suite.bag_path.is_dir():
@@ -77,6 +84,94 @@ def cmd_up(args) -> int:
             print_recorded(suite.bag_path)
         except BagError as exc:
             print(f'bag: {suite.bag_path}: {exc}', flush=True)
+            rc = rc or 1
+    return rc
+
+
+def cmd_start(args, ros_args) -> int:
+    """The start step and the ordered stop of a bring-up that ``ros2 launch`` started.
+
+    Runs ``up``'s start step (``suite.start_step``: wait until every recorded publisher is
+    matched, hold for what the graph shows, start the sims) and then waits. SIGINT or SIGTERM
+    (Ctrl-C reaches the launch and this process, the nodes run in sessions of their own), SIGHUP
+    (the terminal closed) or the end of ``ros2 launch`` (a SIGTERM the kernel sends when the
+    parent dies, even by SIGKILL or SIGTERM, after which ros2 launch leaves its nodes running)
+    stop the nodes producers first, each group waited for (``suite.stop_in_order``), as ``up``
+    does; a second SIGINT or SIGTERM signals every node still running at once. A node that
+    exits early stops the others the same way (exit code 1), as in ``up``.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from .bringup import bring_up
+    parent = os.getppid()
+    stop = {'now': False, 'forced': False}
+
+    def on_signal(signum, frame):
+        # the terminal closing or ros2 launch ending is a request, never the second signal
+        if stop['now'] and signum != signal.SIGHUP and os.getppid() == parent:
+            stop['forced'] = True
+        stop['now'] = True
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, on_signal)
+    die_with_parent(signal.SIGTERM)
+    if os.getppid() != parent:
+        stop['now'] = True
+    plan = bring_up(args.params, args.output_dir, args.log_dir, args.bag_name)
+    print(f'gravbal start: {len(plan.nodes)} nodes from {plan.params_file} '
+          f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})', flush=True)
+    procs = {}
+
+    def discover():
+        missing = [n.fqn for n in plan.nodes if n.fqn not in procs]
+        for fqn, pid in (find_node_processes(missing, parent) if missing else {}).items():
+            try:
+                procs[fqn] = NodeProcess(pid)
+            except OSError:          # it has just ended
+                pass
+
+    def check():
+        discover()
+        dead = [f for f, p in procs.items() if p.poll() is not None]
+        if dead:
+            raise RuntimeError(f'nodes exited early: {", ".join(dead)}')
+    rc, node = 0, None
+    try:
+        rclpy.init(args=[sys.argv[0]] + ros_args,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node('gravbal_start')
+        if not stop['now']:
+            for w in start_step(node, plan, args.timeout, lambda: stop['now'], check):
+                print(f'warning: {w}', flush=True)
+        discover()
+        if not stop['now']:
+            missing = [n.fqn for n in plan.nodes if n.fqn not in procs]
+            if missing:
+                print(f'warning: no process found for {", ".join(missing)} (not stopped in '
+                      'order: ros2 launch stops it)', flush=True)
+            print('running: ' + ', '.join(procs) + (f'; recording to {plan.bag_path}'
+                                                    if plan.bag_path else ''), flush=True)
+        while not stop['now']:
+            time.sleep(0.1)
+            check()
+    except (RuntimeError, TimeoutError) as exc:
+        print(f'gravbal start: {exc}', file=sys.stderr, flush=True)
+        rc = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        discover()
+        print('stopping ...', flush=True)
+        codes = stop_in_order(procs, plan.stop, args.stop_timeout or plan.stop_timeouts(),
+                              lambda: stop['forced'])
+        print('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()), flush=True)
+    if plan.bag_path and plan.bag_path.is_dir():
+        from ..bag.schema import BagError
+        try:
+            print_recorded(plan.bag_path)
+        except BagError as exc:
+            print(f'bag: {plan.bag_path}: {exc}', flush=True)
             rc = rc or 1
     return rc
 
@@ -103,6 +198,10 @@ def cmd_bag(args) -> int:
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args = []
+    if '--ros-args' in argv:          # ros2 launch (launch_ros Node) appends ROS arguments
+        k = argv.index('--ros-args')
+        argv, ros_args = argv[:k], argv[k:]
     if argv[:1] == ['demo']:
         from .demo import main as demo_main
         return demo_main(argv[1:])
@@ -115,6 +214,16 @@ def main(argv=None) -> int:
                     'until SIGINT/SIGTERM)')
     up.add_argument('--log-dir', help='write each node\'s output to DIR/<node>.log')
     up.add_argument('--timeout', type=float, default=60.0, help='s to wait for the nodes')
+    start = sub.add_parser('start', help='the start step and the ordered stop of a bring-up '
+                           'that ros2 launch started (launch/gravbal.launch.py runs it)')
+    start.add_argument('--params', help='parameter YAML (default: config/gravbal.yaml)')
+    start.add_argument('--output-dir', help='as for up (the bag it reports)')
+    start.add_argument('--log-dir', help='as for up (where the nodes\' output goes)')
+    start.add_argument('--bag-name', help='the recorder\'s bag_name the launch file set')
+    start.add_argument('--timeout', type=float, default=60.0, help='s to wait for the nodes')
+    start.add_argument('--stop-timeout', type=float, default=0.0,
+                       help='s to wait for each group of nodes at the stop before SIGKILL '
+                       '(0: as up, the longer of 120 s and the group\'s stop_timeout + 10 s)')
     sub.add_parser('demo', help='the demo (gravbal demo --help)')
     bag = sub.add_parser('bag', help='inspect or repair a bag')
     bag.add_argument('action', choices=('info', 'reindex'))
@@ -122,6 +231,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.command == 'up':
         return cmd_up(args)
+    if args.command == 'start':
+        return cmd_start(args, ros_args)
     return cmd_bag(args)
 
 

@@ -1,70 +1,46 @@
-"""The bring-up of the suite (``gravbal up``, the demo): nodes of a parameter file, started as
-processes consumers first, the simulators started once everything they feed is subscribed,
-stopped producers first.
+"""Running the bring-up (``cli.bringup``): the nodes of a parameter file as processes, the
+simulators started once everything they feed is subscribed, stopped producers first.
 
-Nothing is lost at the start: once the graph shows the balancers and the recorder subscribed,
-each simulator is told to hold its trajectory until its publisher is matched by every
-subscription the graph then shows on its topic, and each balancer to queue the states it takes
-until its /balance_torque publisher is matched by every subscription on that topic (their
+Two ways, one plan (``bringup.bring_up``):
+
+* ``gravbal up`` (``Suite``) starts every node as a process of its own, consumers first, runs
+  the start step and, at the end, the ordered stop.
+* ``ros2 launch gravbal_analysis gravbal.launch.py`` starts the same nodes, all at once, and
+  ``gravbal start`` (``run_start``), started beside them, runs the same start step; when the
+  launch ends (Ctrl-C reaches it, ros2 launch tells it, or ros2 launch dies) it runs the same
+  ordered stop, on the node processes it finds by their names (``find_node_processes``).
+
+Nothing is lost at the start (``start_step``): once the graph shows the balancers and the
+recorder subscribed, each simulator is told to hold its trajectory until its publisher is matched
+by every subscription the graph then shows on its topic, and each balancer to queue the states it
+takes until its /balance_torque publisher is matched by every subscription on that topic (their
 ``wait_for_subscribers``; a count of all, so that a subscriber the bring-up does not know of
 cannot stand in for the recorder); then the simulators start. The first JointState of a run
-and its BalanceTorque are both in the bag. Nothing is lost at the stop: the nodes get SIGTERM
-producers first (simulators, player, balancers, analyser, recorder), each kind waited for; a simulator exits once its subscribers
-have acknowledged every state, a balancer once it has published what it had queued and that is
-acknowledged, and the recorder once no message has come for a while (``runtime.run_node``).
+and its BalanceTorque are both in the bag. Nothing is lost at the stop (``stop_in_order``): the
+nodes get SIGTERM producers first (simulators, players, balancers, analysers, recorders), each
+group waited for before the next; a simulator exits once its subscribers have acknowledged
+every state, a balancer once it has published what it had queued and that is acknowledged, so
+the recorder is signalled only when everything it is to record has reached it; it then
+records until nothing has come for a while and closes the bag (``runtime.run_node``).
 """
 from __future__ import annotations
 
 import ctypes
 import os
+import select
 import signal
 import subprocess
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
+from .bringup import (PACKAGES, START_ORDER, STOP_ORDER, BringUp, NodeLaunch,  # noqa: F401
+                      bring_up, default_params_file, load_suite, sim_topic)
 
-__all__ = ['NodeSpec', 'Suite', 'load_suite', 'default_params_file', 'START_ORDER', 'STOP_ORDER']
+__all__ = ['NodeSpec', 'Suite', 'load_suite', 'default_params_file', 'START_ORDER', 'STOP_ORDER',
+           'start_step', 'stop_in_order', 'find_node_processes', 'NodeProcess', 'node_fqn',
+           'die_with_parent']
 
-PACKAGES = {'sim': 'gravbal_sim', 'balancer': 'gravbal_analysis', 'analyser': 'gravbal_analysis',
-            'recorder': 'gravbal_analysis', 'player': 'gravbal_analysis'}
-START_ORDER = ('analyser', 'recorder', 'balancer', 'player', 'sim')
-STOP_ORDER = ('sim', 'player', 'balancer', 'analyser', 'recorder')
-
-
-def default_params_file() -> Path:
-    from ..core.share import package_file
-    return package_file('gravbal_analysis', 'config/gravbal.yaml', Path(__file__).parents[2])
-
-
-@dataclass
-class NodeSpec:
-    fqn: str                     # /namespace/name
-    namespace: str
-    name: str
-    params: dict = field(default_factory=dict)
-
-    @property
-    def package(self) -> str:
-        return PACKAGES[self.name]
-
-
-def load_suite(params_file) -> list:
-    """The nodes of a parameter file, in start order; ValueError naming a bad key."""
-    with open(params_file, encoding='utf-8') as f:
-        raw = yaml.safe_load(f) or {}
-    specs = []
-    for key, body in raw.items():
-        parts = [p for p in str(key).split('/') if p]
-        if not parts or parts[-1] not in PACKAGES or not isinstance(body, dict):
-            raise ValueError(f'{params_file}: {key!r} is not /<namespace>/<node> with node one of '
-                             f'{", ".join(PACKAGES)}')
-        specs.append(NodeSpec('/' + '/'.join(parts), '/' + '/'.join(parts[:-1]), parts[-1],
-                              dict(body.get('ros__parameters', {}))))
-    if len({s.fqn for s in specs}) != len(specs):
-        raise ValueError(f'{params_file}: a node appears twice')
-    return sorted(specs, key=lambda s: START_ORDER.index(s.name))
+NodeSpec = NodeLaunch           # the name the bring-up's users knew
 
 
 def _set_integer(caller, fqn: str, name: str, value: int, timeout: float):
@@ -77,128 +53,220 @@ def _set_integer(caller, fqn: str, name: str, value: int, timeout: float):
     return '' if r.successful else r.reason
 
 
-def _die_with_parent():
-    """Children get SIGTERM when the bring-up dies (Linux), even by SIGKILL."""
+def die_with_parent(sig=signal.SIGTERM) -> bool:
+    """Ask the kernel for ``sig`` when the parent dies (Linux PR_SET_PDEATHSIG), even by
+    SIGKILL; False where that is not available."""
     try:
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+        return ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, int(sig)) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def start_step(node, plan: BringUp, timeout: float = 60.0, should_stop=lambda: False,
+               check=lambda: None) -> list:
+    """Wait until every sim's topic has its balancers and the recorder subscribed, and the
+    balancers' output the recorder (``plan.ready``); set each balancer's and sim's
+    ``wait_for_subscribers`` to what the graph then shows on its topic (``plan.hold``); then
+    start the sims (``plan.start``). Returns warnings. Returns at once, without starting the
+    sims, when ``should_stop()`` becomes true (a signal); ``check()`` is called while waiting
+    (it raises when a node has died)."""
+    import rclpy
+    from std_srvs.srv import Trigger
+
+    from ..nodes.client import ServiceCaller
+    want = dict(plan.ready)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not all(
+            node.count_subscribers(t) >= n for t, n in want.items()):
+        if should_stop():
+            return []
+        rclpy.spin_once(node, timeout_sec=0.1)
+        check()
+    if should_stop():
+        return []
+    warnings = [f'{t}: {node.count_subscribers(t)} of {n} subscribers'
+                for t, n in want.items() if node.count_subscribers(t) < n]
+    caller = ServiceCaller(node)
+    # every subscription the graph shows now (ours and any other, a probe, rqt) must be
+    # matched before the first state goes out: the sims and balancers hold for that many
+    for fqn, topic in plan.hold:
+        n = node.count_subscribers(topic)
+        if n and not should_stop():
+            why = _set_integer(caller, fqn, 'wait_for_subscribers', n,
+                               max(1.0, deadline - time.monotonic()))
+            if why:
+                warnings.append(f'{fqn}: wait_for_subscribers {n}: {why}')
+    for fqn in plan.start:
+        if should_stop():
+            break
+        r = caller.call(Trigger, f'{fqn}/start', timeout=max(1.0, deadline - time.monotonic()))
+        if not r.success:
+            warnings.append(f'{fqn}/start: {r.message}')
+    return warnings
+
+
+def stop_in_order(procs: dict, groups, timeouts, forced=lambda: False) -> dict:
+    """SIGTERM the processes group by group (``BringUp.stop``: producers first), each group
+    waited for before the next; SIGKILL what does not stop within its group's timeout
+    (``timeouts``: one per group, or one for all; ``BringUp.stop_timeouts``: longer than the
+    nodes' own stop timeouts). When ``forced()`` becomes true (a second signal), every process
+    still running is signalled at once: a node already stopping then ends at once. ``procs``:
+    fqn -> a Popen or a ``NodeProcess``; fqns without a process are left out. Returns fqn ->
+    return code."""
+    codes, signalled = {}, set()
+    force_sent = False
+
+    def signal_(fqns):
+        for f in fqns:
+            if procs[f].poll() is None:
+                procs[f].send_signal(signal.SIGTERM)
+                signalled.add(f)
+    order = [[f for f in g if f in procs] for g in groups]
+    if isinstance(timeouts, (int, float)):
+        timeouts = [timeouts] * len(order)
+    for k, (group, timeout) in enumerate(zip(order, timeouts)):
+        signal_([f for f in group if f not in signalled])
+        deadline = time.monotonic() + timeout
+        while any(procs[f].poll() is None for f in group) and time.monotonic() < deadline:
+            if forced() and not force_sent:
+                force_sent = True
+                signal_([f for g in order[k:] for f in g])
+            time.sleep(0.02)
+        for f in group:
+            p = procs[f]
+            if p.poll() is None:
+                p.kill()
+                p.wait(timeout)
+            codes[f] = p.returncode
+    return codes
+
+
+class NodeProcess:
+    """A node process that is not a child of ours (``ros2 launch`` started it), signalled and
+    waited for through a pidfd: a pid the kernel has given to another process since is never
+    signalled. Its exit status is its parent's to read; ``returncode`` is 'exited' once it has
+    ended."""
+
+    def __init__(self, pid: int):
+        self.pid = pid
+        self._fd = os.pidfd_open(pid)
+        self.returncode = None
+
+    def poll(self):
+        if self.returncode is None and select.select([self._fd], [], [], 0)[0]:
+            self.returncode = 'exited'
+            os.close(self._fd)
+        return self.returncode
+
+    def send_signal(self, sig):
+        if self.poll() is None:
+            try:
+                signal.pidfd_send_signal(self._fd, sig)
+            except ProcessLookupError:
+                pass
+
+    def kill(self):
+        self.send_signal(signal.SIGKILL)
+
+    def wait(self, timeout=None):
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            left = None if deadline is None else deadline - time.monotonic()
+            if left is not None and left <= 0:
+                raise subprocess.TimeoutExpired(str(self.pid), timeout)
+            select.select([self._fd], [], [], left)
+        return self.returncode
+
+
+def node_fqn(argv) -> str | None:
+    """The fully qualified node name a command line gives (its ``-r __ns:=`` and
+    ``-r __node:=`` ROS arguments), or None."""
+    name = ns = None
+    for flag, arg in zip(argv, argv[1:]):
+        if flag in ('-r', '--remap'):
+            if arg.startswith('__node:='):
+                name = arg[len('__node:='):]
+            elif arg.startswith('__ns:='):
+                ns = arg[len('__ns:='):]
+    if not name:
+        return None
+    return (ns or '/').rstrip('/') + '/' + name
+
+
+def find_node_processes(fqns, parent: int | None = None) -> dict:
+    """fqn -> pid of the processes with parent ``parent`` (default: ours, the ``ros2 launch``
+    that started us and the nodes) whose command line names one of ``fqns`` (Linux /proc)."""
+    parent = os.getppid() if parent is None else parent
+    wanted, found = set(fqns), {}
+    try:
+        pids = [int(d) for d in os.listdir('/proc') if d.isdigit()]
     except OSError:
-        pass
+        return found
+    for pid in pids:
+        try:
+            with open(f'/proc/{pid}/stat', 'rb') as f:
+                ppid = int(f.read().rsplit(b')', 1)[1].split()[1])
+            if ppid != parent:
+                continue
+            with open(f'/proc/{pid}/cmdline', 'rb') as f:
+                argv = [a.decode(errors='replace') for a in f.read().split(b'\0')]
+        except (OSError, ValueError, IndexError):
+            continue
+        fqn = node_fqn(argv)
+        if fqn in wanted:
+            found.setdefault(fqn, pid)
+    return found
 
 
 class Suite:
-    """The processes of one bring-up."""
+    """The processes of one ``gravbal up``."""
 
     def __init__(self, params_file=None, output_dir=None, env=None, log_dir=None,
                  bag_name=None):
-        from ..bag.writer import bag_name as _bag_name
         from ..nodes.client import executable
-        self.params_file = Path(params_file or default_params_file()).resolve()
-        self.specs = load_suite(self.params_file)
+        self.plan = bring_up(params_file, output_dir, log_dir, bag_name)
+        self.params_file = self.plan.params_file
+        self.specs = list(self.plan.nodes)
         self.env = dict(os.environ if env is None else env)
-        self.output_dir = Path(output_dir).resolve() if output_dir else None
-        self.log_dir = Path(log_dir) if log_dir else None
-        self.bag_name = bag_name or _bag_name()
+        self.output_dir = output_dir
+        self.log_dir = Path(log_dir).resolve() if log_dir else None
+        self.bag_name = self.plan.bag_name
+        self.bag_path = self.plan.bag_path
         self.procs = {}
         self._executable = executable
-        rec = next((s for s in self.specs if s.name == 'recorder'), None)
-        self.bag_path = None
-        if rec is not None:
-            out = self.output_dir or Path(rec.params.get('output_dir', 'bags'))
-            self.bag_path = (Path(out) / self.bag_name).resolve()
 
-    def _overrides(self, spec) -> list:
-        p = {}
-        if spec.name == 'sim':
-            p['autostart'] = 'false'
-            p['wait_for_subscribers'] = self.expected_subscribers(spec)
-        if spec.name == 'balancer' and any(s.name == 'recorder' for s in self.specs):
-            p['wait_for_subscribers'] = 1
-        if spec.name == 'recorder':
-            p['bag_name'] = self.bag_name
-            if self.output_dir:
-                p['output_dir'] = str(self.output_dir)
-        if spec.name == 'analyser' and self.output_dir:
-            p['output_dir'] = str(self.output_dir)
-        return [a for k, v in p.items() for a in ('-p', f'{k}:={v}')]
+    def command(self, spec: NodeLaunch) -> list:
+        return self._executable(spec.package, spec.executable) + spec.ros_args()
 
     def start(self):
         for s in self.specs:
-            cmd = self._executable(s.package, s.name) + [
-                '--ros-args', '-r', f'__ns:={s.namespace}', '-r', f'__node:={s.name}',
-                '--params-file', str(self.params_file)] + self._overrides(s)
             out = None
-            if self.log_dir:
-                self.log_dir.mkdir(parents=True, exist_ok=True)
-                out = open(self.log_dir / (s.fqn.strip('/').replace('/', '_') + '.log'), 'w')
+            if s.log_file:
+                os.makedirs(os.path.dirname(s.log_file), exist_ok=True)
+                out = open(s.log_file, 'w')
             self.procs[s.fqn] = subprocess.Popen(
-                cmd, env=self.env, stdout=out, stderr=subprocess.STDOUT if out else None,
-                start_new_session=True, preexec_fn=_die_with_parent)
+                self.command(s), env=self.env, stdout=out,
+                stderr=subprocess.STDOUT if out else None,
+                start_new_session=True, preexec_fn=die_with_parent)
             if out:
                 out.close()
 
     def sims(self):
-        return [s for s in self.specs if s.name == 'sim']
+        return self.plan.of_kind('sim')
 
     @staticmethod
     def sim_topic(sim) -> str:
         """The JointState topic of a sim: its ``topic``, or /<robot>/joint_states (a URDF's
         robot is its <robot name>)."""
-        from ..robots.loader import robot_name
-        return sim.params.get('topic') or \
-            f'/{robot_name(sim.params.get("robot", "puma560"))}/joint_states'
+        return sim_topic(sim)
 
     def expected_subscribers(self, sim) -> int:
-        """Balancers of the sim's robot, plus the recorder."""
-        from ..robots.loader import robot_name       # a URDF's robot is its <robot name>
-        robot = robot_name(sim.params.get('robot', 'puma560'))
-        return sum(s.name == 'balancer' and robot_name(s.params.get('robot', 'puma560')) == robot
-                   for s in self.specs) + any(s.name == 'recorder' for s in self.specs)
+        """Balancers that take the sim's topic, plus the recorder."""
+        return self.plan.ready[sim_topic(sim)]
 
     def wait_ready(self, node, timeout: float = 60.0, should_stop=lambda: False) -> list:
-        """Wait until every sim's topic has its balancers and the recorder subscribed, and the
-        balancers' output the recorder; then start the sims (which also hold their trajectory
-        until their publisher has matched those subscribers). Returns warnings. Returns at once,
-        without starting the sims, when ``should_stop()`` becomes true (a signal)."""
-        import rclpy
-        from std_srvs.srv import Trigger
-
-        from ..nodes.client import ServiceCaller
-        recorder = any(s.name == 'recorder' for s in self.specs)
-        want = {self.sim_topic(sim): self.expected_subscribers(sim) for sim in self.sims()}
-        if recorder:
-            for b in (s for s in self.specs if s.name == 'balancer'):
-                want[b.params.get('output_topic', '/balance_torque')] = 1
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not all(
-                node.count_subscribers(t) >= n for t, n in want.items()):
-            if should_stop():
-                return []
-            rclpy.spin_once(node, timeout_sec=0.1)
-            self.check_alive()
-        if should_stop():
-            return []
-        warnings = [f'{t}: {node.count_subscribers(t)} of {n} subscribers'
-                    for t, n in want.items() if node.count_subscribers(t) < n]
-        caller = ServiceCaller(node)
-        # every subscription the graph shows now (ours and any other, a probe, rqt) must be
-        # matched before the first state goes out: the sims and balancers hold for that many
-        for spec, topic in [(b, b.params.get('output_topic', '/balance_torque'))
-                            for b in self.specs if b.name == 'balancer'] + [
-                (sim, self.sim_topic(sim)) for sim in self.sims()]:
-            n = node.count_subscribers(topic)
-            if n and not should_stop():
-                why = _set_integer(caller, spec.fqn, 'wait_for_subscribers', n,
-                                   max(1.0, deadline - time.monotonic()))
-                if why:
-                    warnings.append(f'{spec.fqn}: wait_for_subscribers {n}: {why}')
-        for sim in self.sims():
-            if should_stop():
-                break
-            r = caller.call(Trigger, f'{sim.fqn}/start', timeout=max(1.0, deadline
-                                                                     - time.monotonic()))
-            if not r.success:
-                warnings.append(f'{sim.fqn}/start: {r.message}')
-        return warnings
+        """The start step (``start_step``) on this suite's processes."""
+        return start_step(node, self.plan, timeout, should_stop, self.check_alive)
 
     def check_alive(self):
         dead = {k: p.returncode for k, p in self.procs.items() if p.poll() is not None}
@@ -206,21 +274,8 @@ class Suite:
             raise RuntimeError(f'nodes exited early: {dead} (see their output'
                                + (f' in {self.log_dir}' if self.log_dir else '') + ')')
 
-    def stop(self, timeout: float = 120.0) -> dict:
-        """SIGTERM producers first, each kind waited for; SIGKILL what does not stop within
-        ``timeout`` (longer than the nodes' own stop timeouts)."""
-        codes = {}
-        for kind in STOP_ORDER:
-            group = [s.fqn for s in self.specs if s.name == kind and s.fqn in self.procs]
-            for fqn in group:
-                if self.procs[fqn].poll() is None:
-                    self.procs[fqn].terminate()
-            for fqn in group:
-                p = self.procs[fqn]
-                try:
-                    p.wait(timeout)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait(timeout)
-                codes[fqn] = p.returncode
-        return codes
+    def stop(self, timeout: float | None = None, forced=lambda: False) -> dict:
+        """SIGTERM producers first, each group waited for (``stop_in_order``; ``timeout`` per
+        group, default ``BringUp.stop_timeouts``)."""
+        return stop_in_order(self.procs, self.plan.stop, timeout or self.plan.stop_timeouts(),
+                             forced)
