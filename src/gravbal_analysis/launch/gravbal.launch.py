@@ -17,12 +17,13 @@ parsing it and against stand-ins of the launch API):
   then each simulator's ``~/start``) and, when the launch ends, ``up``'s stop: producers first,
   each group waited for, the recorder last.
 
-Stop it with Ctrl-C (or SIGINT to ros2 launch). The nodes run in sessions of their own
-(``setsid``), so the terminal's SIGINT reaches ros2 launch and ``gravbal start`` only, and
-``gravbal start`` stops the nodes in order; ros2 launch escalates to SIGTERM only after the
-longest the ordered stop may take (``sigterm_timeout``). SIGTERM to ros2 launch makes it exit
-without stopping its processes (upstream behaviour); ``gravbal start`` then gets SIGTERM from
-the kernel (it asked for it when its parent dies) and stops the nodes in order itself.
+Stop it with Ctrl-C (or SIGINT to ros2 launch). Every process runs in a session of its own
+(``setsid``), so the terminal's SIGINT reaches ros2 launch only; its shutdown sends SIGINT to
+``gravbal start`` (also when launch thinks the terminal did), which stops the nodes in order,
+and only arms the nodes' escalation timers, longer than the ordered stop may take
+(``sigterm_timeout``). SIGTERM to ros2 launch makes it exit without stopping its processes
+(upstream behaviour); ``gravbal start`` then gets SIGTERM from the kernel (it asked for it when
+its parent dies) and stops the nodes in order itself.
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler, Shutdown
@@ -48,6 +49,16 @@ class GravbalNode(Node):
         return super()._shutdown_process(context, send_sigint=not self.__start_running())
 
 
+class GravbalStart(Node):
+    """``gravbal start``: the launch's shutdown always sends it SIGINT. Upstream launch sends
+    none after a SIGINT of its own, assuming the terminal's SIGINT reached its processes; in a
+    session of its own, ``gravbal start`` gets the terminal's SIGINT from launch alone (one
+    signal: a second one would cut the ordered stop short)."""
+
+    def _shutdown_process(self, context, *, send_sigint):
+        return super()._shutdown_process(context, send_sigint=True)
+
+
 def _bring_up(context):
     cfg = context.launch_configurations
     params_file, output_dir, log_dir = (cfg.get(k, '') for k in
@@ -59,10 +70,10 @@ def _bring_up(context):
         arguments += ['--output-dir', output_dir]
     if log_dir:
         arguments += ['--log-dir', log_dir]
-    start = Node(package='gravbal_analysis', executable='gravbal', name='gravbal_start',
-                 arguments=arguments, output='screen',
-                 sigterm_timeout=str(plan.stop_budget() + START_MARGIN),
-                 on_exit=Shutdown(reason='gravbal start ended'))
+    start = GravbalStart(package='gravbal_analysis', executable='gravbal', name='gravbal_start',
+                         arguments=arguments, prefix='setsid', output='screen',
+                         sigterm_timeout=str(plan.stop_budget() + START_MARGIN),
+                         on_exit=Shutdown(reason='gravbal start ended'))
     nodes = [GravbalNode(lambda: state['running'],
                          package=n.package, executable=n.executable, namespace=n.namespace,
                          name=n.name,

@@ -392,7 +392,7 @@ def test_launch_file_hands_launch_the_plan(tmp_path, monkeypatch, given):
         'params_file': str(path), 'output_dir': out, 'log_dir': logs})
     actions = opaque.kwargs['function'](context)
     nodes = [a for a in actions if type(a).__name__ == 'GravbalNode']
-    start = next(a for a in actions if type(a) is FakeNode)
+    start = next(a for a in actions if type(a).__name__ == 'GravbalStart')
     # gravbal start's arguments, parsed as gravbal parses them, give the same plan
     argv = start.kwargs['arguments']
     assert argv[0] == 'start' and start.kwargs['executable'] == 'gravbal'
@@ -412,6 +412,7 @@ def test_launch_file_hands_launch_the_plan(tmp_path, monkeypatch, given):
         assert k['prefix'] == n.launch_prefix()
         assert float(k['sigterm_timeout']) == plan.stop_budget()
     assert float(start.kwargs['sigterm_timeout']) > plan.stop_budget()
+    assert start.kwargs['prefix'] == 'setsid'           # Ctrl-C reaches it through launch only
     assert type(start.kwargs['on_exit']).__name__ == 'Shutdown'
     over = {n.kwargs['name'] if n.kwargs['namespace'] == '/' else
             n.kwargs['namespace'] + '/' + n.kwargs['name']: n.kwargs['parameters'][1:]
@@ -433,5 +434,7 @@ def test_launch_file_hands_launch_the_plan(tmp_path, monkeypatch, given):
     assert nodes[0]._shutdown_process(None, send_sigint=False) == 'sigint'     # not started
     handlers['OnProcessStart']['on_start'](None, None)
     assert {n._shutdown_process(None, send_sigint=True) for n in nodes} == {'timers only'}
+    # gravbal start gets the SIGINT even when launch assumes the terminal sent it
+    assert start._shutdown_process(None, send_sigint=False) == 'sigint'
     handlers['OnProcessExit']['on_exit'](None, None)
     assert {n._shutdown_process(None, send_sigint=False) for n in nodes} == {'sigint'}
