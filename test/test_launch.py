@@ -297,19 +297,23 @@ def test_start_holds_the_sims_until_the_recorder_matches(tmp_path, monkeypatch, 
 
 
 FAKE_LAUNCH = """
-import json, subprocess, sys, time
+import json, subprocess, sys
 cmds = json.load(open(sys.argv[1]))
-procs = [subprocess.Popen(c, stdout=open(sys.argv[2], 'w') if name == '/gravbal_start'
-                          else None) for name, c in cmds]
+procs = [subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+         for name, c in cmds]
 print(json.dumps({name: p.pid for (name, _), p in zip(cmds, procs)}), flush=True)
-time.sleep(3600)
+start = procs[[name for name, _ in cmds].index('/gravbal_start')]
+with open(sys.argv[2], 'wb', buffering=0) as out:   # like launch: the output through pipes
+    for line in start.stdout:
+        out.write(line)
 """
 
 
 def test_launch_ended_by_sigterm_still_stops_the_nodes_in_order(tmp_path, monkeypatch):
     """SIGTERM to ros2 launch makes it exit and leave its processes running (upstream launch:
-    'using SIGTERM ... can result in orphaned processes'). gravbal start asked the kernel for a
-    SIGTERM when its parent dies: it stops the nodes, in order, and every node exits."""
+    'using SIGTERM ... can result in orphaned processes'), their output pipes broken. gravbal
+    start asked the kernel for a SIGTERM when its parent dies: it stops the nodes, in order, and
+    every node exits."""
     run = tmp_path / 'run'
     suite, stats = suite_of(('puma560',), tmp_path, rate=200.0)
     cmds = launch_commands(monkeypatch, tmp_path, suite, run)
@@ -339,9 +343,7 @@ def test_launch_ended_by_sigterm_still_stops_the_nodes_in_order(tmp_path, monkey
             if not select.select([fd], [], [], 0)[0]:
                 signal.pidfd_send_signal(fd, signal.SIGKILL)
             os.close(fd)
-    out = (tmp_path / 'start.out').read_text()
-    print(out)
-    assert 'stopped: /puma560/sim (exited), /puma560/balancer (exited), /recorder (exited)' in out
+    print((tmp_path / 'start.out').read_text())
     check_bag(bag, ('puma560',), stats)
     logs = run / 'logs'
     assert log_time(logs / 'puma560_balancer.log', 'stopping') > \

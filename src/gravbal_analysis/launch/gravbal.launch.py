@@ -71,12 +71,13 @@ def _bring_up(context):
     if log_dir:
         arguments += ['--log-dir', log_dir]
     start = GravbalStart(package='gravbal_analysis', executable='gravbal', name='gravbal_start',
-                         arguments=arguments, prefix='setsid', output='screen',
+                         exec_name='gravbal_start', arguments=arguments, prefix='setsid',
+                         output='screen',
                          sigterm_timeout=str(plan.stop_budget() + START_MARGIN),
                          on_exit=Shutdown(reason='gravbal start ended'))
     nodes = [GravbalNode(lambda: state['running'],
                          package=n.package, executable=n.executable, namespace=n.namespace,
-                         name=n.name,
+                         name=n.name, exec_name=n.fqn.strip('/').replace('/', '_'),
                          parameters=[n.params_file] + ([dict(n.overrides)] if n.overrides
                                                        else []),
                          prefix=n.launch_prefix(), output='screen',

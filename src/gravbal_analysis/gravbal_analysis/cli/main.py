@@ -88,6 +88,19 @@ def cmd_up(args) -> int:
     return rc
 
 
+def _output_to_devnull():
+    """ros2 launch reads our stdout and stderr through pipes: once it has ended, a write there
+    fails (EPIPE) and would end this process before it has stopped the nodes."""
+    fd = os.open(os.devnull, os.O_WRONLY)
+    for out in (sys.stdout, sys.stderr):
+        try:
+            out.flush()
+        except OSError:
+            pass
+        os.dup2(fd, out.fileno())
+    os.close(fd)
+
+
 def cmd_start(args, ros_args) -> int:
     """The start step and the ordered stop of a bring-up that ``ros2 launch`` started.
 
@@ -105,18 +118,22 @@ def cmd_start(args, ros_args) -> int:
 
     from .bringup import bring_up
     parent = os.getppid()
-    stop = {'now': False, 'forced': False}
+    stop = {'now': False, 'forced': False, 'orphaned': False}
 
     def on_signal(signum, frame):
         # the terminal closing or ros2 launch ending is a request, never the second signal
-        if stop['now'] and signum != signal.SIGHUP and os.getppid() == parent:
+        orphaned = os.getppid() != parent
+        if orphaned and not stop['orphaned']:
+            stop['orphaned'] = True
+            _output_to_devnull()
+        if stop['now'] and signum != signal.SIGHUP and not orphaned:
             stop['forced'] = True
         stop['now'] = True
     for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(s, on_signal)
     die_with_parent(signal.SIGTERM)
     if os.getppid() != parent:
-        stop['now'] = True
+        on_signal(signal.SIGTERM, None)
     plan = bring_up(args.params, args.output_dir, args.log_dir, args.bag_name)
     print(f'gravbal start: {len(plan.nodes)} nodes from {plan.params_file} '
           f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})', flush=True)
@@ -162,6 +179,9 @@ def cmd_start(args, ros_args) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
         discover()
+        if os.getppid() != parent and not stop['orphaned']:
+            stop['orphaned'] = True
+            _output_to_devnull()
         print('stopping ...', flush=True)
         codes = stop_in_order(procs, plan.stop, args.stop_timeout or plan.stop_timeouts(),
                               lambda: stop['forced'])
