@@ -258,6 +258,7 @@ def test_service_introspection_applies(node, caller, ros_node):
     (['-p', 'design:=bogus'], 'design'),
     (['-p', 'robots:=[nonexistent]'], 'nonexistent'),
     (['-p', 'parallelogram_wear_ratio:=[0.0, 1.0]'], 'parallelogram_wear_ratio'),
+    (['-p', 'service_introspection:=off'], 'needs quotes there'),   # YAML made it a bool
 ])
 def test_bad_start_values_exit_2_with_the_reason(args, match):
     cmd = executable('gravbal_analysis', 'analyser') + ['--ros-args', *args]

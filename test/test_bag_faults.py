@@ -12,7 +12,6 @@ when it cannot be mounted).
 """
 import os
 import re
-import select
 import shutil
 import signal
 import struct
@@ -30,7 +29,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from gravbal_analysis.bag.reader import bag_summary, read_bag
-from gravbal_analysis.nodes.client import executable, start_node, stop_process
+from gravbal_analysis.nodes.client import executable, start_node, start_up, stop_process
 from test_bag_readers import foxglove_decode
 
 JS = '/puma560/joint_states'
@@ -178,20 +177,10 @@ def test_up_summary_after_the_recorder_was_killed(tmp_path):
         '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},
         '/puma560/balancer': {'ros__parameters': {'robot': 'puma560'}},
         '/recorder': {'ros__parameters': {'flush_interval': 0.3}}}))
-    cmd = executable('gravbal_analysis', 'gravbal') + [
-        'up', '--params', str(params), '--output-dir', str(tmp_path / 'out')]
-    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    lines = []
+    proc, lines = start_up(['--params', str(params),
+                            '--output-dir', str(tmp_path / 'out')],
+                           timeout=120)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not any(x.startswith('running:') for x in lines):
-            if select.select([proc.stdout], [], [], 1.0)[0]:
-                line = proc.stdout.readline()
-                if not line:
-                    break
-                lines.append(line)
-        assert any(x.startswith('running:') for x in lines), ''.join(lines)
         time.sleep(2.0)
         (rec,) = [p for p, c in children(proc.pid).items() if 'recorder' in c]
         os.kill(rec, signal.SIGKILL)

@@ -20,10 +20,8 @@ import dataclasses
 import json
 import os
 import re
-import select
 import shutil
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +32,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from gravbal_analysis.bag.reader import bag_summary, read_metadata
-from gravbal_analysis.nodes.client import ServiceCaller, executable
+from gravbal_analysis.nodes.client import ServiceCaller, executable, start_up
 from gravbal_msgs.srv import EvaluatePosture
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -162,21 +160,11 @@ def check_every_reader(bag: Path, events_expected: bool):
 
 
 def run_up(out: Path, ros_node, duration=8.0):
-    cmd = executable('gravbal_analysis', 'gravbal') + [
-        'up', '--output-dir', str(out), '--log-dir', str(out / 'logs'),
-        '--duration', str(duration)]
-    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    lines = []
+    proc, lines = start_up(['--output-dir', str(out),
+                            '--log-dir', str(out / 'logs'),
+                            '--duration', str(duration)],
+                           timeout=120)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not any(x.startswith('running:') for x in lines):
-            if select.select([proc.stdout], [], [], 1.0)[0]:
-                line = proc.stdout.readline()
-                if not line:
-                    break
-                lines.append(line)
-        assert any(x.startswith('running:') for x in lines), ''.join(lines)
         caller = ServiceCaller(ros_node)
         for k in range(3):
             r = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560',

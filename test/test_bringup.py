@@ -2,7 +2,6 @@
 and on SIGTERM, leaving a closed bag with what the nodes published."""
 import os
 import re
-import select
 import signal
 import subprocess
 import time
@@ -13,7 +12,7 @@ from mcap.reader import make_reader
 
 from gravbal_analysis.bag.reader import bag_summary
 from gravbal_analysis.cli.suite import default_params_file, load_suite
-from gravbal_analysis.nodes.client import executable
+from gravbal_analysis.nodes.client import executable, start_up
 
 SUITE = {
     '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},
@@ -25,21 +24,11 @@ SUITE = {
 def bring_up(tmp_path, suite, sig):
     params = tmp_path / 'suite.yaml'
     params.write_text(yaml.safe_dump(suite))
-    cmd = executable('gravbal_analysis', 'gravbal') + [
-        'up', '--params', str(params), '--output-dir', str(tmp_path / 'out'),
-        '--log-dir', str(tmp_path / 'logs')]
-    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    lines = []
+    proc, lines = start_up(['--params', str(params),
+                            '--output-dir', str(tmp_path / 'out'),
+                            '--log-dir', str(tmp_path / 'logs')],
+                           timeout=90)
     try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and not any(l.startswith('running:') for l in lines):
-            if select.select([proc.stdout], [], [], 1.0)[0]:
-                line = proc.stdout.readline()
-                if not line:
-                    break
-                lines.append(line)
-        assert any(l.startswith('running:') for l in lines), ''.join(lines)
         time.sleep(2.0)
         proc.send_signal(sig)
         rest, _ = proc.communicate(timeout=90)

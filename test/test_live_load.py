@@ -19,7 +19,6 @@ Nothing here asserts that the machine keeps up: every queue is deeper than the r
 """
 import json
 import os
-import select
 import signal
 import struct
 import subprocess
@@ -38,7 +37,7 @@ from sensor_msgs.msg import JointState
 from gravbal_analysis.bag.reader import read_bag
 from gravbal_analysis.live import cdr
 from gravbal_analysis.live.joint_state import balance
-from gravbal_analysis.nodes.client import executable, stop_process
+from gravbal_analysis.nodes.client import start_up, stop_process
 from gravbal_analysis.robots.loader import load_robot
 from gravbal_msgs.msg import BalanceTorque
 from gravbal_sim.source import make_source
@@ -97,21 +96,11 @@ def test_whole_suite_at_1khz_under_load_sigint_keeps_every_state(tmp_path, burne
             'stats_path': str(stats[f'balancer_{r}'])}}
     params = tmp_path / 'suite.yaml'
     params.write_text(yaml.safe_dump(suite))
-    cmd = executable('gravbal_analysis', 'gravbal') + [
-        'up', '--params', str(params), '--output-dir', str(tmp_path / 'out'),
-        '--log-dir', str(tmp_path / 'logs')]
-    proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    lines = []
+    proc, lines = start_up(['--params', str(params),
+                            '--output-dir', str(tmp_path / 'out'),
+                            '--log-dir', str(tmp_path / 'logs')],
+                           timeout=300)
     try:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and not any(l.startswith('running:') for l in lines):
-            if select.select([proc.stdout], [], [], 1.0)[0]:
-                line = proc.stdout.readline()
-                if not line:
-                    break
-                lines.append(line)
-        assert any(l.startswith('running:') for l in lines), ''.join(lines)
         time.sleep(RUN_S)
         proc.send_signal(signal.SIGINT)
         rest, _ = proc.communicate(timeout=300)

@@ -6,13 +6,15 @@ with a timeout costs 6-9 ms per call).
 from __future__ import annotations
 
 import os
+import select
 import subprocess
 import sys
 import time
 
 import rclpy
 
-__all__ = ['ServiceCaller', 'ActionCaller', 'executable', 'start_node', 'stop_process']
+__all__ = ['ServiceCaller', 'ActionCaller', 'executable', 'start_node', 'stop_process',
+           'start_up']
 
 
 class ServiceCaller:
@@ -145,3 +147,28 @@ def stop_process(proc, timeout: float = 10.0) -> int:
             proc.kill()
             proc.wait(timeout)
     return proc.returncode
+
+
+def start_up(args: list, timeout: float = 120.0):
+    """Start ``gravbal up ARGS`` and read its output until its ``running:`` line.
+
+    Returns (process, lines read so far); the process's output stays a text pipe (stderr
+    merged). Raises RuntimeError with the output when ``running:`` did not come within
+    ``timeout`` seconds or the command ended first (the process is then killed)."""
+    proc = subprocess.Popen(executable('gravbal_analysis', 'gravbal') + ['up'] + list(args),
+                            env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    lines = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not any(x.startswith('running:') for x in lines):
+        if select.select([proc.stdout], [], [], 1.0)[0]:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+    if not any(x.startswith('running:') for x in lines):
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        raise RuntimeError('gravbal up did not report running:\n' + ''.join(lines))
+    return proc, lines

@@ -153,9 +153,13 @@ class Parameters:
             try:
                 p = node.declare_parameter(s.name, rtype, s.descriptor())
             except ParameterException as exc:
+                hint = ''
+                if s.kind == 'string':      # -p name:=off / :=1 / :=yes arrive typed as YAML
+                    hint = (f'; a value the command line reads as YAML (off, on, yes, no, a '
+                            f'number) needs quotes there: {s.name}:="\'VALUE\'"')
                 raise ValueError(f'parameter {s.name}: {exc} ({s.kind}'
-                                 + (f'; {s.constraints()}' if s.constraints() else '') + ')') \
-                    from exc
+                                 + (f'; {s.constraints()}' if s.constraints() else '')
+                                 + hint + ')') from exc
             value = s.default if p.type_ == Parameter.Type.NOT_SET else p.value
             value = list(value) if TYPES[s.kind][2] else value
             if TYPES[s.kind][1] is float:
