@@ -39,6 +39,7 @@ JS, BT = '/puma560/joint_states', '/balance_torque'
 EVENTS = '/evaluate_posture/_service_event'
 RUN_S = 10.0
 CALLS = 5
+WARM = -1.0            # position[0] of the warm-up calls (the timed calls use 0.1 k >= 0)
 QUEUE = 30000          # keep-last depth of every end of the stream: > 1 kHz x RUN_S x 2 topics
 
 
@@ -65,6 +66,25 @@ def wait_for_bag(path, count, timeout=300.0):
         if n >= count or time.monotonic() > deadline:
             return n
         time.sleep(1.0)
+
+
+def warm_up_events(caller, path, timeout=60.0):
+    """Call /evaluate_posture (position[0] = WARM) until one of its events is in the bag.
+
+    The graph lists the recorder's event subscription before the analyser's event publisher
+    has matched it, so the first calls' events can be missed (a start-up race of the test, not
+    of the stream: the bag's events are then a suffix of those published). Returns (calls made,
+    events the bag's completed chunks held then)."""
+    deadline, calls = time.monotonic() + timeout, 0
+    while time.monotonic() < deadline:
+        r = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560',
+                        mechanism='parallelogram', position=[WARM, -0.3, 2.4])
+        assert r.success, r.message
+        calls += 1
+        seen = wait_for_bag(path, 1, timeout=3.0)
+        if seen:
+            return calls, seen
+    raise AssertionError(f'no service event reached the bag in {timeout:g} s')
 
 
 def rosbags_read_all(path):
@@ -95,6 +115,7 @@ def run(processes, caller, ros_node, tmp_path_factory):
     assert caller.wait(Trigger, '/puma560/sim/start', 60.0)
     assert caller.wait(EvaluatePosture, '/evaluate_posture', 60.0)
     wait_subscribers(ros_node, {JS: 2, BT: 1, EVENTS: 1})
+    warm, seen = warm_up_events(caller, out / 'run')
     assert published(caller.call(Trigger, '/puma560/sim/start')) == 0
     t0 = time.monotonic()
     for k in range(CALLS):
@@ -107,14 +128,16 @@ def run(processes, caller, ros_node, tmp_path_factory):
     n = published(caller.call(Trigger, '/puma560/sim/stop'))
     # the backlog drains: every state balanced, and both streams and the calls in the bag
     t_stop = time.monotonic()
-    held = wait_for_bag(out / 'run', 2 * n + 2 * CALLS)
-    print(f'{n} states in {RUN_S:g} s; the bag held {held} of {2 * n + 2 * CALLS} messages '
-          f'{time.monotonic() - t_stop:.1f} s after the stop')
+    held = wait_for_bag(out / 'run', 2 * n + 2 * CALLS + seen)
+    print(f'{n} states in {RUN_S:g} s; the bag held {held} of {2 * n + 2 * CALLS + seen} '
+          f'messages {time.monotonic() - t_stop:.1f} s after the stop ({warm} warm-up calls)')
     assert stop_process(balancer) == 0
     time.sleep(1.0)
     assert stop_process(recorder) == 0
     assert stop_process(analyser) == 0
-    return dict(path=out / 'run', published=n, sim=sim, stats=stats, out=out)
+    events = {t: c for t, (_, c) in bag_summary(out / 'run').items()}.get(EVENTS, 0)
+    return dict(path=out / 'run', published=n, sim=sim, stats=stats, out=out, warm=warm,
+                events=events)
 
 
 def test_bag_holds_every_message_without_gaps(run):
@@ -123,7 +146,9 @@ def test_bag_holds_every_message_without_gaps(run):
     bal = json.loads(run['stats']['balancer'].read_text())
     assert bal == {**bal, 'received': n, 'published': n, 'skipped': 0}
     counts = {t: c for t, (_, c) in bag_summary(run['path']).items()}
-    assert counts == {JS: n, BT: n, EVENTS: 2 * CALLS}
+    assert counts == {JS: n, BT: n, EVENTS: run['events']}
+    # the timed calls' events and a suffix of the warm-up calls' (at least one of them)
+    assert 2 * CALLS < run['events'] <= 2 * (CALLS + run['warm'])
     seq = {}
     for m in read_bag(run['path']):
         seq.setdefault(m.topic, []).append(m.sequence)
@@ -150,7 +175,7 @@ def test_bag_reads_back_with_mcap_crc_validation(run):
         assert {c.compression for c in summary.chunk_indexes} == {'zstd'}
     with open(fp, 'rb') as f:
         n = sum(1 for _ in NonSeekingReader(f, validate_crcs=True).iter_messages())
-    assert n == sum(per_topic.values()) == 2 * run['published'] + 2 * CALLS
+    assert n == sum(per_topic.values()) == 2 * run['published'] + run['events']
     assert set(topics.values()) == {JS, BT, EVENTS}
 
 
@@ -170,12 +195,19 @@ def test_every_message_deserializes_with_rosbags(run):
         assert np.abs(np.subtract(b.gravity_torque, b.compensation_torque)).max() < 1e-9
     assert list(js[0].name) == ['joint_1', 'joint_2', 'joint_3']
     # service introspection: a request and a reply event per call, with their contents
+    assert len(ev) == run['events']
     requests = [e for e in ev if e.info.event_type == 1]      # REQUEST_RECEIVED
     replies = [e for e in ev if e.info.event_type == 2]       # RESPONSE_SENT
-    assert len(requests) == len(replies) == CALLS
-    assert [e.request[0].position[0] for e in requests] == pytest.approx(
+    timed = [e for e in requests if e.request[0].position[0] != WARM]
+    assert [e.request[0].position[0] for e in timed] == pytest.approx(
         [0.1 * k for k in range(CALLS)])
+    answered = {e.info.sequence_number for e in replies}
+    assert {e.info.sequence_number for e in timed} <= answered
     assert all(e.response[0].success for e in replies)
+    # a suffix of the calls: after the first recorded request every request has its reply
+    first = min(e.info.sequence_number for e in requests)
+    assert {e.info.sequence_number for e in requests} == set(range(first, first + len(requests)))
+    assert answered >= {e.info.sequence_number for e in requests}
 
 
 def test_playback_into_a_fresh_balancer_reproduces_balance_torque(run, processes, ros_node):
