@@ -28,17 +28,15 @@ import numpy as np
 
 from ..core.acceleration_radius import BOUNDS
 from ..core.errors import RequestError
-from ..mechanisms.balancer import BalancedArm
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
-                            sign_vectors)
+                            perturbed_balanced, sign_vectors)
 from .elastic import elastic_parts
-from .error_model import perturbed_arm
 from .force_capability import force_radius, payload_capacity
 from .generalized_weight import generalized_weight
 from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
                      hadamard_ratio, shown)
-from .radius import RadiusResult, balanced_radius
+from .radius import RadiusResult, balanced_radii, balanced_radius
 from .report import PostureReport, check_request, maneuverability_ratio
 from .service_life import project_service_life
 from .workspace import default_region, evaluate_region, grid, make_region
@@ -104,9 +102,17 @@ class Analyzer:
 
     def evaluate(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid',
                  payload: float = 0.0):
-        """(r_o, r_i, MR_p, balanced RadiusResult, unbalanced RadiusResult) for every posture."""
-        ro = self.radius('none', Q, V, bound, payload=payload)
-        ri = self.radius(mechanism, Q, V, bound, payload=payload) if mechanism != 'none' else ro
+        """(r_o, r_i, MR_p, balanced RadiusResult, unbalanced RadiusResult) for every posture
+        (the robot without and with the mechanism evaluated as one batch: ``balanced_radii``)."""
+        if mechanism == 'none':
+            ro = ri = self.radius('none', Q, V, bound, payload=payload)
+        else:
+            if bound not in BOUNDS:
+                raise RequestError(f'unknown torque_bound {bound!r}: use one of '
+                                   f'{", ".join(BOUNDS)}')
+            ro, ri = balanced_radii([self.balanced('none', payload=payload),
+                                     self.balanced(mechanism, payload=payload)], Q, V, bound,
+                                    rows=getattr(self.robot, 'task_rows', None))
         return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro
 
     def capability(self, res: RadiusResult, bound: str = 'ellipsoid', Q=None) -> Capability:
@@ -120,15 +126,34 @@ class Analyzer:
         The payload capacity is unbounded only where the payload loads no actuator (J^T g_vec
         = 0: a singular posture where the structure carries it); such a posture (a row of
         ``Q``) is a RequestError: a reply holds finite numbers."""
-        t = res.terms
+        return self._capability(res.terms.J, res.residual, bound, Q)
+
+    def capabilities(self, results, bound: str = 'ellipsoid', Q=None) -> list:
+        """``capability`` of several RadiusResults at the same postures Q (a request's robot with
+        and without its mechanism): one stacked batch when their Jacobians are equal (then every
+        row takes the same branches, and gets the same numbers, as alone), else one by one."""
+        J = results[0].terms.J
+        if len(results) == 1 or not all(np.array_equal(r.terms.J, J) for r in results[1:]):
+            return [self.capability(r, bound, Q) for r in results]
+        n = len(J)
+        cap = self._capability(np.concatenate([r.terms.J for r in results]),
+                               np.concatenate([r.residual for r in results]), bound, Q)
+        return [Capability(cap.generalized_weight[k * n:(k + 1) * n],
+                           cap.force_radius[k * n:(k + 1) * n],
+                           cap.payload_capacity[k * n:(k + 1) * n])
+                for k in range(len(results))]
+
+    def _capability(self, J, residual, bound, Q) -> Capability:
+        """``capability`` of the rows of J and residual (Q's rows, repeated if they are more)."""
         rows = getattr(self.robot, 'task_rows', None)
         limits = self.robot.torque_limits
-        W, _ = generalized_weight(t.J, res.residual, rows)
-        fr = force_radius(t.J, res.residual, limits, bound, rows)
-        pc = payload_capacity(t.J, res.residual, limits, self.robot.gravity_vector, bound)
+        W, _ = generalized_weight(J, residual, rows)
+        fr = force_radius(J, residual, limits, bound, rows)
+        pc = payload_capacity(J, residual, limits, self.robot.gravity_vector, bound)
         bad = ~np.isfinite(pc) | ~np.isfinite(fr)
         if np.any(bad):
             k = int(np.argmax(bad))
+            k = k if Q is None else k % len(np.atleast_2d(Q))
             at = '' if Q is None else f' at {shown(list(np.asarray(Q)[k]))}'
             raise RequestError(f'position{at}: the end point cannot move vertically (a singular '
                                'posture where the structure carries any payload): the force '
@@ -234,8 +259,8 @@ class Analyzer:
                     'not meaningful; ask with service_years 0, or farther from the singularity')
         end = self.robot.end_position(q[None])[0]
         bal = self.balanced(mechanism, payload=payload)
-        cap_i = self.capability(res, bound, q[None])
-        cap_o = self.capability(unbal, bound, q[None]) if mechanism != 'none' else cap_i
+        cap_i, cap_o = (self.capabilities([res, unbal], bound, q[None]) if mechanism != 'none'
+                        else [self.capability(res, bound, q[None])] * 2)
         msg = ('singular posture: the end point cannot accelerate in every direction, '
                'acceleration radii are 0' if singular
                else 'ok: end point at (' + ', '.join(f'{x:.4f}' for x in end) + ') m')
@@ -257,12 +282,13 @@ class Analyzer:
         angular, lengths = 0.0, []
         if service_years > 0:
             state = ageing_state(self.desc, service_years, self.wear_ratios(mechanism))
-            d, _, re_, used = deterioration_rate(bal, q[None], state, V, bound, self.error_signs,
-                                                 self.deterioration_method)
+            # the as-built radius is ri (deterioration_rate's own takes every task row)
+            d, _, re_, used = deterioration_rate(
+                bal, q[None], state, V, bound, self.error_signs, self.deterioration_method,
+                r_i=ri if getattr(self.robot, 'task_rows', None) is None else None)
             r_e, dr = re_[0], d[0]
             E = error_state(self.desc, state, used[0])
-            aged = BalancedArm(perturbed_arm(bal.base, E), bal.design)
-            residual = aged.residual_torque(q[None])[0]
+            residual = perturbed_balanced(bal, E).residual_torque(q[None])[0]
             angular, lengths = state.angular_error_deg, list(state.length_error)
         elif self.robot.error_model is not None:
             lengths = [0.0] * len(self.robot.error_model['wear']['links'])

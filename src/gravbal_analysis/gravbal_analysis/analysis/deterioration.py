@@ -28,9 +28,10 @@ from . import ageing, error_model
 from ..mechanisms.balancer import BalancedArm
 from .radius import balanced_radius
 from ..core.errors import RequestError
+from ..core.memo import ObjectCache
 
 __all__ = ['SIGN_MODES', 'METHODS', 'AgeingState', 'error_components', 'ageing_state',
-           'error_state', 'sign_vectors', 'deterioration_rate']
+           'error_state', 'sign_vectors', 'perturbed_balanced', 'deterioration_rate']
 
 SIGN_MODES = ('positive', 'negative', 'worst')
 METHODS = ('exact', 'first_order')
@@ -102,10 +103,26 @@ def sign_vectors(desc, signs) -> list:
     return [s]
 
 
-def _r_e(bal: BalancedArm, Q, V, bound, E, method):
-    base = error_model.perturbed_arm(bal.base, E)
-    pbal = BalancedArm(base, bal.design)
+def perturbed_balanced(bal: BalancedArm, E) -> BalancedArm:
+    """``bal`` with its kinematic parameters carrying the error state ``E`` (exact method: the
+    model rebuilt, error_model.perturbed_arm), the same design and payload. Built once per
+    (balanced robot, error state) and then shared (read-only): a request with service_years
+    rebuilds no Pinocchio model."""
+    E = np.asarray(E, float)
+    return _PERTURBED.get(bal, (E.shape, E.tobytes()), lambda: _perturbed_balanced(bal, E))
+
+
+_PERTURBED = ObjectCache(16)
+
+
+def _perturbed_balanced(bal: BalancedArm, E) -> BalancedArm:
+    pbal = BalancedArm(error_model.perturbed_arm(bal.base, E), bal.design)
     pbal.payload_weight = getattr(bal, 'payload_weight', None)   # the payload stays (radius.py)
+    return pbal
+
+
+def _r_e(bal: BalancedArm, Q, V, bound, E, method):
+    pbal = perturbed_balanced(bal, E)
     J = error_model.first_order_jacobian(bal.base.desc, Q, E) if method == 'first_order' else None
     return balanced_radius(pbal, Q, V, bound, J=J).radius
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..core.memo import ObjectCache
 from ..models.serial_arm import ArmModel
 
 __all__ = ['PARAMETERS', 'nominal_rows', 'dh_transform', 'generators', 'std_chain',
@@ -107,8 +108,18 @@ def _q_full(rows, q):
     return np.concatenate([q, np.zeros(len(rows) - len(q))])
 
 
-def _craig_offsets(arm: ArmModel, rows) -> list:
-    """X_1..X_n (joint frames) and X_end: standard frame -> Craig frame, constant (checked)."""
+def _craig_offsets(arm: ArmModel, rows) -> tuple:
+    """X_1..X_n (joint frames) and X_end: standard frame -> Craig frame, constant (checked).
+
+    They depend only on the nominal arm and the rows: computed once per (arm, rows)."""
+    rows = np.asarray(rows, float)
+    return _OFFSETS.get(arm, (rows.shape, rows.tobytes()), lambda: _craig_offsets_of(arm, rows))
+
+
+_OFFSETS = ObjectCache(4)
+
+
+def _craig_offsets_of(arm: ArmModel, rows) -> list:
     m, d = arm.model, arm.model.createData()
     q0 = np.zeros(arm.nq)
     pin.framesForwardKinematics(m, d, q0)
@@ -121,7 +132,9 @@ def _craig_offsets(arm: ArmModel, rows) -> list:
             raise ValueError(f'Table 2 row {i} and the model disagree on joint {i}\'s axis')
         X.append(Xi)
     X.append(np.linalg.inv(T[len(rows)]) @ d.oMf[arm.end_frame].homogeneous)
-    return X
+    for x in X:
+        x.flags.writeable = False        # shared by every later call (_OFFSETS)
+    return tuple(X)
 
 
 def perturbed_placements(arm: ArmModel, errors) -> tuple:

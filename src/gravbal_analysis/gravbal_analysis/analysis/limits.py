@@ -39,6 +39,7 @@ The limits, and why:
 """
 from __future__ import annotations
 
+import array
 import math
 from dataclasses import dataclass
 
@@ -68,6 +69,10 @@ def _num(x: float) -> str:
     return f'{x:g}'
 
 
+_SCALARS = (float, int, np.float64)
+_SEQUENCES = (list, tuple, array.array)
+
+
 @dataclass(frozen=True)
 class Range:
     """lo <= value <= hi (an open end when ``open_lo``/``open_hi``), finite, for a number or each
@@ -87,8 +92,22 @@ class Range:
         hi = ')' if self.open_hi or self.hi == math.inf else ']'
         return f'range {lo}{_num(self.lo)}, {_num(self.hi)}{hi}'
 
+    def allows(self, x: float) -> bool:
+        """The same test as :meth:`why` for one Python float (no array built)."""
+        return (math.isfinite(x)
+                and (x > self.lo if self.open_lo else x >= self.lo)
+                and (x < self.hi if self.open_hi else x <= self.hi))
+
     def why(self, name: str, value) -> str | None:
         """None when every element is allowed, else the reason naming ``name``."""
+        # a number or a flat sequence of numbers (what a reply's fields hold) is checked in
+        # Python floats; anything else, and every refusal's message, goes through numpy below
+        if type(value) in _SCALARS:
+            if self.allows(float(value)):
+                return None
+        elif type(value) in _SEQUENCES and all(type(x) in _SCALARS and self.allows(float(x))
+                                                for x in value):
+            return None
         try:
             v = np.asarray(value, float).ravel()
         except (TypeError, ValueError):

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..core.acceleration_radius import image_map, image_radius
 
-__all__ = ['RadiusResult', 'balanced_radius', 'idealised_static']
+__all__ = ['RadiusResult', 'balanced_radius', 'balanced_radii', 'idealised_static']
 
 
 @dataclass
@@ -34,16 +34,48 @@ def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
 
     ``J`` replaces the model's end-point Jacobian (the first-order corrected one of Cheng
     eqs. 39-47); ``rows``: the task coordinates (a planar arm's two; None: all three)."""
+    return balanced_radii([bal], Q, V, bound, rows, J=J)[0]
+
+
+#: ``balanced_radii`` stacks the robots' image maps into one batch up to this many rows in all
+#: (a single request, small batches); larger batches (workspace maps) are evaluated robot by
+#: robot, so that their peak memory does not grow
+STACK_ROWS = 1024
+
+
+def balanced_radii(bals, Q, V=None, bound: str = 'ellipsoid', rows=None, J=None) -> list:
+    """``balanced_radius`` of several balanced robots at the same postures: a RadiusResult per
+    robot. Each robot's terms come from its own model; with equal torque limits their image maps
+    and radii are evaluated as one stacked batch (eqs. 27-30 row by row, so every row gets the
+    numbers it gets alone): a request's robot with and without its mechanism costs one numpy
+    evaluation instead of two."""
     Q = np.atleast_2d(np.asarray(Q, float))
-    t = bal.terms(Q, V)
-    static = idealised_static(bal, t) if bal.design.idealised else t.g
-    J = t.J if J is None else J
-    jdqd = t.jdqd
-    if rows is not None:
-        J, jdqd = J[:, list(rows)], jdqd[:, list(rows)]
-    A, a0, singular = image_map(t.M, J, static, velocity_terms=t.nle - t.g, jdqd=jdqd,
-                                limits=bal.limits)
-    return RadiusResult(image_radius(A, a0, bound), singular, t.g, t)
+    parts = []
+    for bal in bals:
+        t = bal.terms(Q, V)
+        static = idealised_static(bal, t) if bal.design.idealised else t.g
+        Jt, jdqd = (t.J if J is None else J), t.jdqd
+        if rows is not None:
+            Jt, jdqd = Jt[:, list(rows)], jdqd[:, list(rows)]
+        parts.append((t, Jt, static, jdqd, np.asarray(bal.limits, float)))
+    limits = parts[0][4]
+    if (len(parts) > 1 and len(parts) * len(Q) <= STACK_ROWS
+            and all(np.array_equal(p[4], limits) for p in parts[1:])):
+        A, a0, singular = image_map(
+            np.concatenate([p[0].M for p in parts]), np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]),
+            velocity_terms=np.concatenate([p[0].nle - p[0].g for p in parts]),
+            jdqd=np.concatenate([p[3] for p in parts]), limits=limits)
+        r = image_radius(A, a0, bound)
+        n = len(Q)
+        return [RadiusResult(r[k * n:(k + 1) * n], singular[k * n:(k + 1) * n], p[0].g, p[0])
+                for k, p in enumerate(parts)]
+    out = []
+    for t, Jt, static, jdqd, lim in parts:
+        A, a0, singular = image_map(t.M, Jt, static, velocity_terms=t.nle - t.g, jdqd=jdqd,
+                                    limits=lim)
+        out.append(RadiusResult(image_radius(A, a0, bound), singular, t.g, t))
+    return out
 
 
 def idealised_static(bal, t) -> np.ndarray:

@@ -53,6 +53,10 @@ SECULAR_ITERATIONS = 80
 #: and the distance differs from the hard case's by O(HARD_CASE_TOL). Symmetric postures give
 #: such p_0 from rounding alone (the Delta's y = 0 plane: p_0 ~ 1e-16).
 HARD_CASE_TOL = 1e-13
+#: up to this many rows are solved one by one in Python floats (``_nearest_boundary_one``: no
+#: array overhead), more at once in numpy; both are the same iteration (a single request's
+#: rows: with and without the mechanism, one posture, get the same numbers either way)
+SCALAR_ROWS = 4
 #: Newton starts no closer to the pole than this (1 - u stays representable)
 _POLE_GAP = 4.0 * np.finfo(float).eps
 
@@ -119,8 +123,8 @@ def _nearest_boundary(s, p):
     |p_0| <= HARD_CASE_TOL, where the root is closer to the pole than floats resolve.
     """
     N = len(s)
-    if N == 1:                     # one posture (a single request): the same in plain floats
-        return np.array([_nearest_boundary_one(s[0].tolist(), p[0].tolist())])
+    if N <= SCALAR_ROWS:           # a single request's few rows: the same in plain floats
+        return np.array([_nearest_boundary_one(a, b) for a, b in zip(s.tolist(), p.tolist())])
     rho = (s / s[:, :1]) ** 2
     lo, hi, u = np.zeros(N), np.ones(N), np.zeros(N)
     # hard case: nothing along the largest s and the other terms stay inside at the pole

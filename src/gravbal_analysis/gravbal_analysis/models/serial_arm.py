@@ -77,6 +77,7 @@ class SerialArm:
         self.up = -g / np.linalg.norm(g)
         self.extra_masses = tuple(extra_masses)
         self.placements = placements
+        self._lower = np.tril_indices(self.nq, -1)     # M's strict lower triangle (terms)
         # each joint's motion axis in its own frame: rotation (revolute) or translation part
         data = model.createData()
         pin.computeJointJacobians(model, data, np.zeros(self.nq))
@@ -143,7 +144,7 @@ class SerialArm:
             g[k] = grav(m, d, q)
             J[k] = np.reshape(jac(m, d, q, fid, _LWA), (6, n))[:3]   # (6,) when n = 1
         # CRBA fills the upper triangle only
-        il = np.tril_indices(n, -1)
+        il = self._lower
         M[:, il[0], il[1]] = M[:, il[1], il[0]]
         nle = g.copy()
         if V is not None:
