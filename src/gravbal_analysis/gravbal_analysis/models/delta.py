@@ -102,6 +102,10 @@ class DeltaModel:
         self.limits = np.asarray(desc.torque_limits, float)
         self.nq = 3
         self.joint_names = tuple(desc.joint_names)
+        # the last single posture's forward kinematics and terms: (key bytes, value); the model
+        # is not changed after construction, so its posture is the whole key
+        self._last_fk = None
+        self._last_terms = None
 
     # -- kinematics ---------------------------------------------------------------------------
     def elbows(self, theta):
@@ -154,6 +158,16 @@ class DeltaModel:
         taken below the spheres' centres (the lower root): the Delta's working assembly.
         """
         th = _rows(theta, 'actuated angles')
+        if check and len(th) == 1:         # one posture: the last one's answer, if the same
+            key, last = th.tobytes(), self._last_fk
+            if last is not None and last[0] == key:
+                return last[1].copy()
+            P = self._forward_kinematics(th, check)
+            self._last_fk = (key, P.copy())
+            return P
+        return self._forward_kinematics(th, check)
+
+    def _forward_kinematics(self, th, check):
         B, _, _ = self.elbows(th)
         S = B - self.r * self.u[None]
         n = np.cross(S[:, 1] - S[:, 0], S[:, 2] - S[:, 0])
@@ -380,18 +394,35 @@ class DeltaModel:
     def terms(self, theta, thetad=None) -> DynamicTerms:
         """M, c + tau_st, tau_st, J and Jd thd for every posture of the lumped model (eqs. 5-8,
         13-14); the end point is the platform centre P. Raises for unreachable or singular
-        postures (UnreachableError, SingularPostureError)."""
+        postures (UnreachableError, SingularPostureError).
+
+        One posture (a single request, a live state) is remembered: asked again for the same
+        posture and velocity (the robot without and with its pantograph share this model) the
+        model returns copies of the same terms."""
         theta = _rows(theta, 'actuated angles')
+        if thetad is not None:
+            thetad = _rows(thetad, 'actuated velocities')
+            if thetad.shape != theta.shape:
+                raise DeltaPostureError(f'velocity shape {thetad.shape} does not match positions '
+                                        f'{theta.shape}')
+        if len(theta) != 1:
+            return self._terms(theta, thetad)
+        key = (theta.tobytes(), None if thetad is None else thetad.tobytes())
+        last = self._last_terms
+        if last is None or last[0] != key:
+            last = (key, self._terms(theta, thetad))
+            self._last_terms = last
+        t = last[1]
+        return DynamicTerms(M=t.M.copy(), nle=t.nle.copy(), g=t.g.copy(), J=t.J.copy(),
+                            jdqd=t.jdqd.copy())
+
+    def _terms(self, theta, thetad) -> DynamicTerms:
         P = self.forward_kinematics(theta)
         J = self.jacobian(theta, P)
         M = self.mass_matrix(theta, P, J=J)
         g = self.static_torque(theta, P)
         nle, jdqd = g.copy(), np.zeros((len(theta), 3))
         if thetad is not None:
-            thetad = _rows(thetad, 'actuated velocities')
-            if thetad.shape != theta.shape:
-                raise DeltaPostureError(f'velocity shape {thetad.shape} does not match positions '
-                                        f'{theta.shape}')
             jdqd = self.jdqd(theta, thetad, P, J)
             nle = g + self.velocity_torque(theta, thetad, P, J, jdqd)
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
