@@ -22,7 +22,6 @@ start`` (the nodes run in sessions of their own): here SIGINT goes to ``gravbal 
 
 Nothing here depends on the machine's speed: every queue is deeper than the run.
 """
-import importlib.util
 import json
 import os
 import random
@@ -48,35 +47,16 @@ from gravbal_analysis.bag.reader import read_bag
 from gravbal_analysis.nodes.client import executable
 from gravbal_msgs.msg import BalanceTorque
 
-LAUNCH_FILE = Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/launch/gravbal.launch.py'
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/test'))
+from launch_standins import FakeNode, load_launch_file  # noqa: E402
+
+LAUNCH_FILE = Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/launch' / 'gravbal.launch.py'
 DEPTH = 30000
-
-
-class Recorded:
-    def __init__(self, *args, **kwargs):
-        self.args, self.kwargs = args, kwargs
-
-
-class FakeNode(Recorded):
-    def _shutdown_process(self, context, *, send_sigint):
-        return send_sigint
 
 
 def launch_actions(monkeypatch, params_file, output_dir='', log_dir=''):
     """The actions the launch file gives ros2 launch for these launch arguments."""
-    for name, classes in {'launch': ['LaunchDescription'],
-                          'launch.actions': ['DeclareLaunchArgument', 'OpaqueFunction',
-                                             'RegisterEventHandler', 'Shutdown'],
-                          'launch.event_handlers': ['OnProcessExit', 'OnProcessStart'],
-                          'launch_ros': [], 'launch_ros.actions': []}.items():
-        m = types.ModuleType(name)
-        for c in classes:
-            setattr(m, c, type(c, (Recorded,), {}))
-        monkeypatch.setitem(sys.modules, name, m)
-    sys.modules['launch_ros.actions'].Node = FakeNode
-    spec = importlib.util.spec_from_file_location('gravbal_launch', LAUNCH_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_launch_file(monkeypatch, LAUNCH_FILE)
     desc = module.generate_launch_description()
     opaque = next(a for a in desc.args[0] if type(a).__name__ == 'OpaqueFunction')
     ctx = types.SimpleNamespace(launch_configurations={

@@ -4,6 +4,7 @@ import pytest
 from gravbal_analysis.analysis.requests import make_analyzer
 from gravbal_analysis.models.serial_arm import ArmModel
 from gravbal_analysis.models.description import load_description
+from gravbal_analysis.models.parallel_drive import ParallelDriveModel
 
 
 @pytest.fixture(scope='session')
@@ -47,3 +48,18 @@ def delta_desc():
 def delta(delta_desc):
     from gravbal_analysis.models.delta import DeltaModel
     return DeltaModel(delta_desc)
+
+
+PLANAR_ROWS = (0, 2)       # Mahjoub's arms move in the x-z plane
+
+
+def mahjoub_model(name, payload=None):
+    """A parallel-drive arm of Mahjoub 1990 (data file ``name``), with payload mp [kg]."""
+    return ParallelDriveModel(load_description(name), payload)
+
+
+def branch_postures(rng, n, margin=0.15):
+    """Absolute link angles (th1, th2) of the elbow branch th1 - th2 in (margin, pi - margin):
+    away from the singular stretched and folded postures."""
+    th1 = rng.uniform(-np.pi, np.pi, n)
+    return np.stack([th1, th1 - rng.uniform(margin, np.pi - margin, n)], axis=1)

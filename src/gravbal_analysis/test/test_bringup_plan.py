@@ -5,7 +5,6 @@ against stand-ins of the launch API that record what it would hand to launch (ro
 available from PyPI: these stand-ins check this file's wiring, not upstream launch).
 """
 import ast
-import importlib.util
 import subprocess
 import sys
 import types
@@ -16,6 +15,8 @@ import yaml
 
 from gravbal_analysis.cli.bringup import bring_up, default_params_file, load_suite, ros_value
 from gravbal_analysis.cli.suite import Suite, node_fqn, stop_in_order
+
+from launch_standins import load_launch_file  # noqa: E402 (this directory)
 
 PKG = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = PKG / 'launch' / 'gravbal.launch.py'
@@ -336,39 +337,6 @@ def test_launch_file_hard_codes_no_node():
     args = {c.args[0].value for c in ast.walk(tree) if isinstance(c, ast.Call)
             and getattr(c.func, 'id', '') == 'DeclareLaunchArgument'}
     assert args == {'params_file', 'output_dir', 'log_dir'}
-
-
-class Recorded:
-    """A stand-in of a launch class: keeps its arguments."""
-
-    def __init__(self, *args, **kwargs):
-        self.args, self.kwargs = args, kwargs
-
-
-class FakeNode(Recorded):
-    """launch_ros Node: what ``_shutdown_process`` is told (upstream: ExecuteLocal's)."""
-
-    def _shutdown_process(self, context, *, send_sigint):
-        return ('sigint' if send_sigint else 'timers only')
-
-
-def load_launch_file(monkeypatch):
-    """The launch file as a module, over stand-ins of the launch modules it imports."""
-    mods = {'launch': ['LaunchDescription'],
-            'launch.actions': ['DeclareLaunchArgument', 'OpaqueFunction', 'RegisterEventHandler',
-                               'Shutdown'],
-            'launch.event_handlers': ['OnProcessExit', 'OnProcessStart'],
-            'launch_ros': [], 'launch_ros.actions': []}
-    for name, classes in mods.items():
-        m = types.ModuleType(name)
-        for c in classes:
-            setattr(m, c, type(c, (Recorded,), {}))
-        monkeypatch.setitem(sys.modules, name, m)
-    sys.modules['launch_ros.actions'].Node = FakeNode
-    spec = importlib.util.spec_from_file_location('gravbal_launch', LAUNCH_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.mark.parametrize('given', [False, True])

@@ -11,21 +11,11 @@ from gravbal_analysis.models.field_index import (
     global_from_local, local_field_index, local_field_index_from_masses, normalized_coefficients,
     normalized_potential, normalized_potential_xz, potential_coefficients)
 from gravbal_analysis.analysis.generalized_weight import generalized_weight
-from gravbal_analysis.models.description import load_description
-from gravbal_analysis.models.parallel_drive import ParallelDriveModel
+
+from conftest import PLANAR_ROWS as ROWS, branch_postures, mahjoub_model as model
 
 NAMES = ['mahjoub_fig3_4', 'mahjoub_fig6_1', 'mahjoub_fig6_8', 'mahjoub_fig6_15',
          'mahjoub_fig6_22']
-ROWS = (0, 2)
-
-
-def model(name, payload=None):
-    return ParallelDriveModel(load_description(name), payload)
-
-
-def branch_postures(rng, n, margin=0.15):
-    th1 = rng.uniform(-np.pi, np.pi, n)
-    return np.stack([th1, th1 - rng.uniform(margin, np.pi - margin, n)], axis=1)
 
 
 @pytest.fixture

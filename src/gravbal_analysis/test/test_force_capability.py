@@ -7,23 +7,12 @@ from scipy.optimize import lsq_linear, minimize, minimize_scalar
 
 from gravbal_analysis.analysis.force_capability import (force_radius, payload_capacity,
                                                         payload_interval)
-from gravbal_analysis.models.description import load_description
-from gravbal_analysis.models.parallel_drive import ParallelDriveModel
 from gravbal_analysis.models.serial_arm import ExtraMass
 
+from conftest import PLANAR_ROWS as ROWS, branch_postures, mahjoub_model as model
 from conftest import random_postures
 
-ROWS = (0, 2)
 GRAVITY = np.array([0.0, 0.0, -9.81])
-
-
-def model(name, payload=None):
-    return ParallelDriveModel(load_description(name), payload)
-
-
-def branch_postures(rng, n, margin=0.15):
-    th1 = rng.uniform(-np.pi, np.pi, n)
-    return np.stack([th1, th1 - rng.uniform(margin, np.pi - margin, n)], axis=1)
 
 
 @pytest.fixture
