@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.memo import ObjectCache
+from ..core.vec3 import cross
 from ..models.serial_arm import ArmModel
 
 __all__ = ['PARAMETERS', 'nominal_rows', 'dh_transform', 'generators', 'std_chain',
@@ -180,7 +181,7 @@ def dh_jacobian(desc, Q) -> np.ndarray:
     n = Q.shape[1]
     z = T[:, :n, :3, 2]
     r = T[:, -1:, :3, 3] - T[:, :n, :3, 3]
-    return np.transpose(np.cross(z, r), (0, 2, 1))
+    return np.transpose(cross(z, r), (0, 2, 1))
 
 
 def first_order_jacobian(desc, Q, errors) -> np.ndarray:
@@ -206,5 +207,5 @@ def first_order_jacobian(desc, Q, errors) -> np.ndarray:
     dz = dT[:, :n, :3, 2]
     r = T[:, -1:, :3, 3] - T[:, :n, :3, 3]
     dr = dT[:, -1:, :3, 3] - dT[:, :n, :3, 3]
-    J = np.cross(z, r) + np.cross(dz, r) + np.cross(z, dr)
+    J = cross(z, r) + cross(dz, r) + cross(z, dr)
     return np.transpose(J, (0, 2, 1))

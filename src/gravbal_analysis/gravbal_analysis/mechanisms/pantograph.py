@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.vec3 import cross
 from .balancer import DESIGNS, BalancerDesign, SweepParameter
 
 __all__ = ['Workspace', 'Reductions', 'StaticStudy', 'Trajectory', 'DynamicCase',
@@ -269,7 +270,7 @@ def line_circle_trajectory(spec: dict, a_max: float, v_max: float) -> Trajectory
     Pdd = sdd[:, None] * e
     sc, sdc, sddc, _ = trapezoid(C, a_t, v_c, t - T1)
     phi = sc / rho
-    c0, c1 = r0 / rho, np.cross([0.0, 0.0, 1.0], r0 / rho)
+    c0, c1 = r0 / rho, cross([0.0, 0.0, 1.0], r0 / rho)
     radial = np.cos(phi)[:, None] * c0 + np.sin(phi)[:, None] * c1
     tangent = -np.sin(phi)[:, None] * c0 + np.cos(phi)[:, None] * c1
     Pc = centre + rho * radial

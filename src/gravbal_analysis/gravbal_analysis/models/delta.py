@@ -38,6 +38,7 @@ import numpy as np
 
 from ..core.errors import RequestError
 from ..core.terms import DynamicTerms
+from ..core.vec3 import cross
 
 __all__ = ['DeltaPostureError', 'UnreachableError', 'SingularPostureError', 'DeltaModel',
            'LUMPINGS', 'SINGULAR_TOL']
@@ -86,7 +87,7 @@ class DeltaModel:
         self.la, self.lb = g.arm_length, g.forearm_length
         phi = np.radians(np.asarray(g.actuator_angles_deg, float))
         self.u = np.stack([np.cos(phi), np.sin(phi), np.zeros(3)], axis=1)     # (3 legs, 3)
-        self.v = np.cross(_EZ, self.u)                                          # arm axes
+        self.v = cross(_EZ, self.u)                                          # arm axes
         self.A = self.R * self.u
         m = desc.masses
         self.g = float(np.linalg.norm(desc.gravity))
@@ -170,7 +171,7 @@ class DeltaModel:
     def _forward_kinematics(self, th, check):
         B, _, _ = self.elbows(th)
         S = B - self.r * self.u[None]
-        n = np.cross(S[:, 1] - S[:, 0], S[:, 2] - S[:, 0])
+        n = cross(S[:, 1] - S[:, 0], S[:, 2] - S[:, 0])
         nn = np.einsum('ij,ij->i', n, n)
         sq = np.einsum('nij,nij->ni', S, S)
         # P0: the line's point nearest the origin, solving 2 (S_j - S_1).P = |S_j|^2 - |S_1|^2

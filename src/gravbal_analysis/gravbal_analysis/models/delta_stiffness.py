@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.vec3 import cross
 from .delta import SINGULAR_TOL, DeltaModel, SingularPostureError, _fmt, _rows
 
 __all__ = ['beam_element_stiffness', 'DeltaStiffness']
@@ -149,7 +150,7 @@ class DeltaStiffness:
         """|det(n_1, n_2, n_3)| (N,) of the parallelograms' unit normals n_i = v_i x e_i, in
         [0, 1]: zero at the constraint singularity (module docstring)."""
         e, _, _, _ = self.model.forearms(theta, P)
-        n = np.cross(self.model.v[None], e)
+        n = cross(self.model.v[None], e)
         n = n / np.linalg.norm(n, axis=-1, keepdims=True)
         return np.abs(np.linalg.det(n))
 
@@ -160,13 +161,13 @@ class DeltaStiffness:
         e, B, _, _ = m.forearms(theta, P)
         w = (B - m.A[None]) / m.la
         v = np.broadcast_to(m.v[None], w.shape)
-        R = np.stack([w, v, np.cross(w, v)], axis=-2)
+        R = np.stack([w, v, cross(w, v)], axis=-2)
         eh = e / m.lb
         off = self.half_spacing * np.stack([v, -v], axis=2)            # (N, 3, 2, 3)
         rho_P = m.r * m.u[None, :, None, :] + off
         ehr = np.broadcast_to(eh[:, :, None, :], off.shape)
-        a_B = np.concatenate([ehr, np.cross(off, ehr)], axis=-1)
-        a_P = np.concatenate([ehr, np.cross(rho_P, ehr)], axis=-1)
+        a_B = np.concatenate([ehr, cross(off, ehr)], axis=-1)
+        a_P = np.concatenate([ehr, cross(rho_P, ehr)], axis=-1)
         return {'R': R, 'e_hat': eh, 'B': B, 'a_B': a_B, 'a_P': a_P}
 
     def arm_stiffness(self, R):
@@ -212,14 +213,14 @@ class DeltaStiffness:
             w = (B - m.A[None]) / m.la
             q = m.m_arm * g / m.la
             f_B[..., :3] += 0.5 * m.m_arm * g
-            f_B[..., 3:] += -(m.la ** 2 / 12.0) * np.cross(w, q)
+            f_B[..., 3:] += -(m.la ** 2 / 12.0) * cross(w, q)
         if elbows:
             f_B[..., :3] += m.m_elbow * g
         if rods:
             fc = m.fore_centre
             f_B[..., :3] += (1.0 - fc) * m.m_fore * g      # the rods' joints sit symmetrically
             f_P[:, :3] += 3 * fc * m.m_fore * g            # about B_i and C_i: no moment at B;
-            f_P[:, 3:] += np.cross(m.r * m.u, fc * m.m_fore * g).sum(axis=0)   # sum u_i = 0
+            f_P[:, 3:] += cross(m.r * m.u, fc * m.m_fore * g).sum(axis=0)   # sum u_i = 0
         return f_B, f_P
 
     def equivalent_wrench(self, f_B, f_P, blocks):

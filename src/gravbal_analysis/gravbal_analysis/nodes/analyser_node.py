@@ -27,7 +27,8 @@ import time
 
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import (ConditionReachedException, ExternalShutdownException,
+                             MultiThreadedExecutor, ShutdownException, TimeoutException)
 from rclpy.node import Node
 
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
@@ -201,7 +202,8 @@ class AnalyserNode(Node):
         self._watch = threading.local()      # the action form's progress watch of a request
         # cheap requests in one group, long ones (each waits for its job in its own executor
         # thread while the work runs on the engine) in a reentrant group
-        cheap, self.long_group = MutuallyExclusiveCallbackGroup(), ReentrantCallbackGroup()
+        self.cheap_group = cheap = MutuallyExclusiveCallbackGroup()
+        self.long_group = ReentrantCallbackGroup()
         self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture,
                             callback_group=cheap)
         self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer,
@@ -358,9 +360,44 @@ class AnalyserNode(Node):
         return out
 
 
+class InlineExecutor(MultiThreadedExecutor):
+    """A MultiThreadedExecutor that runs the callbacks of ``inline`` callback groups in the
+    spinning thread itself and every other callback in its pool.
+
+    The cheap requests (/evaluate_posture, /design_balancer: a millisecond or two each, one at a
+    time in their mutually exclusive group) then pay no hand-off to a pool thread (measured
+    0.25 ms per call on the project machine, a quarter of an empty service's round trip); the
+    long requests still wait for their jobs in pool threads, the parameter services run there
+    too. While a cheap callback runs, the next ready entity waits for it (at most one cheap
+    request)."""
+
+    def __init__(self, inline, num_threads: int):
+        super().__init__(num_threads=num_threads)
+        self._inline = tuple(inline)
+
+    def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False):
+        try:
+            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
+        except (ExternalShutdownException, ShutdownException, TimeoutException,
+                ConditionReachedException):
+            return
+        group = getattr(entity, 'callback_group', None)      # None: a task of the executor
+        if group is not None and any(group is g for g in self._inline):
+            handler()
+            handler.result()               # raise what the callback raised, as the pool's do
+            return
+        self._executor.submit(handler)
+        self._futures.append(handler)
+        for future in self._futures[:]:
+            if future.done():
+                self._futures.remove(future)
+                future.result()
+
+
 def make_executor(node) -> MultiThreadedExecutor:
-    """Threads for the cheap services, the parameter services and each long job that waits."""
-    return MultiThreadedExecutor(num_threads=node.params['max_long_jobs'] + 4)
+    """The cheap services in the spinning thread; threads for the parameter services and each
+    long job that waits."""
+    return InlineExecutor([node.cheap_group], num_threads=node.params['max_long_jobs'] + 4)
 
 
 def main(args=None):
