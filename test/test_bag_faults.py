@@ -193,7 +193,7 @@ def test_up_summary_after_the_recorder_was_killed(tmp_path):
                 lines.append(line)
         assert any(x.startswith('running:') for x in lines), ''.join(lines)
         time.sleep(2.0)
-        (rec,) = [p for p, c in children(proc.pid).items() if 'recorder' in c]
+        (rec,) = [p for p, c in children(proc.pid).items() if '__node:=recorder' in c]
         os.kill(rec, signal.SIGKILL)
         rest, _ = proc.communicate(timeout=120)
     finally:

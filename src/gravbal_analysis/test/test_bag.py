@@ -249,6 +249,63 @@ def test_split_by_size_and_by_duration(tmp_path):
         assert [m.sequence for m in read_bag(tmp_path / bag)] == list(range(1, 3001))
 
 
+def _same_bag_bytes(a, b):
+    """Both bags' .mcap files and metadata.yaml, equal byte for byte (names aside)."""
+    fa, fb = sorted(a.glob('*.mcap')), sorted(b.glob('*.mcap'))
+    assert len(fa) == len(fb) > 0
+    for x, y in zip(fa, fb):
+        assert x.read_bytes() == y.read_bytes(), (x, y)
+    ma = (a / 'metadata.yaml').read_text().replace(a.name, 'BAG')
+    assert ma == (b / 'metadata.yaml').read_text().replace(b.name, 'BAG')
+
+
+@pytest.mark.parametrize('kw', [{'chunk_size': 7_000}, {'chunk_size': 10_000,
+                                                         'max_bag_size': 60_000}])
+def test_write_batch_writes_the_file_write_writes(tmp_path, kw):
+    """Batches of random sizes (two topics interleaved, chunks completed inside batches) give
+    the bytes of ``write`` called for each message in turn; every message reads back."""
+    rng = np.random.default_rng(5)
+    ev = STORE.serialize_cdr(STORE.types['std_msgs/msg/String'](data='x' * 40),
+                             'std_msgs/msg/String')
+    msgs = []
+    for k in range(2000):
+        msgs.append((JS, joint_state_cdr(k), T0 + k * 10 ** 6, T0 + k * 10 ** 6 - 5, k + 1))
+        if k % 3 == 0:
+            msgs.append(('/note', ev, T0 + k * 10 ** 6 + 7, 0, k // 3 + 1))
+    many = BagWriter(tmp_path / 'many', **kw)
+    many.add_topic(JS, 'sensor_msgs/msg/JointState', QOS)
+    many.add_topic('/note', 'std_msgs/msg/String', QOS)
+    i, sizes = 0, []
+    while i < len(msgs):
+        n = 0 if len(sizes) % 7 == 3 else int(rng.integers(1, 400))   # empty ones too
+        many.write_batch(msgs[i:i + n])
+        sizes.append(n)
+        i += n
+        if len(sizes) % 5 == 0:         # the recorder's periodic flush
+            many.flush()
+    assert max(sizes) > 100 and 0 in sizes
+    # the per-message writer, flushed after the same messages
+    one2 = BagWriter(tmp_path / 'one2', **kw)
+    one2.add_topic(JS, 'sensor_msgs/msg/JointState', QOS)
+    one2.add_topic('/note', 'std_msgs/msg/String', QOS)
+    i = 0
+    for k, n in enumerate(sizes, 1):
+        for m in msgs[i:i + n]:
+            one2.write(*m)
+        i += n
+        if k % 5 == 0:
+            one2.flush()
+    one2.close()
+    many.close()
+    _same_bag_bytes(tmp_path / 'one2', tmp_path / 'many')
+    assert [(m.topic, m.sequence) for m in read_bag(tmp_path / 'many')] == \
+        [(t, s) for t, _, _, _, s in msgs]
+    assert {t: n for t, (_, n) in bag_summary(tmp_path / 'many').items()} == {
+        JS: 2000, '/note': 667}
+    if 'max_bag_size' in kw:
+        assert len(list((tmp_path / 'many').glob('*.mcap'))) > 2
+
+
 # ---- damage and repair -----------------------------------------------------------------------
 
 def chunk_layout(fp):

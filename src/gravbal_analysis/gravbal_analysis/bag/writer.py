@@ -156,6 +156,47 @@ class BagWriter:
         if self._pending >= self.chunk_size:
             self.flush()
 
+    def write_batch(self, messages):
+        """Write ``(topic, data, log_time, publish_time, sequence)`` records in their order: the
+        same file as ``write`` of each in turn (chunks completed and files split at the same
+        messages), with the bookkeeping done once per batch instead of once per message."""
+        if self.max_bag_size or self.max_bag_duration:     # a split may fall inside the batch
+            for m in messages:
+                self.write(*m)
+            return
+        self._check()
+        add, channels = self._writer.add_message, self._channels
+        counts, lo, hi, pending, limit = {}, None, None, self._pending, self.chunk_size
+        for topic, data, log_time, publish_time, sequence in messages:
+            add(channels[topic], log_time, bytes(data), publish_time or log_time,
+                sequence & 0xFFFFFFFF)
+            counts[topic] = counts.get(topic, 0) + 1
+            if lo is None:
+                lo = hi = log_time
+            elif log_time < lo:
+                lo = log_time
+            elif log_time > hi:
+                hi = log_time
+            pending += len(data) + 31
+            if pending >= limit:
+                self._pending = pending
+                self._account(counts, lo, hi)
+                counts, lo, hi = {}, None, None
+                self.flush()
+                pending = 0
+        self._pending = pending
+        self._account(counts, lo, hi)
+
+    def _account(self, counts: dict, lo, hi):
+        """Add the counts and log-time range of messages written to the current file."""
+        f = self.files[-1]
+        for topic, n in counts.items():
+            self.topics[topic].count += n
+            f.count += n
+        if lo is not None:
+            f.start = lo if f.start is None else min(f.start, lo)
+            f.end = hi if f.end is None else max(f.end, hi)
+
     def _should_split(self, f: _File, log_time: int) -> bool:
         if self.max_bag_duration and (log_time - f.start) >= self.max_bag_duration * 1e9:
             return True
