@@ -75,6 +75,9 @@ NODES = [
               valid={'rate': [250.0, 1000.0], 'loop': [True, False]}),
     NodeEntry('player', 'gravbal_analysis', 'player',        # 'bag': written by ``started``
               params={'exit_when_done': False}),
+    NodeEntry('recorder', 'gravbal_analysis', 'recorder',    # its bag goes into the cwd
+              params={'topics': f"['{NS}/played_joint_states']", 'services': '[]',
+                      'discover_gravbal': False}),
 ]
 
 

@@ -12,8 +12,8 @@ by their PIDs at its end.
 2. SIGTERM to both balancers while their queues hold a backlog (a burst of states, every one
    acknowledged by the balancer's subscription before the signal): nothing is lost, every state
    of the burst has its BalanceTorque in the bag, in order. The balancers wait for the
-   recorder's acknowledgements before they exit; under the burners the recorder takes its
-   messages slowly (one per executor round), so their stop_timeout is set long here.
+   recorder's acknowledgements before they exit; under the burners that can take long, so
+   their stop_timeout is set long here.
 
 Nothing here asserts that the machine keeps up: every queue is deeper than the run.
 """

@@ -215,18 +215,24 @@ def test_simulator_refuses_bad_parameters_and_keeps_its_clock(processes, caller,
     assert set(np.diff(stamps)) == {10_000_000}         # 100 Hz: t0 + k / rate, no drift
 
 
-def test_readme_lists_every_balancer_simulator_and_player_parameter():
+def test_readme_lists_every_balancer_simulator_player_and_recorder_parameter():
     from pathlib import Path
 
     from gravbal_analysis.nodes.balancer_node import PARAMETERS as BALANCER
+    from gravbal_analysis.nodes.parameters import markdown_table
     from gravbal_analysis.nodes.player_node import PARAMETERS as PLAYER
+    from gravbal_analysis.nodes.recorder_node import PARAMETERS as RECORDER
     from gravbal_sim.sim_node import PARAMETERS as SIM
     text = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
     for title, specs in (('### Balancer parameters', BALANCER), ('### Simulator parameters', SIM),
-                         ('### Player parameters', PLAYER)):
+                         ('### Player parameters', PLAYER), ('### Recorder parameters', RECORDER)):
         table = text.split(title, 1)[1].split('\n###', 1)[0]
         rows = {line.split('|')[1].strip().strip('`'): line for line in table.splitlines()
                 if line.startswith('| `')}
         assert set(rows) == {p.name for p in specs}, title
         for p in specs:
             assert ('| no |' in rows[p.name]) == p.read_only, p.name
+    # the recorder's table is the generated one, row for row
+    section = text.split('### Recorder parameters', 1)[1].split('\n###', 1)[0]
+    table = markdown_table(RECORDER)
+    assert table in section, f'update README.md, "Recorder parameters", to:\n{table}'

@@ -106,10 +106,10 @@ PARAMETERS = (
           'gravbal_YYYY_MM_DD-HH_MM_SS (local time)', read_only=True, check=_bag_name_error),
     Param('topics', DEFAULT_TOPICS, 'topics to record, once a publisher shows up',
           type='string_array', read_only=True),
-    Param('services', DEFAULT_SERVICES, 'services whose requests and replies to record (their '
-          '<service>/_service_event topics)', type='string_array', read_only=True),
+    Param('services', DEFAULT_SERVICES, 'services whose requests and replies to record (each '
+          "service's _service_event topic)", type='string_array', read_only=True),
     Param('discover_gravbal', True, 'also record any other topic of a gravbal_msgs type and any '
-          '/<robot>/joint_states', read_only=True),
+          'ROBOT/joint_states topic', read_only=True),
     Param('qos_depth', 10000, 'keep-last depth of the subscriptions: the most messages of a '
           'topic that may wait between two takes', read_only=True, range=(1, 10_000_000)),
     Param('batch_period', 0.005, 'the subscriptions are taken at most this often, each take '
