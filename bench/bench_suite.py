@@ -16,7 +16,12 @@ config/gravbal.yaml with both simulators' rate set to 1000 Hz. Measured in the s
   the same subscriber (the simulator's own lateness and the transport);
 * CPU per process: utime + stime over the measured window (/proc) per second of wall time.
 
-    source scripts/env.sh && python bench/bench_suite.py [--seconds 60]
+``--recorder-baseline REF`` runs the suite twice in the same run, first with the recorder of git
+ref REF (``bench_recorder_rate.baseline_tree``), then with this tree's, and prints what each bag
+kept of the states the probe received and the recorder's CPU (measured window) per message the
+probe received (what the recorder was offered).
+
+    source scripts/env.sh && python bench/bench_suite.py [--seconds 60] [--recorder-baseline main]
 """
 from __future__ import annotations
 
@@ -108,8 +113,29 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=60.0)
     ap.add_argument('--rate', type=float, default=1000.0)
+    ap.add_argument('--recorder-baseline', default=None, metavar='REF')
     args = ap.parse_args(argv)
+    if args.recorder_baseline is None:
+        run_suite(args)
+        return 0
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_recorder_rate import baseline_tree
+    tree = baseline_tree(args.recorder_baseline, Path(tempfile.mkdtemp(prefix='bench_suite_')))
+    rows = [(args.recorder_baseline, run_suite(args, tree)), ('this tree', run_suite(args))]
+    print(f'\nrecorders, {args.seconds:g} s at {args.rate:g} Hz per robot, the same run:')
+    for label, res in rows:
+        rec = res['recorder']
+        kept = ', '.join(f"{r} {res[r]['in_bag']} / {res[r]['received']} "
+                         f"({res[r]['in_bag'] / max(res[r]['received'], 1):.3f}), "
+                         f"{res[r]['in_bag_without_balance_torque']} without a BalanceTorque"
+                         for r in ROBOTS)
+        print(f"  {label}: states in the bag / received: {kept}; recorder CPU "
+              f"{rec['cpu_s_per_s']:.3f} s/s, {rec['cpu_us_per_message']:.1f} us per message "
+              f"offered; load {res['load_before'][0]:.1f} -> {res['load_during_end'][0]:.1f}")
+    return 0
 
+
+def run_suite(args, recorder_tree=None) -> dict:
     import rclpy
     from rclpy.serialization import deserialize_message
 
@@ -126,10 +152,23 @@ def main(argv=None) -> int:
     params = tmp / 'suite.yaml'
     params.write_text(yaml.safe_dump(cfg))
     suite = Suite(params, tmp / 'out', log_dir=tmp / 'logs')
+    if recorder_tree is not None:            # the baseline's recorder, the rest this tree's
+        from bench_recorder_rate import recorder_command
+        own = suite._executable
+        suite._executable = lambda pkg, name: (recorder_command(recorder_tree)
+                                               if name == 'recorder' else own(pkg, name))
     load0 = os.getloadavg()
     suite.start()
     rclpy.init()
     node = rclpy.create_node('bench_suite')
+    # the probe subscribes once the suite's own subscribers have: the bring-up counts
+    # subscriptions, so an earlier probe would stand in for a recorder still discovering
+    want = {suite.sim_topic(sim): suite.expected_subscribers(sim) for sim in suite.sims()}
+    want['/balance_torque'] = 1
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not all(
+            node.count_subscribers(t) >= n for t, n in want.items()):
+        rclpy.spin_once(node, timeout_sec=0.1)
     probe = Probe(node, ['/balance_torque'] + [f'/{r}/joint_states' for r in ROBOTS])
     try:
         warnings = suite.wait_ready(node, 120.0)
@@ -149,6 +188,11 @@ def main(argv=None) -> int:
     res = {'seconds': args.seconds, 'rate_hz': args.rate, 'warnings': warnings,
            'exit_codes': codes, 'load_before': load0, 'load_during_end': load1,
            'cpu_per_wall_s': {k: round((cpu1[k] - cpu0[k]) / wall, 3) for k in cpu0}}
+    rec = next((k for k in cpu0 if k.rsplit('/', 1)[-1] == 'recorder'), None)
+    offered = sum(len(v) for v in probe.got.values())      # what the recorder was sent
+    if rec is not None:
+        res['recorder'] = {'cpu_s_per_s': (cpu1[rec] - cpu0[rec]) / wall,
+                           'cpu_us_per_message': (cpu1[rec] - cpu0[rec]) / max(offered, 1) * 1e6}
     js_bag = {r: [] for r in ROBOTS}
     bt_bag = {r: set() for r in ROBOTS}
     for m in read_bag(suite.bag_path, {'/balance_torque'} | {f'/{r}/joint_states'
@@ -186,7 +230,7 @@ def main(argv=None) -> int:
               f"{j['p50_ms']:.2f} / p99 {j['p99_ms']:.2f} ms)")
     print('CPU s per s: ' + ', '.join(f'{k} {v:.2f}' for k, v in res['cpu_per_wall_s'].items()))
     print(f'load average before {load0[0]:.2f}, at the end {load1[0]:.2f}; bag {suite.bag_path}')
-    return 0
+    return res
 
 
 if __name__ == '__main__':
