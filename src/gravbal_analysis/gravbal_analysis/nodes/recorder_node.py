@@ -55,7 +55,7 @@ __all__ = ['RecorderNode', 'main', 'message_class', 'DEFAULT_TOPICS', 'DEFAULT_S
            'PARAMETERS', 'check_bag_name']
 
 STOP_QUIET = 0.5      # s without a message before a stopping recorder closes the bag
-STOP_GONE = 0.05      # s without a message once no recorded topic has a publisher left
+STOP_GONE = 0.2       # s without a message once no recorded topic has a publisher left
 DEFAULT_TOPICS = ['/balance_torque', '/puma560/joint_states', '/delta/joint_states']
 DEFAULT_SERVICES = ['/evaluate_posture', '/design_balancer', '/evaluate_workspace',
                     '/project_service_life']
@@ -288,8 +288,9 @@ class RecorderNode(Node):
                         break
                 if not full:
                     self._quit.wait(max(0.0, t0 + self.period - time.monotonic()))
-        except Exception as exc:  # noqa: BLE001 - say why the recording stopped
+        except Exception as exc:  # noqa: BLE001 - say why the recording stopped, and end
             self.get_logger().error(f'record thread failed: {exc!r}')
+            self._failed = exc
             raise
         finally:
             self._drained.set()
@@ -313,6 +314,10 @@ class RecorderNode(Node):
                 if not batch:
                     break
                 self._write(batch)
+        if self._failed is not None and RecorderNode.write_error is None:
+            RecorderNode.write_error = self._failed     # met while draining: exit code 1 too
+            self.get_logger().error(f'writing {self.path} failed ({self._failed}): '
+                                    + self.writer.recovery_hint())
         with self._lock:
             self.writer.close()
         counts = {n: t.count for n, t in self.writer.topics.items()}
