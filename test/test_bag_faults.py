@@ -182,7 +182,7 @@ def test_up_summary_after_the_recorder_was_killed(tmp_path):
                            timeout=120)
     try:
         time.sleep(2.0)
-        (rec,) = [p for p, c in children(proc.pid).items() if 'recorder' in c]
+        (rec,) = [p for p, c in children(proc.pid).items() if '__node:=recorder' in c]
         os.kill(rec, signal.SIGKILL)
         rest, _ = proc.communicate(timeout=120)
     finally:
