@@ -28,8 +28,12 @@ def link(processes, caller, ros_node):
             for r in ('puma560', 'delta')}
     assert caller.wait(SetParameters, f'{NODE}/set_parameters', 60.0)
     deadline = time.monotonic() + 60
-    while pubs['puma560'].get_subscription_count() < 1 and time.monotonic() < deadline:
+    # both ends matched: the balancer's subscription to our states, our subscription to its
+    # output (under load the second can come later: the first outputs were lost)
+    while (pubs['puma560'].get_subscription_count() < 1 or sub.get_publisher_count() < 1) \
+            and time.monotonic() < deadline:
         rclpy.spin_once(ros_node, timeout_sec=0.1)
+    assert pubs['puma560'].get_subscription_count() >= 1 and sub.get_publisher_count() >= 1
     yield proc, got, pubs
     ros_node.destroy_subscription(sub)
     for p in pubs.values():

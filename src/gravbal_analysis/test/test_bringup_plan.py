@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from gravbal_analysis.cli.bringup import bring_up, default_params_file, load_suite, ros_value
-from gravbal_analysis.cli.suite import Suite, node_fqn, stop_in_order
+from gravbal_analysis.cli.suite import Suite, node_fqn, start_step, stop_in_order
 
 from launch_standins import load_launch_file  # noqa: E402 (this directory)
 
@@ -29,6 +29,11 @@ def write(tmp_path, sections, name='suite.yaml'):
     path.write_text(yaml.safe_dump({k: {'ros__parameters': v} for k, v in sections.items()},
                                   sort_keys=False))
     return path
+
+
+def ready_counts(plan):
+    """topic -> how many planned subscribers the start step waits for."""
+    return {t: len(fqns) for t, fqns in plan.ready.items()}
 
 
 def summary(plan):
@@ -54,8 +59,9 @@ def test_default_file_both_robots():
         assert dict(n.params) == raw[n.fqn]['ros__parameters']
         assert n.params_file == str(plan.params_file) and n.log_file is None
     # each sim's topic: its balancer and the recorder; the balancers' output: the recorder
-    assert dict(plan.ready) == {'/puma560/joint_states': 2, '/delta/joint_states': 2,
-                                '/balance_torque': 1}
+    assert dict(plan.ready) == {'/puma560/joint_states': (PB, '/recorder'),
+                                '/delta/joint_states': (DB, '/recorder'),
+                                '/balance_torque': ('/recorder',)}
     assert plan.hold == ((PB, '/balance_torque'), (DB, '/balance_torque'),
                          (PS, '/puma560/joint_states'), (DS, '/delta/joint_states'))
     assert plan.start == (PS, DS)
@@ -74,7 +80,7 @@ def test_one_robot_starts_only_its_nodes(tmp_path):
         R: {'output_dir': 'file_dir'}})
     plan = bring_up(path, bag_name='b')
     assert [n.fqn for n in plan.nodes] == [A, R, PB, PS]
-    assert dict(plan.ready) == {'/puma560/joint_states': 2, '/balance_torque': 1}
+    assert ready_counts(plan) == {'/puma560/joint_states': 2, '/balance_torque': 1}
     assert plan.stop == ((PS,), (PB,), (A,), (R,))
     assert plan.bag_path == (Path.cwd() / 'file_dir' / 'b').resolve()
     assert dict(plan.node(R).overrides) == {'bag_name': 'b'}     # the file's output_dir stays
@@ -110,7 +116,7 @@ def test_extra_nodes_output_and_log_dir(tmp_path):
          {'autostart': False, 'wait_for_subscribers': 3}),      # two balancers, the recorder
         (DS, 'gravbal_sim', 'sim', '/delta', 'sim',
          {'autostart': False, 'wait_for_subscribers': 1})]      # the recorder only
-    assert dict(plan.ready) == {'/puma560/joint_states': 3, '/delta/joint_states': 1,
+    assert ready_counts(plan) == {'/puma560/joint_states': 3, '/delta/joint_states': 1,
                                 '/balance_torque': 1, '/cw/balance_torque': 1}
     assert plan.hold == ((PB, '/balance_torque'), ('/cw/balancer', '/cw/balance_torque'),
                          (PS, '/puma560/joint_states'), (DS, '/delta/joint_states'))
@@ -133,7 +139,7 @@ def test_bag_name_of_the_file_and_the_recorders_defaults(tmp_path):
     assert dict(plan.node(R).overrides) == {}          # the file's bag_name is used as it is
     assert plan.bag_name == 'mine' and plan.bag_path == (Path.cwd() / 'bags' / 'mine').resolve()
     # no balancer: the sim feeds the recorder only; nothing holds on /balance_torque
-    assert dict(plan.ready) == {'/puma560/joint_states': 1}
+    assert ready_counts(plan) == {'/puma560/joint_states': 1}
     assert dict(bring_up(path, bag_name='given').node(R).overrides) == {'bag_name': 'given'}
     timestamped = bring_up(write(tmp_path, {R: {}}, 'r.yaml')).bag_name
     assert timestamped.startswith('gravbal_') and len(timestamped) == len('gravbal_') + 19
@@ -145,7 +151,7 @@ def test_no_recorder_nothing_waits_for_one(tmp_path):
     assert plan.bag_path is None
     assert dict(plan.node(PB).overrides) == {}
     assert dict(plan.node(PS).overrides) == {'autostart': False, 'wait_for_subscribers': 1}
-    assert dict(plan.ready) == {'/puma560/joint_states': 1}
+    assert ready_counts(plan) == {'/puma560/joint_states': 1}
 
 
 def test_urdf_robot_names_the_topic(tmp_path):
@@ -159,7 +165,7 @@ def test_urdf_robot_names_the_topic(tmp_path):
     path = write(tmp_path, {'/arm7/sim': {'robot': str(arm)},
                             '/arm7/balancer': {'robot': str(arm)}, R: {}})
     plan = bring_up(path)
-    assert dict(plan.ready) == {'/arm7/joint_states': 2, '/balance_torque': 1}
+    assert ready_counts(plan) == {'/arm7/joint_states': 2, '/balance_torque': 1}
 
 
 def test_bad_files(tmp_path):
@@ -265,6 +271,42 @@ class FakeProcess:
 
     def wait(self, timeout=None):
         return self.returncode
+
+
+class GraphNode:
+    """A node whose graph shows, on every topic, the subscriptions of ``fqns``."""
+
+    def __init__(self, fqns):
+        self.fqns = fqns
+
+    def get_subscriptions_info_by_topic(self, topic):
+        return [types.SimpleNamespace(node_namespace=f.rsplit('/', 1)[0] or '/',
+                                      node_name=f.rsplit('/', 1)[1]) for f in self.fqns]
+
+
+class StillWaiting(Exception):
+    pass
+
+
+def test_start_step_waits_for_the_planned_subscribers_by_name(monkeypatch):
+    """Any three subscribers on a sim's topic (a probe, rqt, Foxglove) do not stand in for its
+    balancer and the recorder: the start step waits until those nodes themselves subscribe."""
+    import rclpy
+    monkeypatch.setattr(rclpy, 'spin_once', lambda node, timeout_sec=None: None)
+    plan = bring_up(None)
+    waits = []
+
+    def check():
+        waits.append(1)
+        if len(waits) >= 3:
+            raise StillWaiting
+    others = GraphNode(['/probe', '/rqt', '/foxglove_bridge'])
+    with pytest.raises(StillWaiting):
+        start_step(others, plan, timeout=60.0, check=check)
+    waits.clear()
+    planned = GraphNode(['/probe', '/recorder', '/puma560/balancer', '/delta/balancer'])
+    assert start_step(planned, plan, timeout=60.0, should_stop=lambda: True, check=check) == []
+    assert waits == []                        # every planned subscriber there: no wait
 
 
 def test_stop_in_order_waits_for_each_group():

@@ -112,7 +112,7 @@ class BringUp:
     nodes: tuple                 # NodeLaunch, in start order (consumers first)
     bag_name: str
     bag_path: Path | None        # the recorder's bag directory (absolute), None without one
-    ready: MappingProxyType      # topic -> subscribers to wait for before the sims start
+    ready: MappingProxyType      # topic -> fqns of the nodes that must subscribe first
     hold: tuple                  # (fqn, topic): wait_for_subscribers := the graph's count
     start: tuple                 # fqns of the sims whose ~/start is called, in this order
     stop: tuple                  # groups of fqns, producers first
@@ -198,9 +198,13 @@ def bring_up(params_file=None, output_dir=None, log_dir=None, bag_name=None) -> 
     topics = {s.fqn: sim_topic(s) for s in sims}
     inputs = {b.fqn: balancer_input(b) for b in balancers}
 
+    def subscribers(sim) -> tuple:
+        """The fqns of its balancers (those that take its topic) and of the recorder."""
+        return tuple(sorted([b for b, t in inputs.items() if t == topics[sim.fqn]]
+                            + [r.fqn for r in recorders[:1]]))
+
     def expected(sim) -> int:
-        """Its balancers (those that take its topic) and the recorder."""
-        return sum(t == topics[sim.fqn] for t in inputs.values()) + bool(recorders)
+        return len(subscribers(sim))
 
     planned = []
     for n in nodes:
@@ -225,10 +229,10 @@ def bring_up(params_file=None, output_dir=None, log_dir=None, bag_name=None) -> 
         rec = next(p for p in planned if p.name == 'recorder')
         bag_path = (Path(rec.param('output_dir', 'bags')).expanduser()
                     / str(rec.param('bag_name'))).resolve()
-    ready = {topics[s.fqn]: expected(s) for s in sims}
+    ready = {topics[s.fqn]: subscribers(s) for s in sims}
     if recorders:
         for b in balancers:
-            ready[balancer_output(b)] = 1
+            ready[balancer_output(b)] = (recorders[0].fqn,)
     hold = tuple([(b.fqn, balancer_output(b)) for b in balancers]
                  + [(s.fqn, topics[s.fqn]) for s in sims])
     stop = tuple(g for g in (tuple(p.fqn for p in planned if p.name == kind)

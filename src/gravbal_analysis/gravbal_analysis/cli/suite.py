@@ -75,17 +75,23 @@ def start_step(node, plan: BringUp, timeout: float = 60.0, should_stop=lambda: F
 
     from ..nodes.client import ServiceCaller
     want = dict(plan.ready)
+
+    def missing(topic) -> list:
+        """The planned subscribers of ``topic`` the graph does not show yet (by node name:
+        an outside subscriber, a probe or rqt, cannot stand in for the recorder)."""
+        there = {(i.node_namespace or '/').rstrip('/') + '/' + i.node_name
+                 for i in node.get_subscriptions_info_by_topic(topic)}
+        return [f for f in want[topic] if f not in there]
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and not all(
-            node.count_subscribers(t) >= n for t, n in want.items()):
+    while time.monotonic() < deadline and any(missing(t) for t in want):
         if should_stop():
             return []
         rclpy.spin_once(node, timeout_sec=0.1)
         check()
     if should_stop():
         return []
-    warnings = [f'{t}: {node.count_subscribers(t)} of {n} subscribers'
-                for t, n in want.items() if node.count_subscribers(t) < n]
+    warnings = [f'{t}: no subscription of {", ".join(missing(t))} yet' for t in want
+                if missing(t)]
     caller = ServiceCaller(node)
     # every subscription the graph shows now (ours and any other, a probe, rqt) must be
     # matched before the first state goes out: the sims and balancers hold for that many
@@ -262,7 +268,7 @@ class Suite:
 
     def expected_subscribers(self, sim) -> int:
         """Balancers that take the sim's topic, plus the recorder."""
-        return self.plan.ready[sim_topic(sim)]
+        return len(self.plan.ready[sim_topic(sim)])
 
     def wait_ready(self, node, timeout: float = 60.0, should_stop=lambda: False) -> list:
         """The start step (``start_step``) on this suite's processes."""
