@@ -152,7 +152,9 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
         topic = f'/backlog/{r}/joint_states'
         balancers[r] = processes('gravbal_analysis', 'balancer', ns=f'/backlog_{r}', params={
             'robot': r, 'mechanism': mech, 'topic': topic, 'output_topic': out_topic,
-            'qos_depth': n + 1000, 'wait_for_subscribers': 1, 'stop_timeout': 600.0,
+            # held until 2 subscribers match (only the recorder ever does): every state is
+            # still queued at the SIGTERM however fast the machine (a fast one kept up, 0 left)
+            'qos_depth': n + 1000, 'wait_for_subscribers': 2, 'stop_timeout': 600.0,
             'stats_path': str(tmp_path / f'{r}.json')})
         pubs[r] = ros_node.create_publisher(JointState, topic, qos)
         robot = load_robot(r)

@@ -25,7 +25,7 @@ def test_calls_before_the_recorder_are_in_the_bag(processes, caller, ros_node, t
                         mechanism='counterweight', position=[0.1 * k, -0.5, 3.0])
         assert r.success, r.message
     recorder = processes('gravbal_analysis', 'recorder', params={
-        'output_dir': str(tmp_path), 'bag_name': 'late', 'topics': '[]',
+        'output_dir': str(tmp_path), 'bag_name': 'late', 'topics': f"['{NS}/unused']",
         'services': f"['{NS}/evaluate_posture']", 'discover_gravbal': 'false'})
     deadline = time.monotonic() + 60
     held = 0
@@ -36,7 +36,7 @@ def test_calls_before_the_recorder_are_in_the_bag(processes, caller, ros_node, t
     assert stop_process(recorder) == 0
     stop_process(analyser)
     counts = {t: n for t, (_, n) in bag_summary(tmp_path / 'late').items()}
-    assert counts == {EVENTS: 6}
+    assert counts[EVENTS] == 6          # (other topics: what else the session still runs)
     events = [deserialize_message(m.data, EvaluatePosture.Event)
               for m in read_bag(tmp_path / 'late')]
     requests = [e.request[0].position[0] for e in events if e.info.event_type == 1]
