@@ -79,12 +79,18 @@ def cmd_up(args) -> int:
         codes = suite.stop(forced=lambda: stop['count'] > 1)
         print('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()), flush=True)
         rc = rc or int(any(v not in (0, -signal.SIGTERM) for v in codes.values()))
-    if suite.bag_path and suite.bag_path.is_dir():
+    return _summarise_bag(suite.bag_path, rc)
+
+
+def _summarise_bag(bag_path, rc: int) -> int:
+    """After a bring-up's stop: print what its bag holds (``print_recorded``); a bag that
+    cannot be read is said so and makes the exit code 1. Returns the exit code."""
+    if bag_path and bag_path.is_dir():
         from ..bag.schema import BagError
         try:
-            print_recorded(suite.bag_path)
+            print_recorded(bag_path)
         except BagError as exc:
-            print(f'bag: {suite.bag_path}: {exc}', flush=True)
+            print(f'bag: {bag_path}: {exc}', flush=True)
             rc = rc or 1
     return rc
 
@@ -187,14 +193,7 @@ def cmd_start(args, ros_args) -> int:
         codes = stop_in_order(procs, plan.stop, args.stop_timeout or plan.stop_timeouts(),
                               lambda: stop['forced'])
         print('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()), flush=True)
-    if plan.bag_path and plan.bag_path.is_dir():
-        from ..bag.schema import BagError
-        try:
-            print_recorded(plan.bag_path)
-        except BagError as exc:
-            print(f'bag: {plan.bag_path}: {exc}', flush=True)
-            rc = rc or 1
-    return rc
+    return _summarise_bag(plan.bag_path, rc)
 
 
 def cmd_bag(args) -> int:
