@@ -114,6 +114,8 @@ def main(argv=None) -> int:
     ap.add_argument('--seconds', type=float, default=60.0)
     ap.add_argument('--rate', type=float, default=1000.0)
     ap.add_argument('--recorder-baseline', default=None, metavar='REF')
+    ap.add_argument('--balancer', action='append', default=[], metavar='NAME=VALUE',
+                    help="set a parameter of both balancers (YAML value), e.g. batch_period=0")
     args = ap.parse_args(argv)
     if args.recorder_baseline is None:
         run_suite(args)
@@ -149,6 +151,9 @@ def run_suite(args, recorder_tree=None) -> dict:
         cfg[f'/{r}/sim']['ros__parameters'].update(rate=args.rate,
                                                    stats_path=str(tmp / f'sim_{r}.json'))
         cfg[f'/{r}/balancer']['ros__parameters']['stats_path'] = str(tmp / f'bal_{r}.json')
+        for kv in args.balancer:
+            k, v = kv.split('=', 1)
+            cfg[f'/{r}/balancer']['ros__parameters'][k] = yaml.safe_load(v)
     params = tmp / 'suite.yaml'
     params.write_text(yaml.safe_dump(cfg))
     suite = Suite(params, tmp / 'out', log_dir=tmp / 'logs')

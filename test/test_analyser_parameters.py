@@ -259,6 +259,7 @@ def test_service_introspection_applies(node, caller, ros_node):
     (['-p', 'robots:=[nonexistent]'], 'nonexistent'),
     (['-p', 'parallelogram_wear_ratio:=[0.0, 1.0]'], 'parallelogram_wear_ratio'),
     (['-p', 'service_introspection:=off'], 'needs quotes there'),   # YAML made it a bool
+    (['-p', 'max_job_memory_mb:=1024'], '1024.0, not 1024'),         # YAML made it an integer
 ])
 def test_bad_start_values_exit_2_with_the_reason(args, match):
     cmd = executable('gravbal_analysis', 'analyser') + ['--ros-args', *args]

@@ -7,8 +7,9 @@ the unbalanced robot's forward dynamics); otherwise the standing residual. The h
 JointState's, and the BalanceTorques go out in the JointStates' order.
 
 How it keeps every state: a thread of the node takes the raw JointStates off the subscription
-(the executor never runs it: ``runtime.NotExecuted``) at most every ``batch_period`` seconds,
-evaluates all of them as one batch, and publishes one pre-serialised BalanceTorque per state
+(the executor never runs it: ``runtime.NotExecuted``) as they arrive (it waits on the
+subscription in a wait set of its own), at most every ``batch_period`` seconds, evaluates all
+of them as one batch, and publishes one pre-serialised BalanceTorque per state
 (``live.cdr``). The executor serves only the parameter services and the diagnostics timer, so no
 state pays an executor round. Under load the batches grow instead of the queue.
 
@@ -50,6 +51,7 @@ from collections import deque
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -67,6 +69,7 @@ from .runtime import NotExecuted, run_node
 __all__ = ['BalancerNode', 'main', 'PARAMETERS']
 
 _STREAM = ('robot', 'mechanism', 'design', 'acceleration', 'torque_limit_factor')
+IDLE_WAIT_NS = 20_000_000   # ns: the longest the thread waits for a state before it looks again
 STOP_QUIET = 0.2        # s without a new state before a stopping balancer has drained its input
 
 
@@ -94,7 +97,8 @@ PARAMETERS = [
     Param('output_topic', '/balance_torque', 'BalanceTorque output', read_only=True),
     Param('qos_depth', 10000, 'reliable keep-last depth of the input and outputs, and the most '
           'states queued while waiting for subscribers', read_only=True, range=(1, 10_000_000)),
-    Param('batch_period', 0.002, 'the queue is evaluated at most this often (one batch)',
+    Param('batch_period', 0.002, 'states are taken when they arrive, at most this often (one '
+          'batch); 0 = at once, a batch per wake-up',
           unit='s', read_only=True, range=(0.0, 0.1)),
     Param('max_batch', 2000, 'most states evaluated in one batch', read_only=True,
           range=(1, 1_000_000)),
@@ -148,6 +152,8 @@ class BalancerNode(Node):
         self._quit = threading.Event()
         self._last_taken = time.monotonic()
         self._group = NotExecuted()
+        self._gc = self.create_guard_condition(lambda: None, callback_group=self._group)
+        self._ws = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, self.context.handle)
         self.sub = None
         self._subscribe()
         self.diag_pub = None
@@ -262,11 +268,24 @@ class BalancerNode(Node):
                     self._drained.set()
                     break
                 if len(taken) < self.max_batch:
-                    self._quit.wait(max(0.0, t0 + self.period - time.monotonic()))
+                    self._await(t0)
         except Exception as exc:  # noqa: BLE001 - say why the stream stopped
             self.get_logger().error(f'balance thread failed: {exc!r}')
             self._drained.set()
             raise
+
+    def _await(self, t0):
+        """Sleep until at least ``batch_period`` after ``t0``, then until a state arrives (at
+        most IDLE_WAIT, so holding and stopping are looked at again)."""
+        rest = t0 + self.period - time.monotonic()
+        if rest > 0 and self._quit.wait(rest):
+            return
+        sub, gc, ws = self.sub, self._gc, self._ws
+        with sub.handle, gc.handle:
+            ws.clear_entities()
+            ws.add_subscription(sub.handle)
+            ws.add_guard_condition(gc.handle)
+            ws.wait(IDLE_WAIT_NS)
 
     def _process(self, taken):
         if not taken:
@@ -333,6 +352,7 @@ class BalancerNode(Node):
     # -- stop -----------------------------------------------------------------------------------
     def begin_stop(self):
         self._stopping = True
+        self._gc.trigger()
         self._stop_received = self.received
         self.get_logger().info(f'stopping: publishing what is queued ({len(self._held)} held; '
                                f'received {self.received}, published {self.published})')
@@ -360,6 +380,7 @@ class BalancerNode(Node):
 
     def destroy_node(self):
         self._quit.set()
+        self._gc.trigger()
         if self.thread.is_alive():
             self.thread.join(timeout=5.0)
         st = self.stats()

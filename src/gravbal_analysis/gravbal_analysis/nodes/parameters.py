@@ -157,6 +157,10 @@ class Parameters:
                 if s.kind == 'string':      # -p name:=off / :=1 / :=yes arrive typed as YAML
                     hint = (f'; a value the command line reads as YAML (off, on, yes, no, a '
                             f'number) needs quotes there: {s.name}:="\'VALUE\'"')
+                elif s.kind in ('double', 'double_array'):   # YAML reads 0 and 1 as integers
+                    v = str(exc).split("to '", 1)[-1].split("'", 1)[0]
+                    v = v if v.lstrip('-').isdigit() else '0'
+                    hint = f'; write a whole number with a decimal point ({v}.0, not {v})'
                 raise ValueError(f'parameter {s.name}: {exc} ({s.kind}'
                                  + (f'; {s.constraints()}' if s.constraints() else '')
                                  + hint + ')') from exc

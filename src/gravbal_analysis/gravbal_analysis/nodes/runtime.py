@@ -26,6 +26,7 @@ is matched late.
 """
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -127,6 +128,10 @@ def run_node(factory, args=None, startup_errors=(ValueError, FileNotFoundError),
         return 2
     executor = executor(node) if executor is not None else SingleThreadedExecutor()
     executor.add_node(node)
+    # what the node built at start lives as long as it: out of the cyclic collector's reach, a
+    # full collection no longer walks it (5-11 ms a time in a balancer: a latency spike)
+    gc.collect()
+    gc.freeze()
     try:
         _spin(executor, lambda: stop.requested, stop)
         if rclpy.ok() and not stop.forced:
