@@ -29,9 +29,12 @@ def caller(ros_node):
     return ServiceCaller(ros_node)
 
 
-@pytest.fixture(scope='session')
+@pytest.fixture(scope='module')
 def processes():
-    """Start node processes; all are stopped at the end of the session."""
+    """Start node processes; all are stopped at the end of the module that started them (a
+    session-long one served the next modules too: a leftover /puma560/sim answered the
+    ``gravbal up`` of a later module, and a module's analyser kept serving /evaluate_posture
+    beside the next module's)."""
     started = []
 
     def start(package, name, params=None, ns=None):

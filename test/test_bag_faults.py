@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from gravbal_analysis.bag.reader import bag_summary, read_bag
-from gravbal_analysis.nodes.client import executable, start_node, start_up, stop_process
+from gravbal_analysis.nodes.client import executable, reaped, start_node, start_up, stop_process
 from test_bag_readers import foxglove_decode
 
 JS = '/puma560/joint_states'
@@ -180,15 +180,11 @@ def test_up_summary_after_the_recorder_was_killed(tmp_path):
     proc, lines = start_up(['--params', str(params),
                             '--output-dir', str(tmp_path / 'out')],
                            timeout=120)
-    try:
+    with reaped(proc):
         time.sleep(2.0)
         (rec,) = [p for p, c in children(proc.pid).items() if '__node:=recorder' in c]
         os.kill(rec, signal.SIGKILL)
         rest, _ = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     out = ''.join(lines) + rest
     assert proc.returncode == 1, out                     # a node died: not a clean run
     assert 'nodes exited early' in out

@@ -32,7 +32,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from gravbal_analysis.bag.reader import bag_summary, read_metadata
-from gravbal_analysis.nodes.client import ServiceCaller, executable, start_up
+from gravbal_analysis.nodes.client import ServiceCaller, executable, reaped, start_up
 from gravbal_msgs.srv import EvaluatePosture
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -164,17 +164,13 @@ def run_up(out: Path, ros_node, duration=8.0):
                             '--log-dir', str(out / 'logs'),
                             '--duration', str(duration)],
                            timeout=120)
-    try:
+    with reaped(proc):
         caller = ServiceCaller(ros_node)
         for k in range(3):
             r = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560',
                             mechanism='counterweight', position=[0.1 * k, -0.5, 3.0])
             assert r.success, r.message
         rest, _ = proc.communicate(timeout=180)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     assert proc.returncode == 0, ''.join(lines) + rest
     (bag,) = [p for p in out.glob('gravbal_*') if p.is_dir()]
     return bag, ''.join(lines) + rest

@@ -12,7 +12,7 @@ from mcap.reader import make_reader
 
 from gravbal_analysis.bag.reader import bag_summary
 from gravbal_analysis.cli.suite import default_params_file, load_suite
-from gravbal_analysis.nodes.client import executable, start_up
+from gravbal_analysis.nodes.client import executable, reaped, start_up
 
 SUITE = {
     '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},
@@ -28,14 +28,10 @@ def bring_up(tmp_path, suite, sig):
                             '--output-dir', str(tmp_path / 'out'),
                             '--log-dir', str(tmp_path / 'logs')],
                            timeout=90)
-    try:
+    with reaped(proc):
         time.sleep(2.0)
         proc.send_signal(sig)
         rest, _ = proc.communicate(timeout=90)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     return proc.returncode, ''.join(lines) + rest
 
 
@@ -68,16 +64,12 @@ def test_a_signal_during_the_start_stops_everything_before_the_sims_start(tmp_pa
         '--log-dir', str(tmp_path / 'logs')]
     proc = subprocess.Popen(cmd, env=dict(os.environ), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
-    try:
+    with reaped(proc):
         first = proc.stdout.readline()
         assert first.startswith('gravbal up:'), first
         t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
         rest, _ = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     print(f'stopped {time.monotonic() - t0:.1f} s after SIGINT')
     assert proc.returncode == 0, first + rest
     assert 'running:' not in rest

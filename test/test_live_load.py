@@ -37,7 +37,7 @@ from sensor_msgs.msg import JointState
 from gravbal_analysis.bag.reader import read_bag
 from gravbal_analysis.live import cdr
 from gravbal_analysis.live.joint_state import balance
-from gravbal_analysis.nodes.client import start_up, stop_process
+from gravbal_analysis.nodes.client import reaped, start_up, stop_process
 from gravbal_analysis.robots.loader import load_robot
 from gravbal_msgs.msg import BalanceTorque
 from gravbal_sim.source import make_source
@@ -100,14 +100,10 @@ def test_whole_suite_at_1khz_under_load_sigint_keeps_every_state(tmp_path, burne
                             '--output-dir', str(tmp_path / 'out'),
                             '--log-dir', str(tmp_path / 'logs')],
                            timeout=300)
-    try:
+    with reaped(proc):
         time.sleep(RUN_S)
         proc.send_signal(signal.SIGINT)
         rest, _ = proc.communicate(timeout=300)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     out = ''.join(lines) + rest
     assert proc.returncode == 0, out
     stopped = next(l for l in out.splitlines() if l.startswith('stopped: '))

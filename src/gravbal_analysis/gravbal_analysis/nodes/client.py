@@ -5,6 +5,7 @@ with a timeout costs 6-9 ms per call).
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import select
 import subprocess
@@ -13,7 +14,7 @@ import time
 
 import rclpy
 
-__all__ = ['ServiceCaller', 'ActionCaller', 'executable', 'start_node', 'stop_process',
+__all__ = ['ServiceCaller', 'ActionCaller', 'executable', 'start_node', 'stop_process', 'reaped',
            'start_up']
 
 
@@ -147,6 +148,18 @@ def stop_process(proc, timeout: float = 10.0) -> int:
             proc.kill()
             proc.wait(timeout)
     return proc.returncode
+
+
+@contextlib.contextmanager
+def reaped(proc):
+    """``with reaped(proc):``: whatever happens in the block, the process is not left running
+    (killed if it still runs at the end) and is waited for."""
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
 
 
 def start_up(args: list, timeout: float = 120.0):
