@@ -13,6 +13,7 @@ kinematic facts the mechanisms need (each joint's axis, kind, the links it carri
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,7 +62,7 @@ class SerialArm:
     def _setup(self, desc, model, end_frame: int, limits, extra_masses=(), placements=None):
         self.desc = desc
         self.model = model
-        self.data = model.createData()
+        self._local = threading.local()
         self.nq = model.nq
         if model.nq != model.nv or model.njoints != self.nq + 1 or any(
                 model.parents[k] != k - 1 for k in range(1, model.njoints)):
@@ -88,6 +89,26 @@ class SerialArm:
         self.joint_kinds = tuple('revolute' if np.any(a) else 'prismatic'
                                  for a in self.rotation_axes)
         self._axes_are_z = bool(np.all(self.rotation_axes == np.array([0.0, 0.0, 1.0])))
+
+    @property
+    def data(self):
+        """This thread's ``pin.Data`` of the model. Every thread has its own: the analyser
+        evaluates one loaded robot from its spinning thread and from its in-process jobs at the
+        same time, and a Data shared between them gave one thread the frame placements the
+        other's ``forwardKinematics`` wrote (test_serial_arm_threads)."""
+        d = getattr(self._local, 'data', None)
+        if d is None:
+            d = self._local.data = self.model.createData()
+        return d
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        del state['_local']                 # thread-local: each process makes its own
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._local = threading.local()
 
     def _derive(self, extra_masses, placements) -> 'SerialArm':
         raise NotImplementedError
