@@ -32,7 +32,7 @@ from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, sign_vectors)
 from .elastic import elastic_parts
-from .force_capability import force_radius, payload_capacity
+from .force_capability import capability_small, force_radius, payload_capacity
 from .generalized_weight import generalized_weight
 from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
                      hadamard_ratio, shown)
@@ -147,6 +147,10 @@ class Analyzer:
         """``capability`` of the rows of J and residual (Q's rows, repeated if they are more)."""
         rows = getattr(self.robot, 'task_rows', None)
         limits = self.robot.torque_limits
+        small = (capability_small(J, residual, limits, self.robot.gravity_vector, bound)
+                 if rows is None else None)
+        if small is not None:                   # a single request's rows: same numbers
+            return Capability(*small)
         W, _ = generalized_weight(J, residual, rows)
         fr = force_radius(J, residual, limits, bound, rows)
         pc = payload_capacity(J, residual, limits, self.robot.gravity_vector, bound)

@@ -37,10 +37,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.acceleration_radius import BOUNDS, radius_box, radius_ellipsoid
-from .generalized_weight import task_jacobian
+import math
 
-__all__ = ['RANK_TOL', 'force_set', 'force_radius', 'payload_interval', 'payload_capacity']
+from ..core.acceleration_radius import (BOUNDS, SCALAR_ROWS, _nearest_boundary_one, radius_box,
+                                        radius_ellipsoid)
+from .generalized_weight import SINGULAR_TOL, task_jacobian
+
+__all__ = ['RANK_TOL', 'force_set', 'force_radius', 'payload_interval', 'payload_capacity',
+           'capability_small']
 
 #: singular values of A below this fraction of the largest count as 0 (exactly singular postures)
 RANK_TOL = 1e-12
@@ -158,3 +162,88 @@ def payload_capacity(J, static, limits, gravity, bound: str = 'ellipsoid'):
     """
     _, hi = payload_interval(J, static, limits, gravity, bound)
     return np.where(hi >= 0.0, hi, 0.0)
+
+
+def capability_small(J, static, limits, gravity, bound: str = 'ellipsoid'):
+    """(W (K, 3), force radius (K,), payload capacity (K,)) of a few rows (at most SCALAR_ROWS)
+    of a square 3-joint robot (J (K, 3, 3), all task rows): ``generalized_weight``,
+    ``force_radius`` and ``payload_capacity`` of a single request, the same numbers (to
+    rounding: the same LAPACK SVDs, the rest in Python floats in the batched code's order).
+    Rows with the same J (a request's robot with and without its mechanism) share their SVDs.
+    None where the batched functions take a branch this does not (a rank-deficient force set,
+    a zero row of it, a number that is not finite): the caller then uses them."""
+    bound = _check_bound(bound)
+    J = np.asarray(J, float)
+    K = len(J)
+    if K > SCALAR_ROWS or J.shape[1:] != (3, 3):
+        return None
+    Linv = [1.0 / float(x) for x in limits]
+    grav = [-float(x) for x in gravity]
+    st = np.asarray(static, float).tolist()
+    Jl = J.tolist()
+    keys = [J[k].tobytes() for k in range(K)]
+    first = {}                                          # J's bytes -> its first row
+    for k, key in enumerate(keys):
+        first.setdefault(key, k)
+    rows = sorted(first.values())
+    # J = U diag(s) Vt (generalized weight) and A = L^-1 J^T (force set), once per distinct J
+    A = np.array([[[Linv[i] * Jl[k][j][i] for j in range(3)] for i in range(3)] for k in rows])
+    UJ, sJ, VJ = (x.tolist() for x in np.linalg.svd(J[rows], full_matrices=False))
+    UA, sA = None, None
+    if bound == 'ellipsoid':
+        UA, sA, _ = (x.tolist() for x in np.linalg.svd(A))
+    Al = A.tolist()
+    W, fr, pc = [], [], []
+    for k in range(K):
+        d = rows.index(first[keys[k]])
+        h = [Linv[i] * st[k][i] for i in range(3)]
+        # generalized weight (generalized_weight.py): W = -(J^T)^+ static
+        U, sv, Vt = UJ[d], sJ[d], VJ[d]
+        rhs = [-x for x in st[k]]
+        inv = [1.0 / x if x > SINGULAR_TOL * sv[0] else 0.0 for x in sv]
+        y = [(Vt[i][0] * rhs[0] + Vt[i][1] * rhs[1] + Vt[i][2] * rhs[2]) * inv[i]
+             for i in range(3)]
+        W.append([U[i][0] * y[0] + U[i][1] * y[1] + U[i][2] * y[2] for i in range(3)])
+        # force radius: distance from 0 to the boundary of the force set
+        if bound == 'ellipsoid':
+            s = sA[d]
+            if not (s[1] > RANK_TOL * s[0] and s[2] > RANK_TOL * s[0]):
+                return None                             # rank-deficient: _radius_ellipsoid_any
+            U = UA[d]
+            p = [U[0][i] * h[0] + U[1][i] * h[1] + U[2][i] * h[2] for i in range(3)]
+            ok = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0 and s[0] > 0.0 and s[2] > 0.0
+            fr.append(_nearest_boundary_one(s, p) if ok else 0.0)
+        else:
+            rn = [math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) for a in Al[d]]
+            if not all(x > 0.0 for x in rn):
+                return None
+            r = min((1.0 - abs(h[i])) / rn[i] for i in range(3))
+            fr.append(r if math.isfinite(r) and r > 0.0 else 0.0)
+        # payload capacity: the largest end-point mass held (payload_interval)
+        b = [Linv[j] * (Jl[k][0][j] * grav[0] + Jl[k][1][j] * grav[1] + Jl[k][2][j] * grav[2])
+             for j in range(3)]
+        if bound == 'ellipsoid':
+            bb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2]
+            hb = h[0] * b[0] + h[1] * b[1] + h[2] * b[2]
+            hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2]
+            if not bb > 0.0:
+                hi = math.inf if hh <= 1.0 else math.nan
+            else:
+                disc = hb * hb - bb * (hh - 1.0)
+                hi = (-hb + math.sqrt(disc)) / bb if disc >= 0.0 else math.nan
+        else:
+            lo, hi = -math.inf, math.inf
+            for i in range(3):
+                if b[i] == 0.0:
+                    ok0 = abs(h[i]) <= 1.0
+                    rlo, rhi = (-math.inf, math.inf) if ok0 else (math.inf, -math.inf)
+                else:
+                    a1, a2 = (-1.0 - h[i]) / b[i], (1.0 - h[i]) / b[i]
+                    rlo, rhi = min(a1, a2), max(a1, a2)
+                lo, hi = max(lo, rlo), min(hi, rhi)
+            if not lo <= hi:
+                hi = math.nan
+        pc.append(hi if hi >= 0.0 else 0.0)
+        if not (math.isfinite(fr[-1]) and math.isfinite(pc[-1])):
+            return None
+    return np.array(W), np.array(fr), np.array(pc)

@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 __all__ = ['BOUNDS', 'image_map', 'image_radius', 'radius_ellipsoid_image', 'radius_box_image',
-           'torque_map', 'radius_ellipsoid', 'radius_box', 'acceleration_radius',
+           'image_radius_small', 'torque_map', 'radius_ellipsoid', 'radius_box', 'acceleration_radius',
            'singular_postures']
 
 BOUNDS = ('ellipsoid', 'box')
@@ -259,6 +259,80 @@ def image_radius(A, a0, bound: str = 'ellipsoid'):
     if bound == 'box':
         return radius_box_image(A, a0)
     raise ValueError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
+
+
+def image_radius_small(M, J, static, velocity_terms, jdqd, limits, bound: str = 'ellipsoid',
+                       singular_tol: float = SINGULAR_TOL):
+    """``image_map`` then ``image_radius`` for a few rows (at most SCALAR_ROWS) of a square
+    3-joint robot (J (K, 3, 3): the PUMA's and the Delta's single requests): (radius (K,),
+    singular (K,) bool), the same numbers as the batched pair (to rounding: the same LAPACK
+    solve and SVD, the rest in Python floats in the batched code's order of operations).
+
+    A single request pays for the batched functions' array set-up (masks, broadcasts, einsum
+    parsing: about 25 numpy calls per row) more than for the mathematics; here the work is
+    one ``solve`` for every row, one ``svd`` (ellipsoid bound) and plain floats."""
+    K = len(M)
+    Jl = J.tolist()
+    lim = [float(x) for x in limits]
+    tau0 = (np.asarray(static, float) + velocity_terms).tolist()
+    # X = M^-1 [J^T | tau0], one LAPACK call for every row
+    X = np.linalg.solve(M, np.concatenate([np.transpose(J, (0, 2, 1)),
+                                           np.asarray(tau0)[:, :, None]], 2)).tolist()
+    jd = np.asarray(jdqd, float).tolist()
+    As, a0s, singular = [], [], []
+    for k in range(K):
+        (a, b, c), (d, e, f), (g, h, i) = Jl[k]
+        det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+        cols = (math.sqrt(a * a + d * d + g * g) * math.sqrt(b * b + e * e + h * h)
+                * math.sqrt(c * c + f * f + i * i))
+        sing = not (cols > 0.0 and abs(det) / cols > singular_tol)
+        singular.append(sing)
+        if sing:
+            As.append([[0.0] * 3 for _ in range(3)])
+            a0s.append([0.0] * 3)
+            continue
+        x = X[k]
+        As.append([[x[j][r] * lim[j] for j in range(3)] for r in range(3)])
+        a0s.append([-(row[0] * x[0][3] + row[1] * x[1][3] + row[2] * x[2][3]) + jd[k][r]
+                    for r, row in enumerate(Jl[k])])
+    if bound in ('', 'ellipsoid'):
+        U, sigma, _ = np.linalg.svd(np.array(As), full_matrices=False)
+        U, sigma = U.tolist(), sigma.tolist()
+        r = []
+        for k in range(K):
+            sg = sigma[k][::-1]                              # ascending
+            u = [row[::-1] for row in U[k]]
+            a0 = a0s[k]
+            if not sg[0] > 0.0:
+                r.append(0.0)
+                continue
+            p = [-(u[0][m] * a0[0] + u[1][m] * a0[1] + u[2][m] * a0[2]) / sg[m]
+                 for m in range(3)]
+            if not p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0:
+                r.append(0.0)
+                continue
+            r.append(_nearest_boundary_one([1.0 / x for x in sg], p))
+        return np.array(r), np.array(singular)
+    if bound == 'box':
+        return np.array([_box_radius_3(A, a0) for A, a0 in zip(As, a0s)]), np.array(singular)
+    raise ValueError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
+
+
+def _box_radius_3(A, a0, parallel_tol: float = 1e-12) -> float:
+    """``radius_box_image`` of one 3 x 3 image map, in Python floats."""
+    cols = [[A[0][j], A[1][j], A[2][j]] for j in range(3)]
+    g = [math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) for c in cols]
+    r = math.inf
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        x, y = cols[i], cols[j]
+        C = (x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0])
+        norm = math.sqrt(C[0] * C[0] + C[1] * C[1] + C[2] * C[2])
+        if not norm > parallel_tol * g[i] * g[j]:
+            continue
+        D = (C[0] / norm, C[1] / norm, C[2] / norm)
+        support = sum(abs(D[0] * c[0] + D[1] * c[1] + D[2] * c[2]) for c in cols)
+        r = min(r, support - abs(D[0] * a0[0] + D[1] * a0[1] + D[2] * a0[2]))
+    return r if math.isfinite(r) and r > 0.0 else 0.0
 
 
 def torque_map(M, J, static, velocity_terms=None, jdqd=None, limits=None,
