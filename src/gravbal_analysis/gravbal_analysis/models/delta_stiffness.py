@@ -54,12 +54,19 @@ plane it stays above 0.6.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..core.vec3 import cross
 from .delta import SINGULAR_TOL, DeltaModel, SingularPostureError, _fmt, _rows
 
 __all__ = ['beam_element_stiffness', 'DeltaStiffness']
+
+
+def _cross3(a, b) -> list:
+    """a x b of two 3-lists (``vec3.cross``'s operations)."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def beam_element_stiffness(length: float, E: float, G: float, section) -> np.ndarray:
@@ -125,6 +132,11 @@ class DeltaStiffness:
         if model.desc.masses.arm_centre != 0.5:
             raise ValueError('the stiffness model loads the arm by its weight as a uniform '
                              f'beam: arm_centre must be 0.5, not {model.desc.masses.arm_centre}')
+        # per-robot constants of the single-posture path (``_geometry_one``, self-weight loads)
+        m = model
+        self._u, self._v, self._A = m.u.tolist(), m.v.tolist(), m.A.tolist()
+        self._ru = (m.r * m.u).tolist()
+        self._loads = {}                         # (arms, rods, elbows) -> (f_B, f_P) constants
 
     # -- postures ------------------------------------------------------------------------------
     def posture(self, P=None, theta=None):
@@ -149,14 +161,59 @@ class DeltaStiffness:
     def constraint_measure(self, theta, P) -> np.ndarray:
         """|det(n_1, n_2, n_3)| (N,) of the parallelograms' unit normals n_i = v_i x e_i, in
         [0, 1]: zero at the constraint singularity (module docstring)."""
+        if len(theta) == 1:                      # a single request: Python floats
+            e = self._forearms_one(theta, P)[0]
+            n = []
+            for (v0, v1, v2), (e0, e1, e2) in zip(self._v, e):
+                c = (v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0)
+                norm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+                n.append([x / norm for x in c])
+            (a, b, c), (d, e_, f), (g, h, i) = n
+            return np.array([abs(a * (e_ * i - f * h) - b * (d * i - f * g)
+                                 + c * (d * h - e_ * g))])
         e, _, _, _ = self.model.forearms(theta, P)
         n = cross(self.model.v[None], e)
         n = n / np.linalg.norm(n, axis=-1, keepdims=True)
         return np.abs(np.linalg.det(n))
 
+    def _forearms_one(self, theta, P):
+        """``model.forearms`` (e, B) of one posture, as lists (legs, 3), in Python floats: the
+        same operations in the same order."""
+        m = self.model
+        th = np.asarray(theta, float)[0]
+        cs, sn = np.cos(th).tolist(), np.sin(th).tolist()
+        la, r = m.la, m.r
+        p = [float(x) for x in np.asarray(P, float)[0]]
+        e, B = [], []
+        for A, u, c, s_ in zip(self._A, self._u, cs, sn):
+            b = [A[0] + la * (c * u[0] - s_ * 0.0), A[1] + la * (c * u[1] - s_ * 0.0),
+                 A[2] + la * (c * u[2] - s_ * 1.0)]
+            B.append(b)
+            e.append([p[k] + r * u[k] - b[k] for k in range(3)])
+        return e, B
+
+    def _geometry_one(self, theta, P):
+        """``geometry`` of one posture (N = 1): the same arrays, built in Python floats."""
+        m = self.model
+        la, lb, hs = m.la, m.lb, self.half_spacing
+        e, B = self._forearms_one(theta, P)
+        R, EH, AB, AP = [], [], [], []
+        for A, v, ru, b, ei in zip(self._A, self._v, self._ru, B, e):
+            w = [(b[k] - A[k]) / la for k in range(3)]
+            R.append([w, v, _cross3(w, v)])
+            eh = [x / lb for x in ei]
+            EH.append(eh)
+            offs = ([hs * x for x in v], [hs * -x for x in v])
+            AB.append([eh + _cross3(o, eh) for o in offs])
+            AP.append([eh + _cross3([ru[k] + o[k] for k in range(3)], eh) for o in offs])
+        return {'R': np.array([R]), 'e_hat': np.array([EH]), 'B': np.array([B]),
+                'a_B': np.array([AB]), 'a_P': np.array([AP])}
+
     def geometry(self, theta, P):
         """Per leg (N, 3 legs, ...): arm rotation R (rows: local x, y, z), the rods' unit
         direction e_hat and the joint rows a_B, a_P (N, 3, 2 rods, 6)."""
+        if len(theta) == 1:
+            return self._geometry_one(theta, P)
         m = self.model
         e, B, _, _ = m.forearms(theta, P)
         w = (B - m.A[None]) / m.la
@@ -205,6 +262,25 @@ class DeltaStiffness:
         at the platform node (consistent loads; module docstring)."""
         m = self.model
         g = np.asarray(m.desc.gravity, float)
+        n = len(theta)
+        if n == 1:                      # a single request: the posture-free parts are constants
+            key = (bool(arms), bool(rods), bool(elbows))
+            if key not in self._loads:
+                f_B, f_P = self._self_weight_loads(np.zeros((1, 3)), arms, rods, elbows, g)
+                f_B[..., 3:] = 0.0
+                self._loads[key] = (f_B, f_P)
+            f_B, f_P = (x.copy() for x in self._loads[key])
+            if arms:
+                _, B = self._forearms_one(theta, np.zeros((1, 3)))
+                q = (m.m_arm * g / m.la).tolist()
+                c = -(m.la ** 2 / 12.0)
+                f_B[0, :, 3:] = [[c * x for x in _cross3([(b[k] - A[k]) / m.la for k in range(3)],
+                                                         q)] for A, b in zip(self._A, B)]
+            return f_B, f_P
+        return self._self_weight_loads(theta, arms, rods, elbows, g)
+
+    def _self_weight_loads(self, theta, arms, rods, elbows, g):
+        m = self.model
         n = len(theta)
         f_B = np.zeros((n, 3, 6))
         f_P = np.zeros((n, 6))
