@@ -11,6 +11,8 @@ Every joint gets the same error ("the same age conditions of controllers", sec. 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ['angular_error_deg']
@@ -18,6 +20,8 @@ __all__ = ['angular_error_deg']
 
 def angular_error_deg(t, final_error_deg: float = 0.1, horizon_years: float = 12.0):
     """Joint angular error (deg) after t years of service; 0 at t = 0."""
+    if type(t) is float and math.isfinite(t) and t >= 0.0:     # one request: plain floats
+        return np.float64(final_error_deg * 10.0 ** (1.0 - horizon_years / t) if t > 0 else 0.0)
     t = np.asarray(t, float)
     if np.any(t < 0) or not np.all(np.isfinite(t)):
         raise ValueError(f'service time must be finite and >= 0, got {t}')

@@ -57,8 +57,18 @@ def error_components(desc) -> list:
 
 
 def wearing_link_lengths(desc) -> list:
+    """|a| or |d| of every wearing link (m), Table 2's nominal rows; a robot constant, kept
+    per description (a request with service_years needs it twice)."""
+    return list(_CONSTANTS.get(desc, 'lengths', lambda: _wearing_link_lengths(desc)))
+
+
+_CONSTANTS = ObjectCache(8)
+
+
+def _wearing_link_lengths(desc) -> tuple:
     rows = error_model.nominal_rows(desc)
-    return [abs(rows[lk['row'] - 1, _P[lk['parameter']]]) for lk in desc.error_model['wear']['links']]
+    return tuple(abs(rows[lk['row'] - 1, _P[lk['parameter']]])
+                 for lk in desc.error_model['wear']['links'])
 
 
 def ageing_state(desc, years: float, wear_ratios) -> AgeingState:
@@ -78,7 +88,7 @@ def error_state(desc, state: AgeingState, signs) -> np.ndarray:
     comps = error_components(desc)
     mags = ([np.radians(state.angular_error_deg)] * len(desc.error_model['ageing']['joints'])
             + list(state.length_error))
-    E = np.zeros_like(error_model.nominal_rows(desc))
+    E = np.zeros(_CONSTANTS.get(desc, 'shape', lambda: error_model.nominal_rows(desc).shape))
     for (row, par, _), m, s in zip(comps, mags, signs):
         E[row, par] += s * m
     return E
