@@ -68,7 +68,7 @@ def elastic_parts(stiffness, theta, P, *, payload=None, self_weight: bool = True
     m = s.model
     n = len(theta)
     blocks = s.blocks(theta, P)
-    K = s.condense(*blocks[:3])
+    K = s.condense(*blocks[:3]) if n > 1 else None
     g = np.asarray(m.desc.gravity, float)
     if self_weight:
         f_B, f_P = s.self_weight_loads(theta, P)
@@ -77,7 +77,13 @@ def elastic_parts(stiffness, theta, P, *, payload=None, self_weight: bool = True
     else:
         f_B, f_P = np.zeros((n, 3, 6)), np.zeros((n, 6))
     f_P[:, :3] += _payload(s, payload) * g
-    F = s.equivalent_wrench(f_B, f_P, blocks)
+    if n == 1:          # one request: K_BB^-1 [K_BP | f_B] in one LAPACK call (condense's and
+        K_BB, K_BP, K_PP = blocks[:3]           # equivalent_wrench's solves, the same numbers)
+        X = np.linalg.solve(K_BB, np.concatenate([K_BP, np.asarray(f_B, float)[..., None]], 3))
+        K = (K_PP - np.swapaxes(K_BP, -1, -2) @ X[..., :6]).sum(axis=1)
+        F = np.asarray(f_P, float) - np.einsum('nlij,nli->nj', K_BP, X[..., 6])
+    else:
+        F = s.equivalent_wrench(f_B, f_P, blocks)
     unit = np.zeros((n, 6, 1))
     unit[:, 2, 0] = 1.0
     sol = np.linalg.solve(K, np.concatenate([F[..., None], unit], axis=2))

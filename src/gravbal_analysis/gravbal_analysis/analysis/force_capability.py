@@ -188,10 +188,13 @@ def capability_small(J, static, limits, gravity, bound: str = 'ellipsoid'):
     rows = sorted(first.values())
     # J = U diag(s) Vt (generalized weight) and A = L^-1 J^T (force set), once per distinct J
     A = np.array([[[Linv[i] * Jl[k][j][i] for j in range(3)] for i in range(3)] for k in rows])
-    UJ, sJ, VJ = (x.tolist() for x in np.linalg.svd(J[rows], full_matrices=False))
-    UA, sA = None, None
-    if bound == 'ellipsoid':
-        UA, sA, _ = (x.tolist() for x in np.linalg.svd(A))
+    nJ = len(rows)
+    if bound == 'ellipsoid':                # one LAPACK call for the SVDs of J and of A
+        U_, s_, V_ = (x.tolist() for x in np.linalg.svd(np.concatenate([J[rows], A]),
+                                                         full_matrices=False))
+        UJ, sJ, VJ, UA, sA = U_[:nJ], s_[:nJ], V_[:nJ], U_[nJ:], s_[nJ:]
+    else:
+        UJ, sJ, VJ = (x.tolist() for x in np.linalg.svd(J[rows], full_matrices=False))
     Al = A.tolist()
     W, fr, pc = [], [], []
     for k in range(K):
