@@ -12,10 +12,12 @@ by the same runtime). One client in this process calls them in turn, round after
 * ``delta``: the Delta with its pantograph.
 
 Median and p99 per case, and the median's ratio to the empty service's (goal <= 2).
-``--profile N`` also profiles N evaluations of the PUMA case in this process through the
-analyser node's own callback (no transport), sorted by internal time.
+``--profile N`` also profiles N evaluations of each case (``--profile-cases``: all) in this
+process through the analyser node's own callback (no transport), sorted by internal time, after
+timing them without the profiler (best of 5 runs of N/5).
 
     source scripts/env.sh && python bench/bench_requests.py [--rounds 300] [--profile 300]
+        [--profile-cases delta puma_years]
 """
 from __future__ import annotations
 
@@ -64,8 +66,9 @@ def empty_node() -> int:
     return run_node(Empty)
 
 
-def profile(n: int) -> str:
-    """cProfile of n PUMA evaluations through the analyser node's callback, in process."""
+def profile(n: int, cases=tuple(CASES)) -> str:
+    """cProfile of n evaluations of each case through the analyser node's callback, in
+    process."""
     import rclpy
 
     from gravbal_analysis.nodes.analyser_node import AnalyserNode
@@ -74,7 +77,7 @@ def profile(n: int) -> str:
     node = AnalyserNode()
     out = io.StringIO()
     try:
-        for name in ('puma_ellipsoid', 'delta'):
+        for name in cases:
             req = EvaluatePosture.Request(**CASES[name])
             node.on_evaluate_posture(req, EvaluatePosture.Response())      # warm up
             pr = cProfile.Profile()
@@ -84,10 +87,13 @@ def profile(n: int) -> str:
                 resp = node.on_evaluate_posture(req, EvaluatePosture.Response())
             pr.disable()
             assert resp.success, resp.message
-            plain = time.perf_counter()
-            for _ in range(n):
-                node.on_evaluate_posture(req, EvaluatePosture.Response())
-            plain = (time.perf_counter() - plain) / n
+            runs = []
+            for _ in range(5):                   # best of 5: the machine is shared
+                plain = time.perf_counter()
+                for _ in range(max(1, n // 5)):
+                    node.on_evaluate_posture(req, EvaluatePosture.Response())
+                runs.append((time.perf_counter() - plain) / max(1, n // 5))
+            plain = min(runs)
             out.write(f'\n== {name}: {plain * 1e3:.3f} ms per callback without the profiler '
                       f'({(time.perf_counter() - t0):.1f} s)\n')
             pstats.Stats(pr, stream=out).sort_stats('tottime').print_stats(14)
@@ -102,12 +108,14 @@ def main(argv=None) -> int:
     ap.add_argument('--rounds', type=int, default=300)
     ap.add_argument('--introspection', default='contents', help='analyser service_introspection')
     ap.add_argument('--profile', type=int, default=0, help='also profile N callbacks in process')
+    ap.add_argument('--profile-cases', nargs='+', choices=list(CASES), default=list(CASES),
+                    help='the cases --profile profiles (default: all)')
     ap.add_argument('--empty-node', action='store_true', help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.empty_node:
         return empty_node()
     if args.profile:
-        print(profile(args.profile))
+        print(profile(args.profile, args.profile_cases))
 
     import rclpy
     from std_srvs.srv import Trigger
