@@ -275,3 +275,17 @@ def test_object_cache_takes_unhashable_owners_and_drops_them():
     del a
     gc.collect()
     assert len(cache._data) == 1                                       # a's values went
+
+
+def test_hadamard_ratio_of_one_jacobian_is_its_batch_row(puma, rng):
+    from gravbal_analysis.analysis.limits import hadamard_ratio
+    J = puma.terms(random_postures(rng, 6)).J
+    J[5] = 0.0                                            # a zero Jacobian: 0, not NaN
+    ref = hadamard_ratio(J)
+    for k in range(6):
+        _close(hadamard_ratio(J[k:k + 1]), ref[k:k + 1], rtol=1e-13)
+    assert hadamard_ratio(J[5:]).tolist() == [0.0]
+    # the closed form of one 3 x 3: |det| / the product of the column norms
+    k = 0
+    _close(hadamard_ratio(J[:1])[0], abs(np.linalg.det(J[k])) / np.prod(
+        [np.linalg.norm(J[k][:, j]) for j in range(3)]), rtol=1e-13)

@@ -267,6 +267,13 @@ def hadamard_ratio(J) -> np.ndarray:
     """|det J| / prod of the column norms of each (N, n, n) Jacobian: 0 at a singular posture, 1
     for orthogonal columns (the measure core.acceleration_radius flags singular below 1e-8)."""
     J = np.asarray(J, float)
+    if J.shape == (1, 3, 3):                 # one request: the same ratio in Python floats
+        (a, b, c), (d, e, f), (g, k, i) = J[0].tolist()
+        det = a * (e * i - f * k) - b * (d * i - f * g) + c * (d * k - e * g)
+        cols = (math.sqrt(a * a + d * d + g * g) * math.sqrt(b * b + e * e + k * k)
+                * math.sqrt(c * c + f * f + i * i))
+        h = abs(det) / cols if cols > 0.0 else math.nan
+        return np.array([h if math.isfinite(h) else 0.0])
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         h = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)
     return np.where(np.isfinite(h), h, 0.0)
