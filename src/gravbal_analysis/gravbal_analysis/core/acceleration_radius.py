@@ -35,8 +35,8 @@ import math
 import numpy as np
 
 __all__ = ['BOUNDS', 'image_map', 'image_radius', 'radius_ellipsoid_image', 'radius_box_image',
-           'image_radius_small', 'torque_map', 'radius_ellipsoid', 'radius_box', 'acceleration_radius',
-           'singular_postures']
+           'image_radius_small', 'torque_map', 'radius_ellipsoid', 'radius_box',
+           'acceleration_radius', 'singular_postures']
 
 BOUNDS = ('ellipsoid', 'box')
 
