@@ -14,7 +14,13 @@ config/gravbal.yaml with both simulators' rate set to 1000 Hz. Measured in the s
   (DDS reception time of the raw message: the subscriber's own Python does not count), p50 / p99
   / max, goal p99 < 5 ms; baseline, in the same run: JointState stamp -> JointState arrival at
   the same subscriber (the simulator's own lateness and the transport);
-* CPU per process: utime + stime over the measured window (/proc) per second of wall time.
+* CPU per process: utime + stime over the measured window (/proc) per second of wall time,
+  this process (the probe) included: on 2 cores its three 1 kHz subscriptions are part of the
+  load the latency is measured under.
+
+``--probe balance_torque`` subscribes this process to /balance_torque only (the latency's
+subscriber); the rate, the states without a BalanceTorque and the baseline (stamp ->
+JointState reception by the recorder) then come from the bag.
 
 ``--recorder-baseline REF`` runs the suite twice in the same run, first with the recorder of git
 ref REF (``bench_recorder_rate.baseline_tree``), then with this tree's, and prints what each bag
@@ -114,6 +120,10 @@ def main(argv=None) -> int:
     ap.add_argument('--seconds', type=float, default=60.0)
     ap.add_argument('--rate', type=float, default=1000.0)
     ap.add_argument('--recorder-baseline', default=None, metavar='REF')
+    ap.add_argument('--probe', choices=('all', 'balance_torque'), default='all',
+                    help="topics this process subscribes to: all (/balance_torque and both "
+                    "JointState topics) or balance_torque (a third of the probe's load; rate "
+                    "and baseline then come from the bag: the recorder's reception times)")
     ap.add_argument('--balancer', action='append', default=[], metavar='NAME=VALUE',
                     help="set a parameter of both balancers (YAML value), e.g. batch_period=0")
     args = ap.parse_args(argv)
@@ -174,15 +184,18 @@ def run_suite(args, recorder_tree=None) -> dict:
     while time.monotonic() < deadline and not all(
             node.count_subscribers(t) >= n for t, n in want.items()):
         rclpy.spin_once(node, timeout_sec=0.1)
-    probe = Probe(node, ['/balance_torque'] + [f'/{r}/joint_states' for r in ROBOTS])
+    probe = Probe(node, ['/balance_torque'] + ([f'/{r}/joint_states' for r in ROBOTS]
+                                               if args.probe == 'all' else []))
     try:
         warnings = suite.wait_ready(node, 120.0)
         t0 = time.monotonic()
         cpu0 = {k: cpu_seconds(p.pid) for k, p in suite.procs.items()}
+        cpu0['probe (this process)'] = cpu_seconds(os.getpid())
         while time.monotonic() - t0 < args.seconds:
             rclpy.spin_once(node, timeout_sec=0.1)
             suite.check_alive()
         cpu1 = {k: cpu_seconds(p.pid) for k, p in suite.procs.items()}
+        cpu1['probe (this process)'] = cpu_seconds(os.getpid())
         wall = time.monotonic() - t0
         load1 = os.getloadavg()
     finally:
@@ -200,6 +213,7 @@ def run_suite(args, recorder_tree=None) -> dict:
                            'cpu_us_per_message': (cpu1[rec] - cpu0[rec]) / max(offered, 1) * 1e6}
     js_bag = {r: [] for r in ROBOTS}
     bt_bag = {r: set() for r in ROBOTS}
+    js_rx = {r: [] for r in ROBOTS}
     for m in read_bag(suite.bag_path, {'/balance_torque'} | {f'/{r}/joint_states'
                                                               for r in ROBOTS}):
         if m.topic == '/balance_torque':
@@ -207,8 +221,10 @@ def run_suite(args, recorder_tree=None) -> dict:
             bt_bag[b.robot].add(b.header.stamp.sec * 1_000_000_000 + b.header.stamp.nanosec)
         else:
             js_bag[m.topic.split('/')[1]].append(stamp_of(m.data))
+            js_rx[m.topic.split('/')[1]].append((None, m.log_time, stamp_of(m.data)))
     for r in ROBOTS:
-        js = probe.got[f'/{r}/joint_states']
+        # the probe's JointStates, or (--probe balance_torque) the recorder's receptions
+        js = probe.got.get(f'/{r}/joint_states', js_rx[r])
         bt = [x for x in probe.got['/balance_torque'] if x[0] == r]
         rx = np.array([x[1] for x in js], float)
         sim = json.loads((tmp / f'sim_{r}.json').read_text())
@@ -231,7 +247,8 @@ def run_suite(args, recorder_tree=None) -> dict:
               f"received, {x['without_balance_torque']} without a BalanceTorque; in the bag "
               f"{x['in_bag']} states, {x['in_bag_without_balance_torque']} without a "
               f"BalanceTorque; stamp -> BalanceTorque arrival p50 {b['p50_ms']:.2f} / p99 "
-              f"{b['p99_ms']:.2f} / max {b['max_ms']:.1f} ms (stamp -> JointState arrival p50 "
+              f"{b['p99_ms']:.2f} / max {b['max_ms']:.1f} ms (stamp -> JointState arrival "
+              f"{'here' if args.probe == 'all' else 'in the recorder'} p50 "
               f"{j['p50_ms']:.2f} / p99 {j['p99_ms']:.2f} ms)")
     print('CPU s per s: ' + ', '.join(f'{k} {v:.2f}' for k, v in res['cpu_per_wall_s'].items()))
     print(f'load average before {load0[0]:.2f}, at the end {load1[0]:.2f}; bag {suite.bag_path}')
