@@ -268,16 +268,17 @@ class BalancerNode(Node):
                     self._drained.set()
                     break
                 if len(taken) < self.max_batch:
-                    self._await(t0)
+                    self._await(t0 if taken else None)
         except Exception as exc:  # noqa: BLE001 - say why the stream stopped
             self.get_logger().error(f'balance thread failed: {exc!r}')
             self._drained.set()
             raise
 
-    def _await(self, t0):
-        """Sleep until at least ``batch_period`` after ``t0``, then until a state arrives (at
-        most IDLE_WAIT, so holding and stopping are looked at again)."""
-        rest = t0 + self.period - time.monotonic()
+    def _await(self, since):
+        """Sleep until ``batch_period`` after ``since`` (the start of a take that found states;
+        None: no sleep), then until a state arrives (at most IDLE_WAIT_NS, so holding and
+        stopping are looked at again)."""
+        rest = 0.0 if since is None else since + self.period - time.monotonic()
         if rest > 0 and self._quit.wait(rest):
             return
         sub, gc, ws = self.sub, self._gc, self._ws
