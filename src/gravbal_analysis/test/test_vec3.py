@@ -17,3 +17,17 @@ def test_cross_equals_numpy(sa, sb):
 
 def test_cross_of_lists_and_integers():
     assert np.array_equal(cross([0, 0, 1], [1.0, 2.0, 3.0]), np.cross([0, 0, 1], [1.0, 2.0, 3.0]))
+
+
+def test_hadamard_ratio_3_is_det_over_column_norms():
+    """Against numpy's determinant and norms (LAPACK), on random, orthogonal, singular and
+    zero-column matrices."""
+    from gravbal_analysis.core.vec3 import hadamard_ratio_3
+    rng = np.random.default_rng(3)
+    for m in rng.normal(size=(200, 3, 3)):
+        want = abs(np.linalg.det(m)) / np.prod(np.linalg.norm(m, axis=0))
+        assert hadamard_ratio_3(m.tolist()) == pytest.approx(want, rel=1e-12)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    assert hadamard_ratio_3(q.tolist()) == pytest.approx(1.0, rel=1e-12)
+    assert hadamard_ratio_3([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.5, 1.0, 1.5]]) == 0.0
+    assert np.isnan(hadamard_ratio_3([[0.0, 1.0, 2.0], [0.0, 3.0, 4.0], [0.0, 5.0, 7.0]]))

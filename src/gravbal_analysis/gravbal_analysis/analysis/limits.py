@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.errors import RequestError, echo as shown
+from ..core.vec3 import hadamard_ratio_3
 
 __all__ = ['MAX_YEARS', 'MAX_RELATIVE_LENGTH_ERROR', 'MAX_JOINT_ANGLE', 'MAX_JOINT_SPEED',
            'MAX_PAYLOAD', 'MAX_POINTS', 'NEAR_SINGULAR', 'Range', 'REQUESTS', 'REPLIES',
@@ -268,11 +269,7 @@ def hadamard_ratio(J) -> np.ndarray:
     for orthogonal columns (the measure core.acceleration_radius flags singular below 1e-8)."""
     J = np.asarray(J, float)
     if J.shape == (1, 3, 3):                 # one request: the same ratio in Python floats
-        (a, b, c), (d, e, f), (g, k, i) = J[0].tolist()
-        det = a * (e * i - f * k) - b * (d * i - f * g) + c * (d * k - e * g)
-        cols = (math.sqrt(a * a + d * d + g * g) * math.sqrt(b * b + e * e + k * k)
-                * math.sqrt(c * c + f * f + i * i))
-        h = abs(det) / cols if cols > 0.0 else math.nan
+        h = hadamard_ratio_3(J[0].tolist())
         return np.array([h if math.isfinite(h) else 0.0])
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         h = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)

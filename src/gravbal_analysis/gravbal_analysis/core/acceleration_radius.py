@@ -34,6 +34,8 @@ import math
 
 import numpy as np
 
+from .vec3 import hadamard_ratio_3
+
 __all__ = ['BOUNDS', 'image_map', 'image_radius', 'radius_ellipsoid_image', 'radius_box_image',
            'image_radius_small', 'torque_map', 'radius_ellipsoid', 'radius_box',
            'acceleration_radius', 'singular_postures']
@@ -339,11 +341,7 @@ def image_radius_small(M, J, static, velocity_terms, jdqd, limits, bound: str = 
     jd = np.asarray(jdqd, float).tolist()
     As, a0s, singular = [], [], []
     for k in range(K):
-        (a, b, c), (d, e, f), (g, h, i) = Jl[k]
-        det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-        cols = (math.sqrt(a * a + d * d + g * g) * math.sqrt(b * b + e * e + h * h)
-                * math.sqrt(c * c + f * f + i * i))
-        sing = not (cols > 0.0 and abs(det) / cols > singular_tol)
+        sing = not hadamard_ratio_3(Jl[k]) > singular_tol     # NaN (a zero column): singular
         singular.append(sing)
         if sing:
             As.append([[0.0] * 3 for _ in range(3)])

@@ -6,9 +6,11 @@ bit-identical results (the same operations in the same order).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ['cross']
+__all__ = ['cross', 'hadamard_ratio_3']
 
 
 def cross(a, b) -> np.ndarray:
@@ -21,3 +23,15 @@ def cross(a, b) -> np.ndarray:
     np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
     np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
     return out
+
+
+def hadamard_ratio_3(m) -> float:
+    """|det m| / the product of m's column norms for one 3 x 3 matrix (nested lists of floats):
+    0 at a singular matrix, 1 for orthogonal columns, NaN when a column is zero. In Python
+    floats, for the single-request paths (the acceleration radius's singular flag,
+    ``analysis.limits.hadamard_ratio``)."""
+    (a, b, c), (d, e, f), (g, k, i) = m
+    det = a * (e * i - f * k) - b * (d * i - f * g) + c * (d * k - e * g)
+    cols = (math.sqrt(a * a + d * d + g * g) * math.sqrt(b * b + e * e + k * k)
+            * math.sqrt(c * c + f * f + i * i))
+    return abs(det) / cols if cols > 0.0 else math.nan
