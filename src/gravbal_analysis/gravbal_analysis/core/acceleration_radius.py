@@ -162,6 +162,20 @@ def _nearest_boundary(s, p):
     return np.linalg.norm((z - p) / s, axis=1)
 
 
+def _newton_step(u, F, dF, lo, hi):
+    """One safeguarded Newton step of the one-row secular iteration: the bracket [lo, hi]
+    shrinks to the side of u that F's sign gives, and the next u is the Newton step when it
+    stays inside, else the bisection. Returns (u, lo, hi, done); done: converged, u kept."""
+    step = u - F / dF if dF > 0.0 else math.nan
+    if F < 0.0:
+        lo = u
+    else:
+        hi = u
+    if abs(F) < SECULAR_TOL or abs(step - u) <= 4e-16 or hi - lo <= 4e-16:
+        return u, lo, hi, True
+    return (step if lo < step < hi else 0.5 * (lo + hi)), lo, hi, False
+
+
 def _nearest_boundary_one(s, p) -> float:
     """``_nearest_boundary`` for one row, in Python floats (no array overhead): the same
     Newton iteration from the same start, the same stopping rules."""
@@ -189,14 +203,9 @@ def _nearest_boundary_one(s, p) -> float:
                 continue
             F = 1.0 - 1.0 / math.sqrt(n2)
             dF = sum(x * x * r / (1.0 - u * r) for x, r in zip(z, rho) if x != 0.0) / n2 ** 1.5
-            step = u - F / dF if dF > 0.0 else math.nan
-            if F < 0.0:
-                lo = u
-            else:
-                hi = u
-            if abs(F) < SECULAR_TOL or abs(step - u) <= 4e-16 or hi - lo <= 4e-16:
+            u, lo, hi, done = _newton_step(u, F, dF, lo, hi)
+            if done:
                 break
-            u = step if lo < step < hi else 0.5 * (lo + hi)
     z = z_of(u)
     rest = sum(x * x for x in z[1:])
     z[0] = math.copysign(math.sqrt(max(1.0 - rest, 0.0)), -1.0 if p[0] < 0.0 else 1.0)
@@ -244,14 +253,9 @@ def _nearest_boundary_3(s, p) -> float:
             if z2 != 0.0:
                 dF += z2 * z2 * r2 / (1.0 - u * r2)
             dF = dF / n2 ** 1.5
-            step = u - F / dF if dF > 0.0 else math.nan
-            if F < 0.0:
-                lo = u
-            else:
-                hi = u
-            if abs(F) < SECULAR_TOL or abs(step - u) <= 4e-16 or hi - lo <= 4e-16:
+            u, lo, hi, done = _newton_step(u, F, dF, lo, hi)
+            if done:
                 break
-            u = step if lo < step < hi else 0.5 * (lo + hi)
     z0, z1, z2 = z_of(u)
     z0 = math.copysign(math.sqrt(max(1.0 - (z1 * z1 + z2 * z2), 0.0)),
                        -1.0 if p0 < 0.0 else 1.0)
