@@ -31,3 +31,13 @@ def test_hadamard_ratio_3_is_det_over_column_norms():
     assert hadamard_ratio_3(q.tolist()) == pytest.approx(1.0, rel=1e-12)
     assert hadamard_ratio_3([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.5, 1.0, 1.5]]) == 0.0
     assert np.isnan(hadamard_ratio_3([[0.0, 1.0, 2.0], [0.0, 3.0, 4.0], [0.0, 5.0, 7.0]]))
+
+
+def test_cross3_and_det3_are_numpys():
+    from gravbal_analysis.core.vec3 import cross3, det3
+    rng = np.random.default_rng(5)
+    for a, b, c in rng.normal(size=(200, 3, 3)):
+        np.testing.assert_allclose(cross3(a.tolist(), b.tolist()), np.cross(a, b),
+                                   rtol=1e-13, atol=1e-15)
+        m = np.array([a, b, c])
+        assert det3(m.tolist()) == pytest.approx(np.linalg.det(m), rel=1e-10, abs=1e-14)

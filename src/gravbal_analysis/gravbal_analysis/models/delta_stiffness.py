@@ -58,15 +58,10 @@ import math
 
 import numpy as np
 
-from ..core.vec3 import cross
+from ..core.vec3 import cross, cross3, det3
 from .delta import SINGULAR_TOL, DeltaModel, SingularPostureError, _fmt, _rows
 
 __all__ = ['beam_element_stiffness', 'DeltaStiffness']
-
-
-def _cross3(a, b) -> list:
-    """a x b of two 3-lists (``vec3.cross``'s operations)."""
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def beam_element_stiffness(length: float, E: float, G: float, section) -> np.ndarray:
@@ -164,13 +159,11 @@ class DeltaStiffness:
         if len(theta) == 1:                      # a single request: Python floats
             e = self._forearms_one(theta, P)[0]
             n = []
-            for (v0, v1, v2), (e0, e1, e2) in zip(self._v, e):
-                c = (v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0)
+            for v, ei in zip(self._v, e):
+                c = cross3(v, ei)
                 norm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
                 n.append([x / norm for x in c])
-            (a, b, c), (d, e_, f), (g, h, i) = n
-            return np.array([abs(a * (e_ * i - f * h) - b * (d * i - f * g)
-                                 + c * (d * h - e_ * g))])
+            return np.array([abs(det3(n))])
         e, _, _, _ = self.model.forearms(theta, P)
         n = cross(self.model.v[None], e)
         n = n / np.linalg.norm(n, axis=-1, keepdims=True)
@@ -200,12 +193,12 @@ class DeltaStiffness:
         R, EH, AB, AP = [], [], [], []
         for A, v, ru, b, ei in zip(self._A, self._v, self._ru, B, e):
             w = [(b[k] - A[k]) / la for k in range(3)]
-            R.append([w, v, _cross3(w, v)])
+            R.append([w, v, cross3(w, v)])
             eh = [x / lb for x in ei]
             EH.append(eh)
             offs = ([hs * x for x in v], [hs * -x for x in v])
-            AB.append([eh + _cross3(o, eh) for o in offs])
-            AP.append([eh + _cross3([ru[k] + o[k] for k in range(3)], eh) for o in offs])
+            AB.append([eh + cross3(o, eh) for o in offs])
+            AP.append([eh + cross3([ru[k] + o[k] for k in range(3)], eh) for o in offs])
         return {'R': np.array([R]), 'e_hat': np.array([EH]), 'B': np.array([B]),
                 'a_B': np.array([AB]), 'a_P': np.array([AP])}
 
@@ -274,7 +267,7 @@ class DeltaStiffness:
                 _, B = self._forearms_one(theta, np.zeros((1, 3)))
                 q = (m.m_arm * g / m.la).tolist()
                 c = -(m.la ** 2 / 12.0)
-                f_B[0, :, 3:] = [[c * x for x in _cross3([(b[k] - A[k]) / m.la for k in range(3)],
+                f_B[0, :, 3:] = [[c * x for x in cross3([(b[k] - A[k]) / m.la for k in range(3)],
                                                          q)] for A, b in zip(self._A, B)]
             return f_B, f_P
         return self._self_weight_loads(theta, arms, rods, elbows, g)
