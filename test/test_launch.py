@@ -307,8 +307,9 @@ def test_launch_ended_by_sigterm_still_stops_the_nodes_in_order(tmp_path, monkey
         pids = json.loads(fake.stdout.readline())
         fds = {name: os.pidfd_open(pid) for name, pid in pids.items()}
         deadline = time.monotonic() + 180
-        while 'running:' not in (tmp_path / 'start.out').read_text():
-            assert time.monotonic() < deadline, (tmp_path / 'start.out').read_text()
+        out = tmp_path / 'start.out'            # made by the start process once it runs:
+        while not out.exists() or 'running:' not in out.read_text():   # late under load
+            assert time.monotonic() < deadline, out.read_text() if out.exists() else 'no output'
             time.sleep(0.5)
         time.sleep(3.0)
         fake.send_signal(signal.SIGTERM)        # the launch dies; its children do not
