@@ -89,6 +89,7 @@ class DeltaModel:
         self.u = np.stack([np.cos(phi), np.sin(phi), np.zeros(3)], axis=1)     # (3 legs, 3)
         self.v = cross(_EZ, self.u)                                          # arm axes
         self.A = self.R * self.u
+        self._ru = self.r * self.u[None]                                     # C_i - P
         m = desc.masses
         self.g = float(np.linalg.norm(desc.gravity))
         self.up = -np.asarray(desc.gravity, float) / self.g
@@ -100,6 +101,8 @@ class DeltaModel:
         self.m_B = self.m_elbow + (1.0 - self.fore_centre) * self.m_fore
         self.m_P = self.m_plat + 3 * self.fore_centre * self.m_fore
         self.I_leg = self.I_arm + self.m_B * self.la ** 2
+        self._I_leg_eye = self.I_leg * np.eye(3)[None]
+        self._G = -self.g * self.up                                          # unit-mass weight
         self.limits = np.asarray(desc.torque_limits, float)
         self.nq = 3
         self.joint_names = tuple(desc.joint_names)
@@ -170,17 +173,33 @@ class DeltaModel:
 
     def _forward_kinematics(self, th, check):
         B, _, _ = self.elbows(th)
-        S = B - self.r * self.u[None]
-        n = cross(S[:, 1] - S[:, 0], S[:, 2] - S[:, 0])
+        P = self._platform(th, B, check)
+        if check:
+            self.check_singular(th, P)
+        return P
+
+    def _platform(self, th, B, check):
+        """P of ``forward_kinematics`` from the elbows B (N, 3 legs, 3); ``check``: raise for a
+        degenerate or unassembled posture (the singularity check is the caller's)."""
+        S = B - self._ru
+        S0, S1, S2 = S[:, 0], S[:, 1], S[:, 2]
+        n = cross(S1 - S0, S2 - S0)
         nn = np.einsum('ij,ij->i', n, n)
         sq = np.einsum('nij,nij->ni', S, S)
         # P0: the line's point nearest the origin, solving 2 (S_j - S_1).P = |S_j|^2 - |S_1|^2
+        # in least norm, P0 = D^T (D D^T)^-1 rhs; the 2 x 2 Gram system by Cramer's rule
         D = 2 * (S[:, 1:] - S[:, :1])                      # (N, 2, 3)
         rhs = sq[:, 1:] - sq[:, :1]
-        P0 = np.einsum('nji,nj->ni', D, np.linalg.solve(
-            D @ np.transpose(D, (0, 2, 1)) + np.where(nn > 0, 0.0, 1.0)[:, None, None] * np.eye(2),
-            rhs[..., None])[..., 0])
-        w = P0 - S[:, 0]
+        G = D @ np.transpose(D, (0, 2, 1))                 # (N, 2, 2)
+        g00, g01, g11 = G[:, 0, 0], G[:, 0, 1], G[:, 1, 1]
+        if not (nn > 0).all():                             # identity added where n = 0
+            one = np.where(nn > 0, 0.0, 1.0)
+            g00, g11 = g00 + one, g11 + one
+        det = g00 * g11 - g01 * G[:, 1, 0]
+        r0, r1 = rhs[:, 0], rhs[:, 1]
+        y = np.stack(((g11 * r0 - g01 * r1) / det, (g00 * r1 - G[:, 1, 0] * r0) / det), axis=1)
+        P0 = np.einsum('nji,nj->ni', D, y)
+        w = P0 - S0
         a = np.where(nn > 0, nn, 1.0)
         b = 2 * np.einsum('ij,ij->i', n, w)
         c = np.einsum('ij,ij->i', w, w) - self.lb ** 2
@@ -193,6 +212,8 @@ class DeltaModel:
         z1, z2 = P0[:, 2] + t1 * n[:, 2], P0[:, 2] + t2 * n[:, 2]
         t = np.where(z1 <= z2, t1, t2)
         P = P0 + t[:, None] * n
+        if not bad.any():
+            return P
         if check:
             rows = np.flatnonzero(degenerate)
             if rows.size:
@@ -201,11 +222,9 @@ class DeltaModel:
                     f'singularity (the spheres of the three parallelograms have collinear '
                     f'centres, the platform position is not determined)')
             rows = np.flatnonzero(bad)
-            if rows.size:
-                raise UnreachableError(
-                    f'actuated angles {_fmt(th[rows[0]])} rad: the parallelograms cannot be '
-                    f'assembled (no platform position)')
-            self.check_singular(th, P)
+            raise UnreachableError(
+                f'actuated angles {_fmt(th[rows[0]])} rad: the parallelograms cannot be '
+                f'assembled (no platform position)')
         return np.where(bad[:, None], np.nan, P)
 
     def forearms(self, theta, P):
@@ -228,6 +247,9 @@ class DeltaModel:
 
     def check_singular(self, theta, P, tol: float = SINGULAR_TOL):
         serial, parallel = self.singularity_measures(theta, P)
+        self._raise_singular(theta, P, serial, parallel, tol)
+
+    def _raise_singular(self, theta, P, serial, parallel, tol):
         bad = (serial.min(axis=1) < tol) | (parallel < tol)
         rows = np.flatnonzero(bad)
         if rows.size:
@@ -418,6 +440,56 @@ class DeltaModel:
                             jdqd=t.jdqd.copy())
 
     def _terms(self, theta, thetad) -> DynamicTerms:
+        """``terms`` in one pass: the elbows, forward kinematics, forearms, E^-1 and J once per
+        call (the public methods each recompute them), the same formulas:
+
+        * P: ``forward_kinematics`` from the elbows B (``_platform``);
+        * singular: serial |e_i.dB_i| / (l_A l_B), parallel |det E| / l_B^3 < SINGULAR_TOL
+          (``singularity_measures``; det E = e_1.(e_2 x e_3));
+        * E^-1 = adj(E) / det E, its column i (e_(i+1) x e_(i+2)) / det E (the cofactors of the
+          rows e_i); J = E^-1 diag(e_i.dB_i) (``jacobian``);
+        * tau_st (eqs. 5-7, ``static_torque_terms`` summed): the arm, parallelogram and elbow
+          terms are multiples of dB_i.G (P_1i, B_i and a part (1 - f) of P_2i move with
+          theta_i only), the platform and the rest of P_2i multiples of J^T G: tau_st_i =
+          -(m_1 c/l_A + m_2 (1 - f) + m_3) dB_i.G - (3 f m_2 + m) (J^T G)_i, G the unit weight;
+        * M = I_leg 1 + m_P J^T J (``mass_matrix``), Jd thd = E^-1 w (``jdqd``), c = m_P J^T Jd
+          thd (``velocity_torque``)."""
+        c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
+        X = c * self.u[None] - s * _EZ
+        B = self.A[None] + self.la * X                                   # ``elbows``
+        dB = self.la * (-s * self.u[None] - c * _EZ)
+        P = self._platform(theta, B, True)
+        e = P[:, None, :] + self._ru - B                                 # ``forearms``
+        b = np.einsum('nij,nij->ni', e, dB)
+        # cof[:, i] = e_(i+1) x e_(i+2): the columns of adj(E)
+        cof = cross(e[:, (1, 2, 0)], e[:, (2, 0, 1)])
+        det = np.einsum('nj,nj->n', e[:, 0], cof[:, 0])
+        serial = np.abs(b) / (self.la * self.lb)
+        parallel = np.abs(det) / self.lb ** 3
+        if not ((serial >= SINGULAR_TOL).all() and (parallel >= SINGULAR_TOL).all()):
+            self._raise_singular(theta, P, serial, parallel, SINGULAR_TOL)
+        Einv = np.transpose(cof, (0, 2, 1)) / det[:, None, None]
+        J = Einv * b[:, None, :]
+        JT = np.transpose(J, (0, 2, 1))
+        M = self._I_leg_eye + self.m_P * (JT @ J)
+        f = self.fore_centre
+        kB = -(self.m_arm * (self.c_arm / self.la) + self.m_fore * (1.0 - f) + self.m_elbow)
+        kP = -(3 * f * self.m_fore + self.m_plat)
+        G = self._G
+        g = kB * (dB @ G) + kP * (JT @ G)
+        if thetad is None:
+            return DynamicTerms(M=M, nle=g.copy(), g=g, J=J, jdqd=np.zeros((len(theta), 3)))
+        Pd = (J @ thetad[..., None])[..., 0]
+        ed = Pd[:, None, :] - dB * thetad[..., None]
+        w = ((-self.la) * np.einsum('nij,nij->ni', e, X) * thetad ** 2
+             - np.einsum('nij,nij->ni', ed, ed))                          # d2B = -l_A X
+        jdqd = (Einv @ w[..., None])[..., 0]
+        nle = g + self.m_P * (JT @ jdqd[..., None])[..., 0]
+        return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
+
+    def _terms_reference(self, theta, thetad) -> DynamicTerms:
+        """``terms`` through the public methods (forward kinematics, jacobian, mass_matrix,
+        static_torque, jdqd, velocity_torque): what ``_terms`` computes in one pass (tests)."""
         P = self.forward_kinematics(theta)
         J = self.jacobian(theta, P)
         M = self.mass_matrix(theta, P, J=J)
