@@ -34,6 +34,8 @@ D_i = J_Bi - J, and the inverse dynamics use the exact rod inertia forces.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..core.errors import RequestError
@@ -46,6 +48,8 @@ __all__ = ['DeltaPostureError', 'UnreachableError', 'SingularPostureError', 'Del
 #: a posture is singular when a normalised determinant (see ``singularity_measures``) is below
 SINGULAR_TOL = 1e-6
 LUMPINGS = ('half', 'rod')
+#: ``terms`` of at most this many postures runs in Python floats (``DeltaModel._terms_rows``)
+ROWS_MAX = 8
 _EZ = np.array([0.0, 0.0, 1.0])
 
 
@@ -103,6 +107,9 @@ class DeltaModel:
         self.I_leg = self.I_arm + self.m_B * self.la ** 2
         self._I_leg_eye = self.I_leg * np.eye(3)[None]
         self._G = -self.g * self.up                                          # unit-mass weight
+        # the same constants as Python floats, for ``_terms_rows``
+        self._consts = (tuple(map(tuple, self.A.tolist())), tuple(map(tuple, self.u.tolist())),
+                        tuple(map(tuple, self._ru[0].tolist())), tuple(self._G.tolist()))
         self.limits = np.asarray(desc.torque_limits, float)
         self.nq = 3
         self.joint_names = tuple(desc.joint_names)
@@ -440,6 +447,13 @@ class DeltaModel:
                             jdqd=t.jdqd.copy())
 
     def _terms(self, theta, thetad) -> DynamicTerms:
+        if len(theta) <= ROWS_MAX:
+            t = self._terms_rows(theta, thetad)
+            if t is not None:
+                return t
+        return self._terms_batch(theta, thetad)
+
+    def _terms_batch(self, theta, thetad) -> DynamicTerms:
         """``terms`` in one pass: the elbows, forward kinematics, forearms, E^-1 and J once per
         call (the public methods each recompute them), the same formulas:
 
@@ -487,6 +501,111 @@ class DeltaModel:
         nle = g + self.m_P * (JT @ jdqd[..., None])[..., 0]
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
 
+    def _terms_rows(self, theta, thetad):
+        """``_terms_batch`` in Python floats, a posture at a time, the same formulas written out
+        per component: for a few postures (the live balancer's batches of 1-3) numpy's per-call
+        overhead outweighs the arithmetic. None when a posture is degenerate, unassembled or
+        singular (or not finite): ``_terms_batch`` then raises with its message."""
+        A, U, RU, (Gx, Gy, Gz) = self._consts
+        la, lb, tol = self.la, self.lb, SINGULAR_TOL
+        lb2, n_min, s_min, p_min = lb ** 2, SINGULAR_TOL * lb ** 2, la * lb, lb ** 3
+        mla, mP, I_leg = -la, self.m_P, self.I_leg
+        f = self.fore_centre
+        kB = -(self.m_arm * (self.c_arm / self.la) + self.m_fore * (1.0 - f) + self.m_elbow)
+        kP = -(3 * f * self.m_fore + self.m_plat)
+        sqrt, cos, sin = math.sqrt, math.cos, math.sin
+        V = None if thetad is None else thetad.tolist()
+        Ms, gs, nles, Js, jds = [], [], [], [], []
+        for k, row in enumerate(theta.tolist()):
+            legs = []
+            for q, (ax, ay, az), (ux, uy, _), (rx, ry, rz) in zip(row, A, U, RU):
+                c, s = cos(q), sin(q)
+                xx, xy, xz = c * ux, c * uy, -s                  # X = c u - s e_z (u_z = 0)
+                bx, by, bz = ax + la * xx, ay + la * xy, az + la * xz        # B = A + l_A X
+                legs.append((xx, xy, xz, bx, by, bz,                         # dB, S = B - r u
+                             la * (-s * ux), la * (-s * uy), la * (-c), bx - rx, by - ry, bz - rz))
+            L0, L1, L2 = legs
+            # forward kinematics (``_platform``): the line of the three spheres' centres S_i
+            s0x, s0y, s0z = L0[9:]
+            d1x, d1y, d1z = L1[9] - s0x, L1[10] - s0y, L1[11] - s0z
+            d2x, d2y, d2z = L2[9] - s0x, L2[10] - s0y, L2[11] - s0z
+            nx, ny, nz = d1y * d2z - d1z * d2y, d1z * d2x - d1x * d2z, d1x * d2y - d1y * d2x
+            nn = nx * nx + ny * ny + nz * nz
+            if not sqrt(nn) > n_min:
+                return None
+            sq0 = s0x * s0x + s0y * s0y + s0z * s0z
+            r0 = L1[9] * L1[9] + L1[10] * L1[10] + L1[11] * L1[11] - sq0
+            r1 = L2[9] * L2[9] + L2[10] * L2[10] + L2[11] * L2[11] - sq0
+            ax, ay, az, bx, by, bz = 2 * d1x, 2 * d1y, 2 * d1z, 2 * d2x, 2 * d2y, 2 * d2z  # D
+            g00 = ax * ax + ay * ay + az * az
+            g01 = ax * bx + ay * by + az * bz
+            g11 = bx * bx + by * by + bz * bz
+            det = g00 * g11 - g01 * g01
+            y0, y1 = (g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det
+            p0x, p0y, p0z = y0 * ax + y1 * bx, y0 * ay + y1 * by, y0 * az + y1 * bz
+            wx, wy, wz = p0x - s0x, p0y - s0y, p0z - s0z
+            b = 2 * (nx * wx + ny * wy + nz * wz)
+            disc = b * b - 4 * nn * (wx * wx + wy * wy + wz * wz - lb2)
+            if not disc >= 0.0:
+                return None
+            root = sqrt(disc)
+            t1, t2 = (-b - root) / (2 * nn), (-b + root) / (2 * nn)
+            t = t1 if p0z + t1 * nz <= p0z + t2 * nz else t2
+            px, py, pz = p0x + t * nx, p0y + t * ny, p0z + t * nz
+            # forearms e_i = P + r u_i - B_i, b_i = e_i.dB_i, the singularity measures
+            e = []
+            for L, (rx, ry, rz) in zip(legs, RU):
+                ex, ey, ez = px + rx - L[3], py + ry - L[4], pz + rz - L[5]
+                e.append((ex, ey, ez, ex * L[6] + ey * L[7] + ez * L[8]))
+            (e0x, e0y, e0z, b0), (e1x, e1y, e1z, b1), (e2x, e2y, e2z, b2) = e
+            if not (abs(b0) / s_min >= tol and abs(b1) / s_min >= tol
+                    and abs(b2) / s_min >= tol):
+                return None
+            # E^-1: column i is e_(i+1) x e_(i+2) / det E
+            c0 = (e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x)
+            c1 = (e2y * e0z - e2z * e0y, e2z * e0x - e2x * e0z, e2x * e0y - e2y * e0x)
+            c2 = (e0y * e1z - e0z * e1y, e0z * e1x - e0x * e1z, e0x * e1y - e0y * e1x)
+            det = e0x * c0[0] + e0y * c0[1] + e0z * c0[2]
+            if not abs(det) / p_min >= tol:
+                return None
+            Ei = [(c0[r] / det, c1[r] / det, c2[r] / det) for r in range(3)]
+            (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = J = [
+                (x0 * b0, x1 * b1, x2 * b2) for x0, x1, x2 in Ei]
+            m01 = mP * (j00 * j01 + j10 * j11 + j20 * j21)
+            m02 = mP * (j00 * j02 + j10 * j12 + j20 * j22)
+            m12 = mP * (j01 * j02 + j11 * j12 + j21 * j22)
+            Ms.append(((I_leg + mP * (j00 * j00 + j10 * j10 + j20 * j20), m01, m02),
+                       (m01, I_leg + mP * (j01 * j01 + j11 * j11 + j21 * j21), m12),
+                       (m02, m12, I_leg + mP * (j02 * j02 + j12 * j12 + j22 * j22))))
+            JTG = (j00 * Gx + j10 * Gy + j20 * Gz, j01 * Gx + j11 * Gy + j21 * Gz,
+                   j02 * Gx + j12 * Gy + j22 * Gz)
+            g = tuple(kB * (L[6] * Gx + L[7] * Gy + L[8] * Gz) + kP * h
+                      for L, h in zip(legs, JTG))
+            gs.append(g)
+            Js.append(J)
+            if V is None:
+                continue
+            v = V[k]
+            Pdx = j00 * v[0] + j01 * v[1] + j02 * v[2]
+            Pdy = j10 * v[0] + j11 * v[1] + j12 * v[2]
+            Pdz = j20 * v[0] + j21 * v[1] + j22 * v[2]
+            w = []
+            for L, (ex, ey, ez, _), vi in zip(legs, e, v):
+                dx, dy, dz = Pdx - L[6] * vi, Pdy - L[7] * vi, Pdz - L[8] * vi   # e_i dot
+                w.append(mla * (ex * L[0] + ey * L[1] + ez * L[2]) * (vi * vi)    # d2B = -l_A X
+                         - (dx * dx + dy * dy + dz * dz))
+            jd = [x0 * w[0] + x1 * w[1] + x2 * w[2] for x0, x1, x2 in Ei]
+            jds.append(jd)
+            nles.append([g[0] + mP * (j00 * jd[0] + j10 * jd[1] + j20 * jd[2]),
+                         g[1] + mP * (j01 * jd[0] + j11 * jd[1] + j21 * jd[2]),
+                         g[2] + mP * (j02 * jd[0] + j12 * jd[1] + j22 * jd[2])])
+        g = np.array(gs)
+        if V is None:
+            nle, jdqd = g.copy(), np.zeros((len(gs), 3))
+        else:
+            nle, jdqd = np.array(nles), np.array(jds)
+        return DynamicTerms(M=np.array(Ms), nle=nle, g=g, J=np.array(Js), jdqd=jdqd)
+
     def _terms_reference(self, theta, thetad) -> DynamicTerms:
         """``terms`` through the public methods (forward kinematics, jacobian, mass_matrix,
         static_torque, jdqd, velocity_torque): what ``_terms`` computes in one pass (tests)."""
@@ -501,8 +620,10 @@ class DeltaModel:
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
 
     def gravity(self, theta) -> np.ndarray:
-        """Holding torque tau_st (eq. 5) for every posture, (N, 3), N m."""
-        return self.static_torque(np.atleast_2d(np.asarray(theta, float)))
+        """Holding torque tau_st (eq. 5) for every posture, (N, 3), N m: ``terms``' g (the same
+        floats as the balanced robots' terms, so a mechanism that adds nothing compensates
+        exactly 0; ``static_torque`` sums eqs. 5-7's terms, equal to rounding)."""
+        return self.terms(theta).g
 
     def end_position(self, theta) -> np.ndarray:
         """Platform centre P (N, 3), m, base frame."""
