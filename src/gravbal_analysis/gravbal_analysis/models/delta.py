@@ -66,10 +66,11 @@ class SingularPostureError(DeltaPostureError):
 
 
 def _rows(x, what):
-    x = np.atleast_2d(np.asarray(x, dtype=float))
+    if not (type(x) is np.ndarray and x.ndim == 2 and x.dtype == np.float64):
+        x = np.atleast_2d(np.asarray(x, dtype=float))
     if x.ndim != 2 or x.shape[1] != 3:
         raise DeltaPostureError(f'{what}: expected rows of 3 values, got shape {x.shape}')
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         raise DeltaPostureError(f'{what} must be finite numbers')
     return x
 
