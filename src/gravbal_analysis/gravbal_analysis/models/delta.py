@@ -448,6 +448,8 @@ class DeltaModel:
                             jdqd=t.jdqd.copy())
 
     def _terms(self, theta, thetad) -> DynamicTerms:
+        """The terms of validated postures: in Python floats up to ROWS_MAX postures (a live
+        batch), else in numpy; a bad posture raises from ``_terms_batch`` either way."""
         if len(theta) <= ROWS_MAX:
             t = self._terms_rows(theta, thetad)
             if t is not None:
@@ -541,7 +543,9 @@ class DeltaModel:
             g00 = ax * ax + ay * ay + az * az
             g01 = ax * bx + ay * by + az * bz
             g11 = bx * bx + by * by + bz * bz
-            det = g00 * g11 - g01 * g01
+            det = g00 * g11 - g01 * g01                      # 16 nn > 0 in exact arithmetic
+            if not det > 0.0:
+                return None
             y0, y1 = (g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det
             p0x, p0y, p0z = y0 * ax + y1 * bx, y0 * ay + y1 * by, y0 * az + y1 * bz
             wx, wy, wz = p0x - s0x, p0y - s0y, p0z - s0z
