@@ -611,19 +611,6 @@ class DeltaModel:
             nle, jdqd = np.array(nles), np.array(jds)
         return DynamicTerms(M=np.array(Ms), nle=nle, g=g, J=np.array(Js), jdqd=jdqd)
 
-    def _terms_reference(self, theta, thetad) -> DynamicTerms:
-        """``terms`` through the public methods (forward kinematics, jacobian, mass_matrix,
-        static_torque, jdqd, velocity_torque): what ``_terms`` computes in one pass (tests)."""
-        P = self.forward_kinematics(theta)
-        J = self.jacobian(theta, P)
-        M = self.mass_matrix(theta, P, J=J)
-        g = self.static_torque(theta, P)
-        nle, jdqd = g.copy(), np.zeros((len(theta), 3))
-        if thetad is not None:
-            jdqd = self.jdqd(theta, thetad, P, J)
-            nle = g + self.velocity_torque(theta, thetad, P, J, jdqd)
-        return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
-
     def gravity(self, theta) -> np.ndarray:
         """Holding torque tau_st (eq. 5) for every posture, (N, 3), N m: ``terms``' g (the same
         floats as the balanced robots' terms, so a mechanism that adds nothing compensates
