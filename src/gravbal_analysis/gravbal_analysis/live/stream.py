@@ -116,6 +116,26 @@ class _SameBatch:
         return False
 
 
+def _serial_plan(robot, bal):
+    """(arm, balanced arm or None when its model is the arm's own, SpringTorque or None) when
+    the robot and its balanced robot are serial arms evaluated through the default interface
+    (Robot.terms -> SerialArm.terms; BalancedArm.terms), whose floats
+    ``BalanceStream._serial_terms`` gives with fewer calls; else None (the Delta, ...)."""
+    from ..mechanisms.balancer import BalancedArm
+    from ..mechanisms.parallelogram import SpringTorque
+    from ..models.serial_arm import SerialArm
+    from ..robots.base import Robot
+    base = getattr(robot, 'model', None)
+    arm = getattr(bal, 'arm', None)
+    if (type(robot).terms is not Robot.terms or type(bal) is not BalancedArm
+            or bal.base is not base
+            or not all(isinstance(a, SerialArm) and type(a).terms is SerialArm.terms
+                       and 'terms' not in vars(a) for a in (base, arm))):
+        return None
+    springs = SpringTorque(arm, bal.design.springs) if bal.design.springs else None
+    return base, (None if arm is base else arm), springs
+
+
 class BalanceStream:
     """One robot and mechanism, evaluated a batch of states at a time (the balancer's core)."""
 
@@ -135,21 +155,54 @@ class BalanceStream:
         self.force = tuple(float(f) for f in self.bal.force)
         self.encoder = BalanceTorqueEncoder(robot.name, mechanism, robot.joint_names)
         self._orders = {}
+        # the usual batch's checks, one comparison each: every input |x| < hi (finite, and an
+        # effort within the bound: |t| <= b is |t| < the next float above b), every output
+        # |x| <= the bound of its joint (H, R, G, C side by side)
+        n = self.n
+        self._hi_in = np.concatenate((np.full(2 * n, np.inf), np.nextafter(self.bound, np.inf)))
+        self._bound4 = np.tile(self.bound, 4)
+        self._serial = _serial_plan(robot, self.bal)
 
     # -- arrays ---------------------------------------------------------------------------------
     def _terms(self, Q, V, T, moving):
         """(g, standing, residual, c + g) of rows that all evaluate; raises for a bad posture."""
         any_moving = bool(moving.any())
-        Vm = np.where(moving[:, None], V, 0.0) if any_moving else None
-        with _SameBatch(self.robot.model):
-            rt = self.robot.terms(Q, Vm)
-            bt = self.bal.terms(Q, Vm)
-        residual = bt.g.copy()
-        if any_moving:
+        all_moving = any_moving and bool(moving.all())
+        Vm = (V if all_moving else np.where(moving[:, None], V, 0.0)) if any_moving else None
+        if self._serial is not None:
+            M, H, G, Mb, Hb, S = self._serial_terms(Q, Vm)
+        else:
+            with _SameBatch(self.robot.model):
+                rt = self.robot.terms(Q, Vm)
+                bt = self.bal.terms(Q, Vm)
+            M, H, G, Mb, Hb, S = rt.M, rt.nle, rt.g, bt.M, bt.nle, bt.g
+        residual = S.copy()
+        if all_moving:               # the same floats as through the row selection below
+            qdd = np.linalg.solve(M, (T - H)[..., None])
+            residual = (Mb @ qdd)[..., 0] + Hb
+        elif any_moving:
             m = moving
-            qdd = np.linalg.solve(rt.M[m], (T[m] - rt.nle[m])[..., None])
-            residual[m] = (bt.M[m] @ qdd)[..., 0] + bt.nle[m]
-        return rt.g, bt.g, residual, rt.nle
+            qdd = np.linalg.solve(M[m], (T[m] - H[m])[..., None])
+            residual[m] = (Mb[m] @ qdd)[..., 0] + Hb[m]
+        return G, S, residual, H
+
+    def _serial_terms(self, Q, V):
+        """(M, c + g, g) of the robot and (M_b, c_b + residual, residual) of the balanced robot
+        for a serial arm (see _serial_plan): the floats of ``robot.terms`` and ``bal.terms``
+        (BalancedArm.terms, residual_torque, DynamicTerms.with_static), with one Pinocchio pass
+        per row when the balanced arm's dynamics are the arm's own, the springs' torque from the
+        joint rotations of that pass."""
+        base, arm, springs = self._serial
+        M, H, G, R = base.batch_dynamics(Q, V, springs is not None and arm is None)
+        if arm is None:
+            Mb, Hb, S = M, H, G
+        else:
+            Mb, Hb, S, R = arm.batch_dynamics(Q, V, springs is not None)
+        if springs is not None:
+            static = S - springs(R)                # residual_torque: g_b - tau_spring
+            Hb = Hb - S + static                   # with_static: c_b + residual
+            S = static
+        return M, H, G, Mb, Hb, S
 
     def evaluate_batch(self, Q, V=None, T=None, moving=None) -> Batch:
         """Evaluate N states given in the robot's joint order: Q, V, T (N, n) (V, T may be None);
@@ -161,18 +214,24 @@ class BalanceStream:
             moving = np.full(N, V is not None and T is not None)
         V = np.zeros((N, n)) if V is None else np.atleast_2d(np.asarray(V, float))
         T = np.zeros((N, n)) if T is None else np.atleast_2d(np.asarray(T, float))
-        moving = np.asarray(moving, bool) & (self.acceleration == 'effort')
+        return self._evaluate(Q, V, T, np.asarray(moving, bool))
+
+    def _evaluate(self, Q, V, T, moving) -> Batch:
+        """evaluate_batch of float (N, n) arrays and a bool (N,) ``moving``."""
+        N, n = Q.shape
+        moving = moving & (self.acceleration == 'effort')
         reasons = {}
-        finite = np.isfinite(np.concatenate((Q, V, T), axis=1)).all(1)
-        with np.errstate(invalid='ignore'):
-            over = (np.abs(T) > self.bound).any(1) & finite
-        if finite.all() and not over.any():       # the usual batch: every row at once
-            good = None
+        X = np.concatenate((Q, V, T), axis=1)
+        if X.shape[1] == 3 * n and (np.abs(X) < self._hi_in).all():
+            good = None              # the usual batch: every row finite and within, at once
             try:
                 G, S, R, H = self._terms(Q, V, T, moving)
             except (ValueError, np.linalg.LinAlgError):
                 good = np.arange(N)
         else:
+            finite = np.isfinite(X).all(1)
+            with np.errstate(invalid='ignore'):
+                over = (np.abs(T) > self.bound).any(1) & finite
             arrays = (('position', Q), ('velocity', V), ('effort', T))
             for i in np.flatnonzero(~finite):
                 what, a = next((w, a) for w, a in arrays if not np.isfinite(a[i]).all())
@@ -195,11 +254,11 @@ class BalanceStream:
                             reasons[int(i)] = (f'cannot evaluate position '
                                                f'{brief(Q[i].tolist())}: {str(exc)[:300]}')
         C = G - S
-        with np.errstate(invalid='ignore'):
-            H = np.where(moving[:, None], H, G)    # c(q, qd) + g(q) of the motion
+        if not moving.all():
+            H = np.where(moving[:, None], H, G) if moving.any() else G   # c(q, qd) + g(q)
+        if not (np.abs(np.concatenate((H, R, G, C), axis=1)) <= self._bound4).all():
             within = (np.abs(np.concatenate((H, R, G, C), axis=1))
-                      <= np.tile(self.bound, 4)).all(1)          # NaN is not within
-        if not within.all():
+                      <= self._bound4).all(1)                          # NaN is not within
             for i in np.flatnonzero(~within):
                 if int(i) not in reasons:
                     what, x = next((w, x) for w, x in (
@@ -280,7 +339,7 @@ class BalanceStream:
             stamps = [stamps[i] for i in idx]
             Q, V, T = (np.concatenate([p[j] for p in parts])[idx] for j in (3, 4, 5))
             moving = np.concatenate([p[6] for p in parts])[idx]
-        b = self.evaluate_batch(Q, V, T, moving)
+        b = self._evaluate(Q, V, T, moving)
         if b.ok.all():
             keep = slice(None)
             kept = list(range(len(rows)))

@@ -36,8 +36,8 @@ from ..models.serial_arm import SerialArm
 from .counterweight import link_direction
 from .decoupling import ON_AXIS, TipInward
 
-__all__ = ['Spring', 'spring_torque', 'spring_energy', 'physical_springs', 'thesis_springs',
-           'eq9_eq10_stiffness', 'own_first_moment']
+__all__ = ['Spring', 'SpringTorque', 'spring_torque', 'spring_energy', 'physical_springs',
+           'thesis_springs', 'eq9_eq10_stiffness', 'own_first_moment']
 
 
 @dataclass(frozen=True)
@@ -58,17 +58,32 @@ def attachment_directions(arm: SerialArm, springs, Q):
         yield s, R[:, k] @ np.asarray(s.direction, float), axes[:, :k + 1]
 
 
-def spring_torque(arm: SerialArm, springs, Q) -> np.ndarray:
-    """Generalised force (N m) the springs supply at every joint, (N, n)."""
-    Q = np.atleast_2d(np.asarray(Q, float))
-    out = np.zeros((len(Q), arm.nq))
-    for s, w, axes in attachment_directions(arm, springs, Q):
+class SpringTorque:
+    """:func:`spring_torque` of one arm's springs with its constants prepared once: called with
+    the arm's joint rotations R (N, n, 3, 3) (:meth:`SerialArm.joint_rotations`, or those of the
+    live balancer's own pass, :meth:`SerialArm.batch_dynamics`), the same floats."""
+
+    def __init__(self, arm: SerialArm, springs):
+        self.arm = arm
+        z = arm.up
         # z . (a_j x w) = a_j . (w x z); as rows, w x z = w [z]_x (much faster than np.cross
         # for the single states of the live balancer)
-        z = arm.up
-        wxz = w @ np.array([[0.0, -z[2], z[1]], [z[2], 0.0, -z[0]], [-z[1], z[0], 0.0]])
-        out[:, :axes.shape[1]] += s.stiffness * s.lc * s.lp * np.einsum('kjc,kc->kj', axes, wxz)
-    return out
+        self.zx = np.array([[0.0, -z[2], z[1]], [z[2], 0.0, -z[0]], [-z[1], z[0], 0.0]])
+        self.springs = [(arm.joint_ids[s.joint] - 1, np.asarray(s.direction, float),
+                         s.stiffness * s.lc * s.lp) for s in springs]
+
+    def __call__(self, R) -> np.ndarray:
+        axes = self.arm.joint_axes(None, R)                          # (N, n, 3)
+        out = np.zeros((len(R), self.arm.nq))
+        for k, u, c in self.springs:
+            wxz = (R[:, k] @ u) @ self.zx                            # w x z, w = R_k u
+            out[:, :k + 1] += c * np.einsum('kjc,kc->kj', axes[:, :k + 1], wxz)
+        return out
+
+
+def spring_torque(arm: SerialArm, springs, Q) -> np.ndarray:
+    """Generalised force (N m) the springs supply at every joint, (N, n)."""
+    return SpringTorque(arm, springs)(arm.joint_rotations(Q))
 
 
 def spring_energy(arm: SerialArm, springs, Q) -> np.ndarray:

@@ -179,6 +179,40 @@ class SerialArm:
                 jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
 
+    def batch_dynamics(self, Q, V=None, rotations: bool = False):
+        """(M, c + g, g, R) for every posture: the floats of :meth:`terms` (the same Pinocchio
+        calls: CRBA, computeGeneralizedGravity, nonLinearEffects where a row of V is not zero)
+        without the end point's J and Jd qd, for the live balancer's small batches. R: with
+        ``rotations``, every joint frame's world rotation (N, n, 3, 3), those of
+        :meth:`joint_rotations` (forwardKinematics of the same row), else None."""
+        Q = self._postures(Q)
+        N, n = Q.shape
+        m, d = self.model, self.data
+        M = np.empty((N, n, n))
+        g = np.empty((N, n))
+        crba, grav = pin.crba, pin.computeGeneralizedGravity
+        for k in range(N):
+            q = Q[k]
+            M[k] = np.reshape(crba(m, d, q), (n, n))
+            g[k] = grav(m, d, q)
+        il = self._lower
+        M[:, il[0], il[1]] = M[:, il[1], il[0]]       # CRBA fills the upper triangle only
+        nle = g.copy()
+        if V is not None:
+            V = self._rows_like(Q, V, 'velocity')
+            nl = pin.nonLinearEffects
+            for k in np.flatnonzero(np.any(V != 0.0, axis=1)):
+                nle[k] = nl(m, d, Q[k], V[k])
+        R = None
+        if rotations:
+            R = np.empty((N, n, 3, 3))
+            fk, oMi = pin.forwardKinematics, d.oMi
+            for k in range(N):
+                fk(m, d, Q[k])
+                for j in range(n):
+                    R[k, j] = oMi[j + 1].rotation
+        return M, nle, g, R
+
     def _rows_like(self, Q, X, what):
         X = np.atleast_2d(np.asarray(X, dtype=float))
         if X.shape != Q.shape:
