@@ -24,6 +24,8 @@ __all__ = ['CdrError', 'DecodedJointState', 'decode_joint_state', 'decode_joint_
 
 ENCAPSULATION = b'\x00\x01\x00\x00'          # CDR little endian, no options
 _LE, _BE = b'\x00\x01', b'\x00\x00'
+_FORCE = struct.Struct('<3d')
+_STAMP = struct.Struct('<iI')               # std_msgs/Header stamp: sec, nanosec
 
 
 class CdrError(ValueError):
@@ -168,9 +170,13 @@ class _Layout:
             self.arrays.append((q, n))
             r.pos = q + 8 * n
         self.names = d.names
+        self._checks = [(o, o + len(b), b) for o, b in self.checks]
 
     def matches(self, data) -> bool:
-        return all(data[o:o + len(b)] == b for o, b in self.checks)
+        for o, e, b in self._checks:
+            if data[o:e] != b:
+                return False
+        return True
 
 
 _LAYOUTS: dict = {}      # (length, frame_id length bytes) -> [_Layout]
@@ -203,14 +209,19 @@ def decode_joint_states(datas):
         singles.append((i, d))
     groups = []
     for lay, rows in by_layout.values():
-        buf = np.frombuffer(b''.join(datas[i] for i in rows), np.uint8).reshape(len(rows), -1)
-        sec = buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
-        nsec = buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
+        buf = np.frombuffer(b''.join([datas[i] for i in rows]), np.uint8).reshape(len(rows), -1)
+        if len(rows) <= 16:          # a few messages: their stamps with struct, not numpy
+            stamps = [s * 1_000_000_000 + ns
+                      for s, ns in (_STAMP.unpack_from(datas[i], 4) for i in rows)]
+        else:
+            sec = buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
+            nsec = buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
+            stamps = (sec * 1_000_000_000 + nsec).tolist()
         arrays = [buf[:, q:q + 8 * n].copy().view('<f8') if n else np.zeros((len(rows), 0))
                   for q, n in lay.arrays]
-        groups.append(JointStateGroup(rows, lay.names, [bytes(datas[i][4:4 + lay.h])
-                                                        for i in rows],
-                                      (sec * 1_000_000_000 + nsec).tolist(), *arrays))
+        h = 4 + lay.h
+        groups.append(JointStateGroup(rows, lay.names, [bytes(datas[i][4:h]) for i in rows],
+                                      stamps, *arrays))
     for i, d in singles:
         arrays = [np.frombuffer(b, '<f8')[None] if b else np.zeros((1, 0))
                   for b in (d.position, d.velocity, d.effort)]
@@ -261,6 +272,7 @@ class BalanceTorqueEncoder:
         self.robot, self.mechanism, self.names = robot, mechanism, list(joint_names)
         self.n = len(self.names)
         self._layouts = {}
+        self._templates = {}
 
     def _layout(self, h: int):
         """(constant bytes after the header, dtype of the numbers) for a header of h bytes."""
@@ -287,21 +299,37 @@ class BalanceTorqueEncoder:
         self._layouts[h] = (const, dt)
         return const, dt
 
+    def _template(self, h: int, force):
+        """(constant bytes after the header, dtype, the bytes of one record with its counts and
+        ``force`` filled in and zero numbers)."""
+        key = (h, _FORCE.pack(*force))
+        t = self._templates.get(key)
+        if t is None:
+            const, dt = self._layout(h)
+            rec = np.zeros(1, dt)
+            for f in ('position', 'gravity', 'compensation', 'residual'):
+                rec[f'n_{f}'] = self.n
+            rec['force'] = force
+            t = (const, dt, rec.tobytes())
+            if len(self._templates) >= 16:
+                self._templates.pop(next(iter(self._templates)))
+            self._templates[key] = t
+        return t
+
     def encode(self, headers, Q, G, C, R, force) -> list:
         """One CDR message per row; ``headers`` are the JointStates' header bytes."""
         out = [None] * len(headers)
         groups = {}
         for i, h in enumerate(headers):
             groups.setdefault(len(h), []).append(i)
+        whole = len(groups) == 1                 # the usual batch: every row, in order
         for h, rows in groups.items():
-            const, dt = self._layout(h)
-            rec = np.zeros(len(rows), dt)
-            for f, arr in (('position', Q), ('gravity', G), ('compensation', C),
-                           ('residual', R)):
-                rec[f'n_{f}'] = self.n
-                if self.n:
-                    rec[f] = arr[rows]
-            rec['force'] = force
+            const, dt, one = self._template(h, force)
+            rec = np.frombuffer(bytearray(one * len(rows)), dt)
+            if self.n:
+                for f, arr in (('position', Q), ('gravity', G), ('compensation', C),
+                               ('residual', R)):
+                    rec[f] = arr if whole else arr[rows]
             buf, L = rec.tobytes(), dt.itemsize
             for k, i in enumerate(rows):
                 out[i] = ENCAPSULATION + headers[i] + const + buf[k * L:(k + 1) * L]

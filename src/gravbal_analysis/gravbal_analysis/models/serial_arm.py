@@ -193,7 +193,7 @@ class SerialArm:
         crba, grav = pin.crba, pin.computeGeneralizedGravity
         for k in range(N):
             q = Q[k]
-            M[k] = np.reshape(crba(m, d, q), (n, n))
+            M[k] = crba(m, d, q)                          # (n, n); (1,) or (1, 1) when n = 1
             g[k] = grav(m, d, q)
         il = self._lower
         M[:, il[0], il[1]] = M[:, il[1], il[0]]       # CRBA fills the upper triangle only
