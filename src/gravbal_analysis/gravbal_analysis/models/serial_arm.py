@@ -190,27 +190,25 @@ class SerialArm:
         m, d = self.model, self.data
         M = np.empty((N, n, n))
         g = np.empty((N, n))
-        crba, grav = pin.crba, pin.computeGeneralizedGravity
-        for k in range(N):
-            q = Q[k]
-            M[k] = crba(m, d, q)                          # (n, n); (1,) or (1, 1) when n = 1
-            g[k] = grav(m, d, q)
-        il = self._lower
-        M[:, il[0], il[1]] = M[:, il[1], il[0]]       # CRBA fills the upper triangle only
-        nle = g.copy()
+        nle = np.empty((N, n))
+        moving = [False] * N
         if V is not None:
             V = self._rows_like(Q, V, 'velocity')
-            nl = pin.nonLinearEffects
-            for k in np.flatnonzero(np.any(V != 0.0, axis=1)):
-                nle[k] = nl(m, d, Q[k], V[k])
-        R = None
-        if rotations:
-            R = np.empty((N, n, 3, 3))
-            fk, oMi = pin.forwardKinematics, d.oMi
-            for k in range(N):
-                fk(m, d, Q[k])
+            moving = (V != 0.0).any(axis=1).tolist()
+        R = np.empty((N, n, 3, 3)) if rotations else None
+        crba, grav, nl, fk, oMi = (pin.crba, pin.computeGeneralizedGravity, pin.nonLinearEffects,
+                                   pin.forwardKinematics, d.oMi)
+        for k in range(N):
+            q = Q[k]
+            M[k] = crba(m, d, q)                      # (n, n); (1,) or (1, 1) when n = 1
+            g[k] = grav(m, d, q)
+            nle[k] = nl(m, d, q, V[k]) if moving[k] else g[k]
+            if rotations:
+                fk(m, d, q)
                 for j in range(n):
                     R[k, j] = oMi[j + 1].rotation
+        il = self._lower
+        M[:, il[0], il[1]] = M[:, il[1], il[0]]       # CRBA fills the upper triangle only
         return M, nle, g, R
 
     def _rows_like(self, Q, X, what):
