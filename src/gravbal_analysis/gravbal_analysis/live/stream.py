@@ -214,12 +214,12 @@ class BalanceStream:
             moving = np.full(N, V is not None and T is not None)
         V = np.zeros((N, n)) if V is None else np.atleast_2d(np.asarray(V, float))
         T = np.zeros((N, n)) if T is None else np.atleast_2d(np.asarray(T, float))
-        return self._evaluate(Q, V, T, np.asarray(moving, bool))
+        return self._evaluate(Q, V, T, np.asarray(moving, bool) & (self.acceleration == 'effort'))
 
     def _evaluate(self, Q, V, T, moving) -> Batch:
-        """evaluate_batch of float (N, n) arrays and a bool (N,) ``moving``."""
+        """evaluate_batch of float (N, n) arrays and a bool (N,) ``moving`` (False everywhere
+        unless the acceleration source is 'effort'), which the Batch keeps."""
         N, n = Q.shape
-        moving = moving & (self.acceleration == 'effort')
         reasons = {}
         X = np.concatenate((Q, V, T), axis=1)
         if X.shape[1] == 3 * n and (np.abs(X) < self._hi_in).all():
@@ -292,9 +292,11 @@ class BalanceStream:
 
     # -- raw messages ---------------------------------------------------------------------------
     def _order(self, names):
+        """(name_order of ``names``: indices or why not, whether it is the robot's own order)."""
         o = self._orders.get(names)
         if o is None:
-            o = name_order(self.robot, names)
+            order = name_order(self.robot, names)
+            o = (order, order == list(range(len(names))))
             if len(self._orders) < 32:
                 self._orders[names] = o
         return o
@@ -306,7 +308,7 @@ class BalanceStream:
         skipped = [(i, f'cannot decode the message: {exc}') for i, exc in errors]
         parts = []                   # (rows, headers, stamps, Q, V, T, moving) in robot order
         for g in groups:
-            order = self._order(g.names)
+            order, same = self._order(g.names)
             why = order if isinstance(order, str) else None
             m = len(g.names)
             if why is None and g.position.shape[1] != m:
@@ -322,7 +324,7 @@ class BalanceStream:
             Q = g.position
             V = g.velocity if g.velocity.shape[1] else np.zeros((k, m))
             T = g.effort if g.effort.shape[1] else np.zeros((k, m))
-            if order != list(range(m)):
+            if not same:
                 Q, V, T = Q[:, order], V[:, order], T[:, order]
             parts.append((g.rows, g.headers, g.stamps_ns, Q, V, T, moving))
         if not parts:
@@ -339,15 +341,15 @@ class BalanceStream:
             stamps = [stamps[i] for i in idx]
             Q, V, T = (np.concatenate([p[j] for p in parts])[idx] for j in (3, 4, 5))
             moving = np.concatenate([p[6] for p in parts])[idx]
+        if self.acceleration != 'effort':
+            moving[:] = False
         b = self._evaluate(Q, V, T, moving)
-        if b.ok.all():
-            keep = slice(None)
-            kept = list(range(len(rows)))
-        else:
-            kept = np.flatnonzero(b.ok).tolist()
-            keep = kept
-            skipped += [(rows[k], b.reasons[k]) for k in np.flatnonzero(~b.ok).tolist()]
-        msgs = self.encoder.encode([heads[k] for k in kept], Q[keep], b.gravity[keep],
-                                   b.compensation[keep], b.residual[keep], b.force)
+        if not b.reasons:            # every state balanced (ok is False exactly at reasons)
+            msgs = self.encoder.encode(heads, Q, b.gravity, b.compensation, b.residual, b.force)
+            return LiveBatch(msgs, list(rows), list(stamps), b.standing, sorted(skipped))
+        kept = np.flatnonzero(b.ok).tolist()
+        skipped += [(rows[k], b.reasons[k]) for k in np.flatnonzero(~b.ok).tolist()]
+        msgs = self.encoder.encode([heads[k] for k in kept], Q[kept], b.gravity[kept],
+                                   b.compensation[kept], b.residual[kept], b.force)
         return LiveBatch(msgs, [rows[k] for k in kept], [stamps[k] for k in kept],
-                         b.standing[keep], sorted(skipped))
+                         b.standing[kept], sorted(skipped))
