@@ -89,6 +89,12 @@ def effort_order(robot, joints) -> list:
     return [want.index(j) for j in joints]
 
 
+def _flags(moving) -> tuple:
+    """(any, all) of a bool array."""
+    a = bool(moving.any())
+    return a, a and bool(moving.all())
+
+
 class _SameBatch:
     """While active, the model's ``terms`` gives its last result again for the same arrays (the
     same objects): a balanced robot whose dynamics are the robot's own (the pantograph, the
@@ -164,10 +170,10 @@ class BalanceStream:
         self._serial = _serial_plan(robot, self.bal)
 
     # -- arrays ---------------------------------------------------------------------------------
-    def _terms(self, Q, V, T, moving):
-        """(g, standing, residual, c + g) of rows that all evaluate; raises for a bad posture."""
-        any_moving = bool(moving.any())
-        all_moving = any_moving and bool(moving.all())
+    def _terms(self, Q, V, T, moving, flags=None):
+        """(g, standing, residual, c + g) of rows that all evaluate; raises for a bad posture.
+        ``flags``: (moving.any(), moving.all()) if known."""
+        any_moving, all_moving = flags or _flags(moving)
         Vm = (V if all_moving else np.where(moving[:, None], V, 0.0)) if any_moving else None
         if self._serial is not None:
             M, H, G, Mb, Hb, S = self._serial_terms(Q, Vm)
@@ -176,14 +182,15 @@ class BalanceStream:
                 rt = self.robot.terms(Q, Vm)
                 bt = self.bal.terms(Q, Vm)
             M, H, G, Mb, Hb, S = rt.M, rt.nle, rt.g, bt.M, bt.nle, bt.g
-        residual = S.copy()
         if all_moving:               # the same floats as through the row selection below
             qdd = np.linalg.solve(M, (T - H)[..., None])
             residual = (Mb @ qdd)[..., 0] + Hb
-        elif any_moving:
-            m = moving
-            qdd = np.linalg.solve(M[m], (T[m] - H[m])[..., None])
-            residual[m] = (Mb[m] @ qdd)[..., 0] + Hb[m]
+        else:
+            residual = S.copy()
+            if any_moving:
+                m = moving
+                qdd = np.linalg.solve(M[m], (T[m] - H[m])[..., None])
+                residual[m] = (Mb[m] @ qdd)[..., 0] + Hb[m]
         return G, S, residual, H
 
     def _serial_terms(self, Q, V):
@@ -221,11 +228,12 @@ class BalanceStream:
         unless the acceleration source is 'effort'), which the Batch keeps."""
         N, n = Q.shape
         reasons = {}
+        flags = _flags(moving)
         X = np.concatenate((Q, V, T), axis=1)
         if X.shape[1] == 3 * n and (np.abs(X) < self._hi_in).all():
             good = None              # the usual batch: every row finite and within, at once
             try:
-                G, S, R, H = self._terms(Q, V, T, moving)
+                G, S, R, H = self._terms(Q, V, T, moving, flags)
             except (ValueError, np.linalg.LinAlgError):
                 good = np.arange(N)
         else:
@@ -254,8 +262,8 @@ class BalanceStream:
                             reasons[int(i)] = (f'cannot evaluate position '
                                                f'{brief(Q[i].tolist())}: {str(exc)[:300]}')
         C = G - S
-        if not moving.all():
-            H = np.where(moving[:, None], H, G) if moving.any() else G   # c(q, qd) + g(q)
+        if not flags[1]:
+            H = np.where(moving[:, None], H, G) if flags[0] else G   # c(q, qd) + g(q)
         if not (np.abs(np.concatenate((H, R, G, C), axis=1)) <= self._bound4).all():
             within = (np.abs(np.concatenate((H, R, G, C), axis=1))
                       <= self._bound4).all(1)                          # NaN is not within

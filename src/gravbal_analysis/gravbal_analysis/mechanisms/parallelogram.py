@@ -75,9 +75,10 @@ class SpringTorque:
     def __call__(self, R) -> np.ndarray:
         axes = self.arm.joint_axes(None, R)                          # (N, n, 3)
         out = np.zeros((len(R), self.arm.nq))
+        zx, einsum = self.zx, np.einsum
         for k, u, c in self.springs:
-            wxz = (R[:, k] @ u) @ self.zx                            # w x z, w = R_k u
-            out[:, :k + 1] += c * np.einsum('kjc,kc->kj', axes[:, :k + 1], wxz)
+            wxz = (R[:, k] @ u) @ zx                                 # w x z, w = R_k u
+            out[:, :k + 1] += c * einsum('kjc,kc->kj', axes[:, :k + 1], wxz)
         return out
 
 
