@@ -312,7 +312,7 @@ class BalanceTorqueEncoder:
             rec['force'] = force
             t = (const, dt, rec.tobytes())
             if len(self._templates) >= 16:
-                self._templates.pop(next(iter(self._templates)))
+                self._templates.clear()
             self._templates[key] = t
         return t
 

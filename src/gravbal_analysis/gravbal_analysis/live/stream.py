@@ -9,7 +9,10 @@ is the same on arrays, ``evaluate(names, position, velocity, effort)`` on one st
 One batch costs at most two calls of the batched robot interface whatever its size:
 ``robot.terms(Q, V)`` (M, c + g, g of the unbalanced robot) and ``balanced.terms(Q, V)`` (M_b,
 c_b + residual, the standing residual; when the balanced robot's dynamics are the robot's own,
-as with the pantograph or massless springs, the first call's terms are reused), then
+as with the pantograph or massless springs, the first call's terms are reused; for a serial arm
+the same floats come from one Pinocchio pass per row, ``SerialArm.batch_dynamics``, which skips
+the end point's J and Jd qd the stream does not use and gives the springs the joint rotations
+they need, see ``_serial_plan``), then
 
 * qdd = M^-1 (tau - c - g): the unbalanced robot's forward dynamics of the JointState's effort
   (which the simulator fills with its inverse-dynamics torque), Cheng 2011 eq. 20 solved for qdd;
