@@ -179,6 +179,38 @@ class SerialArm:
                 jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
 
+    def batch_dynamics(self, Q, V=None, rotations: bool = False):
+        """(M, c + g, g, R) for every posture: the floats of :meth:`terms` (the same Pinocchio
+        calls: CRBA, computeGeneralizedGravity, nonLinearEffects where a row of V is not zero)
+        without the end point's J and Jd qd, for the live balancer's small batches. R: with
+        ``rotations``, every joint frame's world rotation (N, n, 3, 3), those of
+        :meth:`joint_rotations` (forwardKinematics of the same row), else None."""
+        Q = self._postures(Q)
+        N, n = Q.shape
+        m, d = self.model, self.data
+        M = np.empty((N, n, n))
+        g = np.empty((N, n))
+        nle = np.empty((N, n))
+        moving = [False] * N
+        if V is not None:
+            V = self._rows_like(Q, V, 'velocity')
+            moving = (V != 0.0).any(axis=1).tolist()
+        R = np.empty((N, n, 3, 3)) if rotations else None
+        crba, grav, nl, fk, oMi = (pin.crba, pin.computeGeneralizedGravity, pin.nonLinearEffects,
+                                   pin.forwardKinematics, d.oMi)
+        for k in range(N):
+            q = Q[k]
+            M[k] = crba(m, d, q)                      # (n, n); (1,) or (1, 1) when n = 1
+            g[k] = grav(m, d, q)
+            nle[k] = nl(m, d, q, V[k]) if moving[k] else g[k]
+            if rotations:
+                fk(m, d, q)
+                for j in range(n):
+                    R[k, j] = oMi[j + 1].rotation
+        il = self._lower
+        M[:, il[0], il[1]] = M[:, il[1], il[0]]       # CRBA fills the upper triangle only
+        return M, nle, g, R
+
     def _rows_like(self, Q, X, what):
         X = np.atleast_2d(np.asarray(X, dtype=float))
         if X.shape != Q.shape:
