@@ -126,9 +126,6 @@ def main(argv=None) -> int:
                     "and baseline then come from the bag: the recorder's reception times)")
     ap.add_argument('--balancer', action='append', default=[], metavar='NAME=VALUE',
                     help="set a parameter of both balancers (YAML value), e.g. batch_period=0")
-    ap.add_argument('--nice', action='append', default=[], metavar='NODE=N',
-                    help="renice a node's process once it runs (os.setpriority), e.g. "
-                    "/recorder=10: which processes the scheduler may delay")
     args = ap.parse_args(argv)
     if args.recorder_baseline is None:
         run_suite(args)
@@ -177,15 +174,6 @@ def run_suite(args, recorder_tree=None) -> dict:
                                                if name == 'recorder' else own(pkg, name))
     load0 = os.getloadavg()
     suite.start()
-    for kv in args.nice:
-        name, n = kv.rsplit('=', 1)
-        pid = suite.procs[name].pid
-        for tid in os.listdir(f'/proc/{pid}/task'):   # Linux: niceness is per thread
-            os.setpriority(os.PRIO_PROCESS, int(tid), int(n))
-        try:                 # with autogroups, niceness counts between sessions' groups only
-            Path(f'/proc/{pid}/autogroup').write_text(n)
-        except OSError:
-            pass
     rclpy.init()
     node = rclpy.create_node('bench_suite')
     # the probe subscribes once the suite's own subscribers have: the bring-up counts
