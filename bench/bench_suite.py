@@ -226,6 +226,7 @@ def run_suite(args, recorder_tree=None) -> dict:
         # the probe's JointStates, or (--probe balance_torque) the recorder's receptions
         js = probe.got.get(f'/{r}/joint_states', js_rx[r])
         bt = [x for x in probe.got['/balance_torque'] if x[0] == r]
+        first = min((x[2] for x in bt), default=0)
         rx = np.array([x[1] for x in js], float)
         sim = json.loads((tmp / f'sim_{r}.json').read_text())
         bal = json.loads((tmp / f'bal_{r}.json').read_text())
@@ -239,17 +240,23 @@ def run_suite(args, recorder_tree=None) -> dict:
             'balancer': {k: bal[k] for k in ('received', 'published', 'skipped', 'dropped',
                                              'latency_ms', 'batch_size',
                                              'processing_ms_per_state')},
-            'latency_balance_torque': lat_stats(bt), 'latency_joint_state': lat_stats(js)}
+            'latency_balance_torque': lat_stats(bt), 'latency_joint_state': lat_stats(js),
+            # without the start: the balancers hold the first states until the recorder is
+            # matched (lossless start), which can take a discovery round
+            'latency_balance_torque_after_1s': lat_stats(
+                [x for x in bt if x[2] >= first + 1_000_000_000])}
     print(json.dumps(res, indent=2))
     for r in ROBOTS:
         x = res[r]
         b, j = x['latency_balance_torque'], x['latency_joint_state']
+        a = x['latency_balance_torque_after_1s']
         pc = 100 * x['achieved_hz'] / args.rate
         print(f"\n{r}: {x['achieved_hz']:.1f} Hz achieved ({pc:.2f} %), {x['received']} states "
               f"received, {x['without_balance_torque']} without a BalanceTorque; in the bag "
               f"{x['in_bag']} states, {x['in_bag_without_balance_torque']} without a "
               f"BalanceTorque; stamp -> BalanceTorque arrival p50 {b['p50_ms']:.2f} / p99 "
-              f"{b['p99_ms']:.2f} / max {b['max_ms']:.1f} ms (stamp -> JointState arrival "
+              f"{b['p99_ms']:.2f} / max {b['max_ms']:.1f} ms (from the first second on: p99 "
+              f"{a['p99_ms']:.2f} / max {a['max_ms']:.1f} ms; stamp -> JointState arrival "
               f"{'here' if args.probe == 'all' else 'in the recorder'} p50 "
               f"{j['p50_ms']:.2f} / p99 {j['p99_ms']:.2f} ms)")
     print('CPU s per s: ' + ', '.join(f'{k} {v:.2f}' for k, v in res['cpu_per_wall_s'].items()))
