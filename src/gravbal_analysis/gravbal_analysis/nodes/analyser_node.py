@@ -26,9 +26,8 @@ import threading
 import time
 
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import (ConditionReachedException, ExternalShutdownException,
-                             MultiThreadedExecutor, ShutdownException, TimeoutException)
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
@@ -49,6 +48,7 @@ from .parameters import Param, Parameters
 from .robot_description import is_topic, subscribe_descriptions
 from .runtime import run_node
 from .service_events import INTROSPECTION_STATES, enable_service_introspection
+from .service_thread import ServiceThread
 
 __all__ = ['AnalyserNode', 'PARAMETERS', 'main']
 
@@ -200,14 +200,13 @@ class AnalyserNode(Node):
                          v['inline_postures'], v['chunk_postures'],
                          v['counterweight_distances'], stopping=lambda: not rclpy.ok())
         self._watch = threading.local()      # the action form's progress watch of a request
-        # cheap requests in one group, long ones (each waits for its job in its own executor
-        # thread while the work runs on the engine) in a reentrant group
-        self.cheap_group = cheap = MutuallyExclusiveCallbackGroup()
+        # cheap requests answered one at a time in a thread of their own (no executor's
+        # overhead, never behind a long request); long ones (each waits for its job in its own
+        # executor thread while the work runs on the engine) in a reentrant group
+        self.cheap = ServiceThread(self, [
+            (EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture),
+            (DesignBalancer, 'design_balancer', self.on_design_balancer)], name='cheap requests')
         self.long_group = ReentrantCallbackGroup()
-        self.create_service(EvaluatePosture, 'evaluate_posture', self.on_evaluate_posture,
-                            callback_group=cheap)
-        self.create_service(DesignBalancer, 'design_balancer', self.on_design_balancer,
-                            callback_group=cheap)
         self.create_service(EvaluateWorkspace, 'evaluate_workspace', self.on_evaluate_workspace,
                             callback_group=self.long_group)
         self.create_service(ProjectServiceLife, 'project_service_life',
@@ -216,6 +215,7 @@ class AnalyserNode(Node):
         enable_service_introspection(self)   # parameter service_introspection (recorder, rosbag2)
         self.get_logger().info(f'serving {", ".join(self.analyzers)} (design: {self.design}); '
                                f'long jobs: {self.engine.describe()}')
+        self.cheap.start()
 
     @property
     def design(self) -> str:
@@ -342,7 +342,11 @@ class AnalyserNode(Node):
         resp.maintenance_interval_years = life.maintenance_interval_years
 
     def destroy_node(self):
-        """Cancel the running jobs' tasks and stop the embedded cluster with the node."""
+        """Stop answering cheap requests, cancel the running jobs' tasks and stop the embedded
+        cluster with the node."""
+        cheap = getattr(self, 'cheap', None)           # None: the constructor failed before
+        if cheap is not None and not cheap.stop():
+            self.get_logger().warning('the cheap-request thread did not stop within 10 s')
         self.jobs.stopping = lambda: True
         deadline = time.monotonic() + 5.0          # the waiting jobs notice within 0.5 s
         while self.jobs.running and time.monotonic() < deadline:
@@ -360,44 +364,10 @@ class AnalyserNode(Node):
         return out
 
 
-class InlineExecutor(MultiThreadedExecutor):
-    """A MultiThreadedExecutor that runs the callbacks of ``inline`` callback groups in the
-    spinning thread itself and every other callback in its pool.
-
-    The cheap requests (/evaluate_posture, /design_balancer: a millisecond or two each, one at a
-    time in their mutually exclusive group) then pay no hand-off to a pool thread (measured
-    0.25 ms per call on the project machine, a quarter of an empty service's round trip); the
-    long requests still wait for their jobs in pool threads, the parameter services run there
-    too. While a cheap callback runs, the next ready entity waits for it (at most one cheap
-    request)."""
-
-    def __init__(self, inline, num_threads: int):
-        super().__init__(num_threads=num_threads)
-        self._inline = tuple(inline)
-
-    def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False):
-        try:
-            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
-        except (ExternalShutdownException, ShutdownException, TimeoutException,
-                ConditionReachedException):
-            return
-        group = getattr(entity, 'callback_group', None)      # None: a task of the executor
-        if group is not None and any(group is g for g in self._inline):
-            handler()
-            handler.result()               # raise what the callback raised, as the pool's do
-            return
-        self._executor.submit(handler)
-        self._futures.append(handler)
-        for future in self._futures[:]:
-            if future.done():
-                self._futures.remove(future)
-                future.result()
-
-
 def make_executor(node) -> MultiThreadedExecutor:
-    """The cheap services in the spinning thread; threads for the parameter services and each
-    long job that waits."""
-    return InlineExecutor([node.cheap_group], num_threads=node.params['max_long_jobs'] + 4)
+    """Threads for the parameter services, the actions and each long job that waits (the cheap
+    services have their own thread: ``node.cheap``)."""
+    return MultiThreadedExecutor(num_threads=node.params['max_long_jobs'] + 4)
 
 
 def main(args=None):

@@ -1,0 +1,111 @@
+"""Services a node answers in a thread of its own, off the executor.
+
+An rclpy executor pays, for every request it answers, a wait set rebuilt over all the node's
+entities (the analyser has its four services, six parameter services, two action servers), a
+Task around the callback, and in a MultiThreadedExecutor a hand-off to a pool thread. For a
+request whose answer takes a millisecond (/evaluate_posture, /design_balancer) that is a large
+share of the round trip: an empty service answered this way measured 0.44 ms median against
+0.55 ms from a SingleThreadedExecutor, same run, alternating calls (BENCHMARKS.md, issue 8).
+
+``ServiceThread`` creates the services in a callback group the executor never runs
+(``runtime.NotExecuted``) and serves them from one thread that waits on them alone (and on a
+guard condition that wakes it to stop). It takes each request, calls the service's callback with
+a fresh response, and sends what the callback returns. Requests are answered one at a time, in
+the order each service received them. rcl publishes the service events (introspection,
+``service_events``) in its take and send calls, so a recorder sees the same events as from an
+executor.
+
+A callback should answer every request itself (the analyser's ``_answers`` wrapper turns any
+exception into success=false); one that raises anyway is logged, and its client gets no reply,
+as from an executor. A reply that cannot be sent (the client left) is logged, throttled. Neither
+stops the thread. ``stop()`` ends the thread after the request in hand; call it before the node
+is destroyed.
+"""
+from __future__ import annotations
+
+import contextlib
+import threading
+
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+from .runtime import NotExecuted
+
+__all__ = ['ServiceThread']
+
+WAIT_NS = 1_000_000_000       # longest wait before the thread looks at its stop flag again
+
+
+class ServiceThread:
+    """``services``: (service type, name, callback(request, response) -> response) each; the
+    node's services are in ``self.services``, in that order. ``start()`` begins serving."""
+
+    def __init__(self, node, services, name: str = 'services', qos_profile=None):
+        self.node = node
+        self.group = NotExecuted()
+        kw = {} if qos_profile is None else {'qos_profile': qos_profile}
+        self.services = [node.create_service(t, n, cb, callback_group=self.group, **kw)
+                         for t, n, cb in services]
+        self._guard = node.create_guard_condition(lambda: None, callback_group=self.group)
+        self._ws = _rclpy.WaitSet(0, 1, 0, 0, len(self.services), 0, node.context.handle)
+        self._quit = threading.Event()
+        self.answered = 0
+        self.thread = threading.Thread(target=self._run, name=name, daemon=True)
+
+    def start(self):
+        self.thread.start()
+        return self
+
+    def stop(self, timeout: float = 10.0) -> bool:
+        """Ask the thread to stop after the request in hand and wait for it; True if it did."""
+        self._quit.set()
+        if not self.thread.is_alive():
+            return True
+        with contextlib.suppress(Exception):      # a context already shut down: it is stopping
+            self._guard.trigger()
+        self.thread.join(timeout)
+        return not self.thread.is_alive()
+
+    def _run(self):
+        log = self.node.get_logger()
+        try:
+            while not self._quit.is_set() and self.node.context.ok():
+                self._wait()
+                for srv in self.services:
+                    while not self._quit.is_set() and self._serve(srv):
+                        pass
+        except Exception as exc:  # noqa: BLE001 - the context ended under the wait: say so
+            if self.node.context.ok() and not self._quit.is_set():
+                log.error(f'service thread stopped: {exc!r}')
+
+    def _wait(self):
+        ws = self._ws
+        with contextlib.ExitStack() as held:
+            for srv in self.services:
+                held.enter_context(srv.handle)
+            held.enter_context(self._guard.handle)
+            ws.clear_entities()
+            for srv in self.services:
+                ws.add_service(srv.handle)
+            ws.add_guard_condition(self._guard.handle)
+            ws.wait(WAIT_NS)
+
+    def _serve(self, srv) -> bool:
+        """Answer one request of ``srv``; False if it had none."""
+        with srv.handle:
+            request, header = srv.handle.service_take_request(srv.srv_type.Request) or (None,
+                                                                                        None)
+        if request is None:
+            return False
+        log = self.node.get_logger()
+        try:
+            response = srv.callback(request, srv.srv_type.Response())
+        except Exception as exc:  # noqa: BLE001 - logged; the thread keeps serving
+            log.error(f'{srv.srv_name}: the callback raised {exc!r}; no reply sent')
+            return True
+        try:
+            with srv.handle:
+                srv.handle.service_send_response(response, header.request_id)
+            self.answered += 1
+        except Exception as exc:  # noqa: BLE001 - the client may have gone
+            log.warning(f'{srv.srv_name}: reply not sent: {exc!r}', throttle_duration_sec=5.0)
+        return True
