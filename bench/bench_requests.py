@@ -11,6 +11,11 @@ by the same runtime). One client in this process calls them in turn, round after
 * ``puma_years``: PUMA 560, counterweight, service_years 5 (ageing and wear);
 * ``delta``: the Delta with its pantograph.
 
+Consecutive calls of a case never ask for the same posture: round k shifts each joint of the
+case's position by ``STEP * ((k * (i + 1)) % VARIANTS - 3)`` (i: the joint's index), so no cache
+of the last posture answers a call (the Delta model keeps its last posture's terms and
+forward kinematics, as a live stream repeats them; a user's requests rarely do).
+
 Median and p99 per case, and the median's ratio to the empty service's (goal <= 2).
 ``--profile N`` also profiles N evaluations of each case (``--profile-cases``: all) in this
 process through the analyser node's own callback (no transport), sorted by internal time, after
@@ -47,6 +52,15 @@ CASES = {
     'delta': dict(robot='delta', mechanism='pantograph', position=[0.7, 0.7, 0.7]),
 }
 
+VARIANTS = 7          # distinct postures per case, cycled
+STEP = 0.01           # rad between them, per joint
+
+
+def varied(fields: dict, k: int) -> dict:
+    """The case's request fields for round k: its position shifted (module docstring)."""
+    pos = [x + STEP * ((k * (i + 1)) % VARIANTS - 3) for i, x in enumerate(fields['position'])]
+    return dict(fields, position=pos)
+
 
 def empty_node() -> int:
     """The baseline service (run as a subprocess)."""
@@ -78,20 +92,21 @@ def profile(n: int, cases=tuple(CASES)) -> str:
     out = io.StringIO()
     try:
         for name in cases:
-            req = EvaluatePosture.Request(**CASES[name])
-            node.on_evaluate_posture(req, EvaluatePosture.Response())      # warm up
+            reqs = [EvaluatePosture.Request(**varied(CASES[name], j)) for j in range(VARIANTS)]
+            for req in reqs:
+                node.on_evaluate_posture(req, EvaluatePosture.Response())  # warm up
             pr = cProfile.Profile()
             t0 = time.perf_counter()
             pr.enable()
-            for _ in range(n):
-                resp = node.on_evaluate_posture(req, EvaluatePosture.Response())
+            for j in range(n):
+                resp = node.on_evaluate_posture(reqs[j % VARIANTS], EvaluatePosture.Response())
             pr.disable()
             assert resp.success, resp.message
             runs = []
             for _ in range(5):                   # best of 5: the machine is shared
                 plain = time.perf_counter()
-                for _ in range(max(1, n // 5)):
-                    node.on_evaluate_posture(req, EvaluatePosture.Response())
+                for j in range(max(1, n // 5)):
+                    node.on_evaluate_posture(reqs[j % VARIANTS], EvaluatePosture.Response())
                 runs.append((time.perf_counter() - plain) / max(1, n // 5))
             plain = min(runs)
             out.write(f'\n== {name}: {plain * 1e3:.3f} ms per callback without the profiler '
@@ -134,18 +149,20 @@ def main(argv=None) -> int:
     try:
         assert caller.wait(Trigger, '/bench_empty', 120) and caller.wait(
             EvaluatePosture, '/evaluate_posture', 120)
-        for k, fields in CASES.items():                # warm up, and every case answers
-            r = caller.call(EvaluatePosture, '/evaluate_posture', **fields)
-            assert r.success, (k, r.message)
+        for k, fields in CASES.items():                # warm up, and every posture answers
+            for j in range(VARIANTS):
+                r = caller.call(EvaluatePosture, '/evaluate_posture', **varied(fields, j))
+                assert r.success, (k, j, r.message)
         for _ in range(20):
             caller.call(Trigger, '/bench_empty')
-        for _ in range(args.rounds):
+        for j in range(args.rounds):
             t0 = time.perf_counter()
             caller.call(Trigger, '/bench_empty')
             times['empty'].append(time.perf_counter() - t0)
             for k, fields in CASES.items():
+                req = varied(fields, j)
                 t0 = time.perf_counter()
-                caller.call(EvaluatePosture, '/evaluate_posture', **fields)
+                caller.call(EvaluatePosture, '/evaluate_posture', **req)
                 times[k].append(time.perf_counter() - t0)
     finally:
         node.destroy_node()
