@@ -31,7 +31,7 @@ from ..core.errors import RequestError
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, sign_vectors)
-from .elastic import elastic_parts
+from .elastic import _elastic_parts_one, elastic_parts
 from .force_capability import capability_small, force_radius, payload_capacity
 from .generalized_weight import generalized_weight
 from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
@@ -176,7 +176,12 @@ class Analyzer:
         F = np.asarray(self.balanced(mechanism).force, float)
         if np.any(F[:2]):
             raise RequestError(f'{mechanism}: the elastic model takes a vertical platform force')
-        theta, P = s.posture(theta=np.atleast_2d(Q))
+        Q = np.atleast_2d(Q)
+        if len(Q) == 1:                 # one request: the posture's geometry built once
+            _, _, legs = s.posture_one(Q)
+            dg, d1 = _elastic_parts_one(s, legs, payload=s.data.payload + payload)
+            return (dg + float(F[2]) * d1)[None], dg[None]
+        theta, P = s.posture(theta=Q)
         dg, d1 = elastic_parts(s, theta, P, payload=s.data.payload + payload)
         return dg + float(F[2]) * d1, dg
 

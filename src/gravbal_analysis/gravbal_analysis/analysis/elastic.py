@@ -67,8 +67,11 @@ def elastic_parts(stiffness, theta, P, *, payload=None, self_weight: bool = True
     s = stiffness
     m = s.model
     n = len(theta)
+    if n == 1:
+        return tuple(x[None] for x in _elastic_parts_one(
+            s, s._forearms_one(theta, P), payload=payload, self_weight=self_weight))
     blocks = s.blocks(theta, P)
-    K = s.condense(*blocks[:3]) if n > 1 else None
+    K = s.condense(*blocks[:3])
     g = np.asarray(m.desc.gravity, float)
     if self_weight:
         f_B, f_P = s.self_weight_loads(theta, P)
@@ -77,17 +80,32 @@ def elastic_parts(stiffness, theta, P, *, payload=None, self_weight: bool = True
     else:
         f_B, f_P = np.zeros((n, 3, 6)), np.zeros((n, 6))
     f_P[:, :3] += _payload(s, payload) * g
-    if n == 1:          # one request: K_BB^-1 [K_BP | f_B] in one LAPACK call (condense's and
-        K_BB, K_BP, K_PP = blocks[:3]           # equivalent_wrench's solves, the same numbers)
-        X = np.linalg.solve(K_BB, np.concatenate([K_BP, np.asarray(f_B, float)[..., None]], 3))
-        K = (K_PP - np.swapaxes(K_BP, -1, -2) @ X[..., :6]).sum(axis=1)
-        F = np.asarray(f_P, float) - np.einsum('nlij,nli->nj', K_BP, X[..., 6])
-    else:
-        F = s.equivalent_wrench(f_B, f_P, blocks)
+    F = s.equivalent_wrench(f_B, f_P, blocks)
     unit = np.zeros((n, 6, 1))
     unit[:, 2, 0] = 1.0
     sol = np.linalg.solve(K, np.concatenate([F[..., None], unit], axis=2))
     return sol[..., 0], sol[..., 1]
+
+
+def _elastic_parts_one(stiffness, legs, *, payload=None, self_weight: bool = True):
+    """``elastic_parts`` of one checked posture, whose legs (e, B) are given
+    (``DeltaStiffness.posture_one`` / ``_forearms_one``): (dX_gravity, dX_1), both (6,), the
+    same loads (F at P: the payload and, when ``self_weight``, the platform's own mass and the
+    rods' share; f_B on the elbows) built in Python floats, and eqs. 22-23's two solves with
+    two right-hand sides each (``DeltaStiffness.solve_one``)."""
+    s = stiffness
+    g = s.model.desc.gravity
+    mass = _payload(s, payload)
+    if self_weight:
+        f_B, f_P = s._self_weight_one(legs[1])
+        own = _platform_own_mass(s)
+        for k in range(3):
+            f_P[k] = (f_P[k] + own * g[k]) + mass * g[k]
+    else:
+        f_B, f_P = [[0.0] * 6] * 3, [0.0] * 6
+        for k in range(3):
+            f_P[k] = 0.0 + mass * g[k]
+    return s.solve_one(legs, f_B, f_P)
 
 
 def elastic_displacement(stiffness, P=None, *, theta=None, payload=None, force: float = 0.0,

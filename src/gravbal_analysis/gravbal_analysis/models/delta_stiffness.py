@@ -157,17 +157,36 @@ class DeltaStiffness:
         """|det(n_1, n_2, n_3)| (N,) of the parallelograms' unit normals n_i = v_i x e_i, in
         [0, 1]: zero at the constraint singularity (module docstring)."""
         if len(theta) == 1:                      # a single request: Python floats
-            e = self._forearms_one(theta, P)[0]
-            n = []
-            for v, ei in zip(self._v, e):
-                c = cross3(v, ei)
-                norm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
-                n.append([x / norm for x in c])
-            return np.array([abs(det3(n))])
+            return np.array([self._constraint_one(self._forearms_one(theta, P)[0])])
         e, _, _, _ = self.model.forearms(theta, P)
         n = cross(self.model.v[None], e)
         n = n / np.linalg.norm(n, axis=-1, keepdims=True)
         return np.abs(np.linalg.det(n))
+
+    def posture_one(self, theta):
+        """``posture(theta=theta)`` of one posture (1, 3), checked the same way (the same
+        errors and messages): (theta, P) both (1, 3), and the legs (e, B) of ``_forearms_one``
+        for :meth:`solve_one`, so that the geometry is built once per request."""
+        m = self.model
+        theta = _rows(theta, 'actuated angles')
+        if len(theta) != 1:
+            raise ValueError(f'posture_one takes one posture, got {len(theta)}')
+        P = m.forward_kinematics(theta)
+        legs = self._forearms_one(theta, P)
+        if self._constraint_one(legs[0]) < SINGULAR_TOL:
+            raise SingularPostureError(
+                f'singular posture at platform {_fmt(P[0])} m: constraint singularity (the '
+                f'three parallelograms\' normals are coplanar, the platform can turn)')
+        return theta, P, legs
+
+    def _constraint_one(self, e) -> float:
+        """``constraint_measure`` of one posture from its forearms e (lists), Python floats."""
+        n = []
+        for v, ei in zip(self._v, e):
+            c = cross3(v, ei)
+            norm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+            n.append([x / norm for x in c])
+        return abs(det3(n))
 
     def _forearms_one(self, theta, P):
         """``model.forearms`` (e, B) of one posture, as lists (legs, 3), in Python floats: the
@@ -176,7 +195,7 @@ class DeltaStiffness:
         th = np.asarray(theta, float)[0]
         cs, sn = np.cos(th).tolist(), np.sin(th).tolist()
         la, r = m.la, m.r
-        p = [float(x) for x in np.asarray(P, float)[0]]
+        p = np.asarray(P, float)[0].tolist()
         e, B = [], []
         for A, u, c, s_ in zip(self._A, self._u, cs, sn):
             b = [A[0] + la * (c * u[0] - s_ * 0.0), A[1] + la * (c * u[1] - s_ * 0.0),
@@ -257,20 +276,29 @@ class DeltaStiffness:
         g = np.asarray(m.desc.gravity, float)
         n = len(theta)
         if n == 1:                      # a single request: the posture-free parts are constants
-            key = (bool(arms), bool(rods), bool(elbows))
-            if key not in self._loads:
-                f_B, f_P = self._self_weight_loads(np.zeros((1, 3)), arms, rods, elbows, g)
-                f_B[..., 3:] = 0.0
-                self._loads[key] = (f_B, f_P)
-            f_B, f_P = (x.copy() for x in self._loads[key])
-            if arms:
-                _, B = self._forearms_one(theta, np.zeros((1, 3)))
-                q = (m.m_arm * g / m.la).tolist()
-                c = -(m.la ** 2 / 12.0)
-                f_B[0, :, 3:] = [[c * x for x in cross3([(b[k] - A[k]) / m.la for k in range(3)],
-                                                         q)] for A, b in zip(self._A, B)]
-            return f_B, f_P
+            _, B = self._forearms_one(theta, np.zeros((1, 3)))
+            f_B, f_P = self._self_weight_one(B, arms, rods, elbows)
+            return np.array([f_B]), np.array([f_P])
         return self._self_weight_loads(theta, arms, rods, elbows, g)
+
+    def _self_weight_one(self, B, arms=True, rods=True, elbows=True):
+        """``self_weight_loads`` of one posture from its elbows B (lists, ``_forearms_one``):
+        f_B (3 legs x 6) and f_P (6), new lists in Python floats. The posture-free parts are
+        kept constants; the arm's consistent moment -(l_A^2 / 12) w_i x q depends on the
+        posture (module docstring)."""
+        m = self.model
+        key = (bool(arms), bool(rods), bool(elbows))
+        if key not in self._loads:
+            g = np.asarray(m.desc.gravity, float)
+            f_B, f_P = self._self_weight_loads(np.zeros((1, 3)), arms, rods, elbows, g)
+            self._loads[key] = ([row[:3] for row in f_B[0].tolist()], f_P[0].tolist(),
+                                (m.m_arm * g / m.la).tolist())
+        f_B3, f_P, q = self._loads[key]
+        if not arms:
+            return [row + [0.0, 0.0, 0.0] for row in f_B3], list(f_P)
+        la, c = m.la, -(m.la ** 2 / 12.0)
+        return ([row + [c * x for x in cross3([(b[k] - A[k]) / la for k in range(3)], q)]
+                 for row, A, b in zip(f_B3, self._A, B)], list(f_P))
 
     def _self_weight_loads(self, theta, arms, rods, elbows, g):
         m = self.model
@@ -298,6 +326,48 @@ class DeltaStiffness:
         K_BB, K_BP = blocks[0], blocks[1]
         y = np.linalg.solve(K_BB, np.asarray(f_B, float)[..., None])[..., 0]
         return np.asarray(f_P, float) - np.einsum('nlij,nli->nj', K_BP, y)
+
+    def solve_one(self, legs, f_B, f_P):
+        """Eqs. 22-23 at one posture, with two right-hand sides: (K^-1 F_eq, K^-1 e_z), both
+        (6,), F_eq the platform wrench equivalent to the elbow loads f_B (3 legs x 6) and the
+        platform load f_P (6) (``equivalent_wrench``), e_z = (0, 0, 1, 0, 0, 0).
+
+        ``legs`` is (e, B) of ``_forearms_one``. The same matrices as ``blocks`` and
+        ``condense`` (module docstring): the rods' rows a = (e_hat, rho x e_hat) of the three
+        legs at once give K_BB, K_BP, K_PP from one Gram product [a_B | a_P]^T [a_B | a_P];
+        one LAPACK call solves K_BB,i [X_i | y_i] = [K_BP,i | f_B,i] for the three legs, and
+        one more K [dX_g | dX_1] = [F_eq | e_z] (eq. 22, dX = K^-1 F)."""
+        m = self.model
+        la, lb, hs = m.la, m.lb, self.half_spacing
+        e, B = legs
+        R, rows = [], []
+        for A, v, ru, b, ei in zip(self._A, self._v, self._ru, B, e):
+            w = [(b[k] - A[k]) / la for k in range(3)]
+            R.append([w, v, cross3(w, v)])
+            eh = [x / lb for x in ei]
+            leg = []
+            for o in ([hs * x for x in v], [hs * -x for x in v]):
+                leg.append(eh + cross3(o, eh) + eh
+                           + cross3([ru[0] + o[0], ru[1] + o[1], ru[2] + o[2]], eh))
+            rows.append(leg)
+        R6 = np.zeros((3, 6, 6))
+        R6[:, :3, :3] = R6[:, 3:, 3:] = R
+        a = np.array(rows)                                   # (3 legs, 2 rods, [a_B | a_P])
+        G = np.einsum('lri,lrj->lij', a, a)                  # (3, 12, 12)
+        k = self.k_rod
+        K_BB = R6.transpose(0, 2, 1) @ self.arm_local @ R6 + k * G[:, :6, :6]
+        K_BP = -k * G[:, :6, 6:]
+        rhs = np.empty((3, 6, 7))
+        rhs[:, :, :6] = K_BP
+        rhs[:, :, 6] = f_B
+        X = np.linalg.solve(K_BB, rhs)
+        K = (k * G[:, 6:, 6:] - K_BP.transpose(0, 2, 1) @ X[:, :, :6]).sum(axis=0)
+        rhs = np.zeros((6, 2))
+        rhs[:, 0] = f_P
+        rhs[:, 0] -= np.einsum('lij,li->j', K_BP, X[:, :, 6])
+        rhs[2, 1] = 1.0
+        sol = np.linalg.solve(K, rhs)
+        return sol[:, 0], sol[:, 1]
 
     def solve(self, theta, P, wrench, f_B=None):
         """Displacements under a platform wrench (N, 6) plus optional elbow loads f_B (N, 3, 6):
