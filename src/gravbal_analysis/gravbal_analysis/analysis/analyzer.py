@@ -173,17 +173,17 @@ class Analyzer:
         s = self.robot.stiffness
         if s is None:
             return None
-        F = np.asarray(self.balanced(mechanism).force, float)
-        if np.any(F[:2]):
+        fx, fy, fz = np.asarray(self.balanced(mechanism).force, float).tolist()
+        if fx or fy:
             raise RequestError(f'{mechanism}: the elastic model takes a vertical platform force')
         Q = np.atleast_2d(Q)
         if len(Q) == 1:                 # one request: the posture's geometry built once
             _, _, legs = s.posture_one(Q)
             dg, d1 = _elastic_parts_one(s, legs, payload=s.data.payload + payload)
-            return (dg + float(F[2]) * d1)[None], dg[None]
+            return (dg + fz * d1)[None], dg[None]
         theta, P = s.posture(theta=Q)
         dg, d1 = elastic_parts(s, theta, P, payload=s.data.payload + payload)
-        return dg + float(F[2]) * d1, dg
+        return dg + fz * d1, dg
 
     # -- ageing and wear (robots with an error model) -------------------------------------------
     def require_error_model(self, what: str):

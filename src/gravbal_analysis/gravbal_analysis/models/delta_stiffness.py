@@ -132,6 +132,8 @@ class DeltaStiffness:
         self._u, self._v, self._A = m.u.tolist(), m.v.tolist(), m.A.tolist()
         self._ru = (m.r * m.u).tolist()
         self._loads = {}                         # (arms, rods, elbows) -> (f_B, f_P) constants
+        self._unit_rhs = np.zeros((6, 2))        # solve_one's right-hand sides: [F_eq | e_z]
+        self._unit_rhs[2, 1] = 1.0
 
     # -- postures ------------------------------------------------------------------------------
     def posture(self, P=None, theta=None):
@@ -340,32 +342,30 @@ class DeltaStiffness:
         m = self.model
         la, lb, hs = m.la, m.lb, self.half_spacing
         e, B = legs
-        R, rows = [], []
-        for A, v, ru, b, ei in zip(self._A, self._v, self._ru, B, e):
+        rows = []                 # per leg: R6 (6 rows), the rods' [a_B | a_P] (2 x 2), f_B
+        for A, v, ru, b, ei, fb in zip(self._A, self._v, self._ru, B, e, f_B):
             w = [(b[k] - A[k]) / la for k in range(3)]
-            R.append([w, v, cross3(w, v)])
+            z = cross3(w, v)
             eh = [x / lb for x in ei]
-            leg = []
+            leg = [w + [0.0, 0.0, 0.0], v + [0.0, 0.0, 0.0], z + [0.0, 0.0, 0.0],
+                   [0.0, 0.0, 0.0] + w, [0.0, 0.0, 0.0] + v, [0.0, 0.0, 0.0] + z]
             for o in ([hs * x for x in v], [hs * -x for x in v]):
-                leg.append(eh + cross3(o, eh) + eh
-                           + cross3([ru[0] + o[0], ru[1] + o[1], ru[2] + o[2]], eh))
+                leg.append(eh + cross3(o, eh))
+                leg.append(eh + cross3([ru[0] + o[0], ru[1] + o[1], ru[2] + o[2]], eh))
+            leg.append(fb)
             rows.append(leg)
-        R6 = np.zeros((3, 6, 6))
-        R6[:, :3, :3] = R6[:, 3:, 3:] = R
-        a = np.array(rows)                                   # (3 legs, 2 rods, [a_B | a_P])
+        rows = np.array(rows)                                # (3 legs, 11, 6)
+        R6 = rows[:, :6]
+        a = rows[:, 6:10].reshape(3, 2, 12)                  # (3 legs, 2 rods, [a_B | a_P])
         G = np.einsum('lri,lrj->lij', a, a)                  # (3, 12, 12)
         k = self.k_rod
         K_BB = R6.transpose(0, 2, 1) @ self.arm_local @ R6 + k * G[:, :6, :6]
         K_BP = -k * G[:, :6, 6:]
-        rhs = np.empty((3, 6, 7))
-        rhs[:, :, :6] = K_BP
-        rhs[:, :, 6] = f_B
-        X = np.linalg.solve(K_BB, rhs)
+        X = np.linalg.solve(K_BB, np.concatenate((K_BP, rows[:, 10:].transpose(0, 2, 1)), 2))
         K = (k * G[:, 6:, 6:] - K_BP.transpose(0, 2, 1) @ X[:, :, :6]).sum(axis=0)
-        rhs = np.zeros((6, 2))
+        rhs = self._unit_rhs.copy()                          # [0 | e_z]
         rhs[:, 0] = f_P
         rhs[:, 0] -= np.einsum('lij,li->j', K_BP, X[:, :, 6])
-        rhs[2, 1] = 1.0
         sol = np.linalg.solve(K, rhs)
         return sol[:, 0], sol[:, 1]
 
