@@ -134,6 +134,15 @@ class DeltaStiffness:
         self._loads = {}                         # (arms, rods, elbows) -> (f_B, f_P) constants
         self._unit_rhs = np.zeros((6, 2))        # solve_one's right-hand sides: [F_eq | e_z]
         self._unit_rhs[2, 1] = 1.0
+        # solve_one's per-leg constants: R6's rows (0, v) and (v, 0) as flat pieces, and the
+        # rods' joint offsets rho from B (+-(d/2) v) and from P (r u +- (d/2) v)
+        hs = self.half_spacing
+        self._vrows = [(v + [0.0, 0.0, 0.0], [0.0, 0.0, 0.0] + v) for v in self._v]
+        self._rho = []
+        for v, ru in zip(self._v, self._ru):
+            o1, o2 = [hs * x for x in v], [hs * -x for x in v]
+            self._rho.append((o1, [ru[k] + o1[k] for k in range(3)],
+                              o2, [ru[k] + o2[k] for k in range(3)]))
 
     # -- postures ------------------------------------------------------------------------------
     def posture(self, P=None, theta=None):
@@ -339,22 +348,30 @@ class DeltaStiffness:
         legs at once give K_BB, K_BP, K_PP from one Gram product [a_B | a_P]^T [a_B | a_P];
         one LAPACK call solves K_BB,i [X_i | y_i] = [K_BP,i | f_B,i] for the three legs, and
         one more K [dX_g | dX_1] = [F_eq | e_z] (eq. 22, dX = K^-1 F)."""
-        m = self.model
-        la, lb, hs = m.la, m.lb, self.half_spacing
+        la, lb = self.model.la, self.model.lb
         e, B = legs
-        rows = []                 # per leg: R6 (6 rows), the rods' [a_B | a_P] (2 x 2), f_B
-        for A, v, ru, b, ei, fb in zip(self._A, self._v, self._ru, B, e, f_B):
-            w = [(b[k] - A[k]) / la for k in range(3)]
-            z = cross3(w, v)
-            eh = [x / lb for x in ei]
-            leg = [w + [0.0, 0.0, 0.0], v + [0.0, 0.0, 0.0], z + [0.0, 0.0, 0.0],
-                   [0.0, 0.0, 0.0] + w, [0.0, 0.0, 0.0] + v, [0.0, 0.0, 0.0] + z]
-            for o in ([hs * x for x in v], [hs * -x for x in v]):
-                leg.append(eh + cross3(o, eh))
-                leg.append(eh + cross3([ru[0] + o[0], ru[1] + o[1], ru[2] + o[2]], eh))
-            leg.append(fb)
-            rows.append(leg)
-        rows = np.array(rows)                                # (3 legs, 11, 6)
+        Z = [0.0, 0.0, 0.0]
+        flat = []                 # per leg: R6 (6 rows), the rods' [a_B | a_P] (2 x 2), f_B
+        for A, v, vrows, (o1, q1, o2, q2), b, ei, fb in zip(
+                self._A, self._v, self._vrows, self._rho, B, e, f_B):
+            w = [(b[0] - A[0]) / la, (b[1] - A[1]) / la, (b[2] - A[2]) / la]
+            z = [w[1] * v[2] - w[2] * v[1], w[2] * v[0] - w[0] * v[2], w[0] * v[1] - w[1] * v[0]]
+            eh = [ei[0] / lb, ei[1] / lb, ei[2] / lb]
+            flat += w                            # R6 = [[R, 0], [0, R]], R's rows w, v, w x v
+            flat += Z
+            flat += vrows[0]
+            flat += z
+            flat += Z
+            flat += Z
+            flat += w
+            flat += vrows[1]
+            flat += Z
+            flat += z
+            for o in (o1, q1, o2, q2):
+                flat += eh
+                flat += cross3(o, eh)
+            flat += fb
+        rows = np.fromiter(flat, float, 198).reshape(3, 11, 6)
         R6 = rows[:, :6]
         a = rows[:, 6:10].reshape(3, 2, 12)                  # (3 legs, 2 rods, [a_B | a_P])
         G = np.einsum('lri,lrj->lij', a, a)                  # (3, 12, 12)
