@@ -186,3 +186,73 @@ def test_report_elastic_fields_are_the_batch(an, stiff, postures, mechanism, pay
         assert close(rep.elastic_displacement_unbalanced, wo[0])
         assert 'no elastic displacement' not in rep.message
     assert n_singular >= 1
+
+
+# -- the one-posture forward kinematics (DeltaModel._forward_one) --------------------------------
+
+def numpy_forward(m, th):
+    """forward_kinematics(th, check=True) of one posture through the batched numpy path."""
+    B, _, _ = m.elbows(th)
+    P = m._platform(th, B, True)
+    m.check_singular(th, P)
+    return P
+
+
+def boundary_postures(m, n=12):
+    """Reachable postures at the workspace's lateral boundary (bisection on reachability along
+    rays at z = -1 m): a leg stretched, the serial measure from ~1e-8 up to ~1e-3."""
+    out = []
+    for k, a in enumerate(np.linspace(0, 2 * np.pi, n, endpoint=False)):
+        d = np.array([np.cos(a), np.sin(a), 0.0])
+        lo, hi = 0.0, 3.0
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            ok = np.isfinite(m.inverse_kinematics(np.array([[0, 0, -1.0]]) + mid * d,
+                                                  check=False)).all()
+            lo, hi = (mid, hi) if ok else (lo, mid)
+        for back in (0.0, 1e-12, 1e-9, 1e-7, 1e-5):
+            out.append(m.inverse_kinematics(np.array([[0, 0, -1.0]]) + (lo - back) * d,
+                                            check=False)[0])
+    return np.array(out)
+
+
+def test_forward_one_is_the_numpy_path(stiff, postures):
+    """P of one posture (Python floats) against the numpy formulas to 1e-12 relative (bit for
+    bit on the numpy build this was written on: counted, not asserted), and the same refusals
+    (unassembled, serial, parallel and nothing else) with the same messages."""
+    m = stiff.model
+    th_all = np.concatenate([postures, boundary_postures(m)])
+    kinds, n_python, n_equal = set(), 0, 0
+    for th in th_all:
+        th = th[None]
+        ref = _outcome(lambda: numpy_forward(m, th))
+        m._last_fk = None
+        got = _outcome(lambda: m.forward_kinematics(th))
+        one = m._forward_one(th)
+        if isinstance(ref[0], type):
+            assert got == ref
+            assert one is None
+            kinds.add((ref[0].__name__, ref[1].split(': ')[-1].split(' (')[0]))
+            continue
+        assert not isinstance(got[0], type), got
+        assert close(got, ref) and got.shape == (1, 3)
+        if one is not None:
+            n_python += 1
+            n_equal += np.array_equal(one, ref)
+    assert n_python >= 400 and n_equal >= 1
+    assert kinds == {('UnreachableError', 'the parallelograms cannot be assembled'),
+                     ('SingularPostureError', 'serial singularity')}
+
+
+def test_forward_one_cache_and_batches(stiff, postures):
+    """A posture asked alone and as a row of a batch: the same P (1e-12); the remembered last
+    posture is returned as a copy (changing it changes nothing)."""
+    m = stiff.model
+    th = postures[:50]
+    P = m.forward_kinematics(th, check=False)
+    ok = np.all(np.isfinite(P), axis=1)
+    for k in np.flatnonzero(ok)[:30]:
+        a = m.forward_kinematics(th[k:k + 1])
+        a[0, 0] += 1.0                                  # the caller's copy
+        b = m.forward_kinematics(th[k:k + 1])
+        assert close(b[0], P[k])

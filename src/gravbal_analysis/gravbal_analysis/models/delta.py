@@ -40,7 +40,7 @@ import numpy as np
 
 from ..core.errors import RequestError
 from ..core.terms import DynamicTerms
-from ..core.vec3 import cross
+from ..core.vec3 import cross, det3
 
 __all__ = ['DeltaPostureError', 'UnreachableError', 'SingularPostureError', 'DeltaModel',
            'LUMPINGS', 'SINGULAR_TOL']
@@ -180,6 +180,10 @@ class DeltaModel:
         return self._forward_kinematics(th, check)
 
     def _forward_kinematics(self, th, check):
+        if check and len(th) == 1:
+            P = self._forward_one(th)
+            if P is not None:
+                return P
         B, _, _ = self.elbows(th)
         P = self._platform(th, B, check)
         if check:
@@ -234,6 +238,63 @@ class DeltaModel:
                 f'actuated angles {_fmt(th[rows[0]])} rad: the parallelograms cannot be '
                 f'assembled (no platform position)')
         return np.where(bad[:, None], np.nan, P)
+
+    def _forward_one(self, th):
+        """``_forward_kinematics(th, check=True)`` of one posture (1, 3) in Python floats: P
+        (1, 3), or None where the numpy path decides (a degenerate, unassembled or singular
+        posture: it raises with its message, or, at a measure within rounding of SINGULAR_TOL,
+        accepts).
+
+        The same formulas as ``_platform`` (the three spheres of radius l_B about
+        S_i = B_i - r u_i) in the same operations: numpy's three-term einsum dot products add
+        (x_0 y_0 + x_2 y_2) + x_1 y_1, and the 2 x 2 Gram matrix D D^T stays one numpy product
+        (its BLAS kernel fuses multiply-adds); so P is numpy's to the bit on this numpy build,
+        and otherwise to rounding. The singularity measures of ``singularity_measures``
+        (|e_i.dB_i| / (l_A l_B), |det E| / l_B^3) are checked in Python floats."""
+        A, U, RU, _ = self._consts
+        la, lb = self.la, self.lb
+        cs, sn = np.cos(th[0]).tolist(), np.sin(th[0]).tolist()
+        B, S, dB = [], [], []
+        for (ax, ay, az), (ux, uy, uz), (rx, ry, rz), c, s in zip(A, U, RU, cs, sn):
+            b = (ax + la * (c * ux - s * 0.0), ay + la * (c * uy - s * 0.0),
+                 az + la * (c * uz - s * 1.0))
+            B.append(b)
+            S.append((b[0] - rx, b[1] - ry, b[2] - rz))
+            dB.append((la * (-s * ux - c * 0.0), la * (-s * uy - c * 0.0),
+                       la * (-s * uz - c * 1.0)))
+        (s0x, s0y, s0z), S1, S2 = S
+        d1x, d1y, d1z = S1[0] - s0x, S1[1] - s0y, S1[2] - s0z
+        d2x, d2y, d2z = S2[0] - s0x, S2[1] - s0y, S2[2] - s0z
+        nx, ny, nz = d1y * d2z - d1z * d2y, d1z * d2x - d1x * d2z, d1x * d2y - d1y * d2x
+        nn = (nx * nx + nz * nz) + ny * ny
+        if not (nn > 0 and math.sqrt(nn) > SINGULAR_TOL * lb ** 2):
+            return None
+        sq = [(x * x + z * z) + y * y for x, y, z in S]
+        D = [[2 * d1x, 2 * d1y, 2 * d1z], [2 * d2x, 2 * d2y, 2 * d2z]]
+        Da = np.array(D)
+        (g00, g01), (g10, g11) = (Da @ Da.T).tolist()
+        det = g00 * g11 - g01 * g10
+        r0, r1 = sq[1] - sq[0], sq[2] - sq[0]
+        y0, y1 = (g11 * r0 - g01 * r1) / det, (g00 * r1 - g10 * r0) / det
+        p0 = [D[0][i] * y0 + D[1][i] * y1 for i in range(3)]
+        wx, wy, wz = p0[0] - s0x, p0[1] - s0y, p0[2] - s0z
+        b = 2 * ((nx * wx + nz * wz) + ny * wy)
+        disc = b * b - 4 * nn * (((wx * wx + wz * wz) + wy * wy) - lb ** 2)
+        if not disc >= 0.0:
+            return None
+        root = math.sqrt(disc)
+        t1, t2 = (-b - root) / (2 * nn), (-b + root) / (2 * nn)
+        t = t1 if p0[2] + t1 * nz <= p0[2] + t2 * nz else t2
+        P = [p0[0] + t * nx, p0[1] + t * ny, p0[2] + t * nz]
+        # singularity_measures: e_i = P + r u_i - B_i
+        e = [[P[k] + ru[k] - bi[k] for k in range(3)] for ru, bi in zip(RU, B)]
+        tol, s_min = SINGULAR_TOL, la * lb
+        for ei, di in zip(e, dB):
+            if not abs((ei[0] * di[0] + ei[2] * di[2]) + ei[1] * di[1]) / s_min >= tol:
+                return None
+        if not abs(det3(e)) / lb ** 3 >= tol:
+            return None
+        return np.array([P])
 
     def forearms(self, theta, P):
         """e_i = C_i - B_i, (N, 3 legs, 3), with B and its derivatives."""
