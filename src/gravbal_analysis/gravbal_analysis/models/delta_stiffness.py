@@ -344,14 +344,20 @@ class DeltaStiffness:
         platform load f_P (6) (``equivalent_wrench``), e_z = (0, 0, 1, 0, 0, 0).
 
         ``legs`` is (e, B) of ``_forearms_one``. The same matrices as ``blocks`` and
-        ``condense`` (module docstring): the rods' rows a = (e_hat, rho x e_hat) of the three
-        legs at once give K_BB, K_BP, K_PP from one Gram product [a_B | a_P]^T [a_B | a_P];
-        one LAPACK call solves K_BB,i [X_i | y_i] = [K_BP,i | f_B,i] for the three legs, and
-        one more K [dX_g | dX_1] = [F_eq | e_z] (eq. 22, dX = K^-1 F)."""
+        ``condense`` (module docstring, eq. 22's static condensation): the rods' rows
+        a = (e_hat, rho x e_hat) of the three legs at once give K_BB, K_BP, K_PP from one
+        einsum sum_r [a_B | a_P]_r^T [a_B | a_P]_r; one LAPACK call solves
+        K_BB,i [X_i | y_i] = [K_BP,i | f_B,i] for the three legs, and one more
+        K [dX_g | dX_1] = [F_eq | e_z] (eq. 22, dX = K^-1 F; eq. 23's F_bal e_z term).
+
+        The operations are ``blocks``' and ``condense``'s, to the bit: K = sum K_PP - K_PB X
+        cancels most of K_PP (the arm is far softer than the rods), so one ulp moved in K_BB
+        (a BLAS product for the rods' Gram sums, fused multiply-adds, instead of einsum's)
+        moves dX by ~1e-11 relative."""
         la, lb = self.model.la, self.model.lb
         e, B = legs
         Z = [0.0, 0.0, 0.0]
-        flat = []                 # per leg: R6 (6 rows), the rods' [a_B | a_P] (2 x 2), f_B
+        flat = []                 # per leg (11 x 6): R6, the 2 rods' a_B and a_P, f_B
         for A, v, vrows, (o1, q1, o2, q2), b, ei, fb in zip(
                 self._A, self._v, self._vrows, self._rho, B, e, f_B):
             w = [(b[0] - A[0]) / la, (b[1] - A[1]) / la, (b[2] - A[2]) / la]
