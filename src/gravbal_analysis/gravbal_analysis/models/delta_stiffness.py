@@ -132,6 +132,17 @@ class DeltaStiffness:
         self._u, self._v, self._A = m.u.tolist(), m.v.tolist(), m.A.tolist()
         self._ru = (m.r * m.u).tolist()
         self._loads = {}                         # (arms, rods, elbows) -> (f_B, f_P) constants
+        self._unit_rhs = np.zeros((6, 2))        # solve_one's right-hand sides: [F_eq | e_z]
+        self._unit_rhs[2, 1] = 1.0
+        # solve_one's per-leg constants: R6's rows (0, v) and (v, 0) as flat pieces, and the
+        # rods' joint offsets rho from B (+-(d/2) v) and from P (r u +- (d/2) v)
+        hs = self.half_spacing
+        self._vrows = [(v + [0.0, 0.0, 0.0], [0.0, 0.0, 0.0] + v) for v in self._v]
+        self._rho = []
+        for v, ru in zip(self._v, self._ru):
+            o1, o2 = [hs * x for x in v], [hs * -x for x in v]
+            self._rho.append((o1, [ru[k] + o1[k] for k in range(3)],
+                              o2, [ru[k] + o2[k] for k in range(3)]))
 
     # -- postures ------------------------------------------------------------------------------
     def posture(self, P=None, theta=None):
@@ -157,17 +168,36 @@ class DeltaStiffness:
         """|det(n_1, n_2, n_3)| (N,) of the parallelograms' unit normals n_i = v_i x e_i, in
         [0, 1]: zero at the constraint singularity (module docstring)."""
         if len(theta) == 1:                      # a single request: Python floats
-            e = self._forearms_one(theta, P)[0]
-            n = []
-            for v, ei in zip(self._v, e):
-                c = cross3(v, ei)
-                norm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
-                n.append([x / norm for x in c])
-            return np.array([abs(det3(n))])
+            return np.array([self._constraint_one(self._forearms_one(theta, P)[0])])
         e, _, _, _ = self.model.forearms(theta, P)
         n = cross(self.model.v[None], e)
         n = n / np.linalg.norm(n, axis=-1, keepdims=True)
         return np.abs(np.linalg.det(n))
+
+    def posture_one(self, theta):
+        """``posture(theta=theta)`` of one posture (1, 3), checked the same way (the same
+        errors and messages): (theta, P) both (1, 3), and the legs (e, B) of ``_forearms_one``
+        for :meth:`solve_one`, so that the geometry is built once per request."""
+        m = self.model
+        theta = _rows(theta, 'actuated angles')
+        if len(theta) != 1:
+            raise ValueError(f'posture_one takes one posture, got {len(theta)}')
+        P = m.forward_kinematics(theta)
+        legs = self._forearms_one(theta, P)
+        if self._constraint_one(legs[0]) < SINGULAR_TOL:
+            raise SingularPostureError(
+                f'singular posture at platform {_fmt(P[0])} m: constraint singularity (the '
+                f'three parallelograms\' normals are coplanar, the platform can turn)')
+        return theta, P, legs
+
+    def _constraint_one(self, e) -> float:
+        """``constraint_measure`` of one posture from its forearms e (lists), Python floats."""
+        n = []
+        for v, ei in zip(self._v, e):
+            c = cross3(v, ei)
+            norm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+            n.append([x / norm for x in c])
+        return abs(det3(n))
 
     def _forearms_one(self, theta, P):
         """``model.forearms`` (e, B) of one posture, as lists (legs, 3), in Python floats: the
@@ -176,7 +206,7 @@ class DeltaStiffness:
         th = np.asarray(theta, float)[0]
         cs, sn = np.cos(th).tolist(), np.sin(th).tolist()
         la, r = m.la, m.r
-        p = [float(x) for x in np.asarray(P, float)[0]]
+        p = np.asarray(P, float)[0].tolist()
         e, B = [], []
         for A, u, c, s_ in zip(self._A, self._u, cs, sn):
             b = [A[0] + la * (c * u[0] - s_ * 0.0), A[1] + la * (c * u[1] - s_ * 0.0),
@@ -257,20 +287,29 @@ class DeltaStiffness:
         g = np.asarray(m.desc.gravity, float)
         n = len(theta)
         if n == 1:                      # a single request: the posture-free parts are constants
-            key = (bool(arms), bool(rods), bool(elbows))
-            if key not in self._loads:
-                f_B, f_P = self._self_weight_loads(np.zeros((1, 3)), arms, rods, elbows, g)
-                f_B[..., 3:] = 0.0
-                self._loads[key] = (f_B, f_P)
-            f_B, f_P = (x.copy() for x in self._loads[key])
-            if arms:
-                _, B = self._forearms_one(theta, np.zeros((1, 3)))
-                q = (m.m_arm * g / m.la).tolist()
-                c = -(m.la ** 2 / 12.0)
-                f_B[0, :, 3:] = [[c * x for x in cross3([(b[k] - A[k]) / m.la for k in range(3)],
-                                                         q)] for A, b in zip(self._A, B)]
-            return f_B, f_P
+            _, B = self._forearms_one(theta, np.zeros((1, 3)))
+            f_B, f_P = self._self_weight_one(B, arms, rods, elbows)
+            return np.array([f_B]), np.array([f_P])
         return self._self_weight_loads(theta, arms, rods, elbows, g)
+
+    def _self_weight_one(self, B, arms=True, rods=True, elbows=True):
+        """``self_weight_loads`` of one posture from its elbows B (lists, ``_forearms_one``):
+        f_B (3 legs x 6) and f_P (6), new lists in Python floats. The posture-free parts are
+        kept constants; the arm's consistent moment -(l_A^2 / 12) w_i x q depends on the
+        posture (module docstring)."""
+        m = self.model
+        key = (bool(arms), bool(rods), bool(elbows))
+        if key not in self._loads:
+            g = np.asarray(m.desc.gravity, float)
+            f_B, f_P = self._self_weight_loads(np.zeros((1, 3)), arms, rods, elbows, g)
+            self._loads[key] = ([row[:3] for row in f_B[0].tolist()], f_P[0].tolist(),
+                                (m.m_arm * g / m.la).tolist())
+        f_B3, f_P, q = self._loads[key]
+        if not arms:
+            return [row + [0.0, 0.0, 0.0] for row in f_B3], list(f_P)
+        la, c = m.la, -(m.la ** 2 / 12.0)
+        return ([row + [c * x for x in cross3([(b[k] - A[k]) / la for k in range(3)], q)]
+                 for row, A, b in zip(f_B3, self._A, B)], list(f_P))
 
     def _self_weight_loads(self, theta, arms, rods, elbows, g):
         m = self.model
@@ -298,6 +337,60 @@ class DeltaStiffness:
         K_BB, K_BP = blocks[0], blocks[1]
         y = np.linalg.solve(K_BB, np.asarray(f_B, float)[..., None])[..., 0]
         return np.asarray(f_P, float) - np.einsum('nlij,nli->nj', K_BP, y)
+
+    def solve_one(self, legs, f_B, f_P):
+        """Eqs. 22-23 at one posture, with two right-hand sides: (K^-1 F_eq, K^-1 e_z), both
+        (6,), F_eq the platform wrench equivalent to the elbow loads f_B (3 legs x 6) and the
+        platform load f_P (6) (``equivalent_wrench``), e_z = (0, 0, 1, 0, 0, 0).
+
+        ``legs`` is (e, B) of ``_forearms_one``. The same matrices as ``blocks`` and
+        ``condense`` (module docstring, eq. 22's static condensation): the rods' rows
+        a = (e_hat, rho x e_hat) of the three legs at once give K_BB, K_BP, K_PP from one
+        einsum sum_r [a_B | a_P]_r^T [a_B | a_P]_r; one LAPACK call solves
+        K_BB,i [X_i | y_i] = [K_BP,i | f_B,i] for the three legs, and one more
+        K [dX_g | dX_1] = [F_eq | e_z] (eq. 22, dX = K^-1 F; eq. 23's F_bal e_z term).
+
+        The operations are ``blocks``' and ``condense``'s, to the bit: K = sum K_PP - K_PB X
+        cancels most of K_PP (the arm is far softer than the rods), so one ulp moved in K_BB
+        (a BLAS product for the rods' Gram sums, fused multiply-adds, instead of einsum's)
+        moves dX by ~1e-11 relative."""
+        la, lb = self.model.la, self.model.lb
+        e, B = legs
+        Z = [0.0, 0.0, 0.0]
+        flat = []                 # per leg (11 x 6): R6, the 2 rods' a_B and a_P, f_B
+        for A, v, vrows, (o1, q1, o2, q2), b, ei, fb in zip(
+                self._A, self._v, self._vrows, self._rho, B, e, f_B):
+            w = [(b[0] - A[0]) / la, (b[1] - A[1]) / la, (b[2] - A[2]) / la]
+            z = [w[1] * v[2] - w[2] * v[1], w[2] * v[0] - w[0] * v[2], w[0] * v[1] - w[1] * v[0]]
+            eh = [ei[0] / lb, ei[1] / lb, ei[2] / lb]
+            flat += w                            # R6 = [[R, 0], [0, R]], R's rows w, v, w x v
+            flat += Z
+            flat += vrows[0]
+            flat += z
+            flat += Z
+            flat += Z
+            flat += w
+            flat += vrows[1]
+            flat += Z
+            flat += z
+            for o in (o1, q1, o2, q2):
+                flat += eh
+                flat += cross3(o, eh)
+            flat += fb
+        rows = np.fromiter(flat, float, 198).reshape(3, 11, 6)
+        R6 = rows[:, :6]
+        a = rows[:, 6:10].reshape(3, 2, 12)                  # (3 legs, 2 rods, [a_B | a_P])
+        G = np.einsum('lri,lrj->lij', a, a)                  # (3, 12, 12)
+        k = self.k_rod
+        K_BB = R6.transpose(0, 2, 1) @ self.arm_local @ R6 + k * G[:, :6, :6]
+        K_BP = -k * G[:, :6, 6:]
+        X = np.linalg.solve(K_BB, np.concatenate((K_BP, rows[:, 10:].transpose(0, 2, 1)), 2))
+        K = (k * G[:, 6:, 6:] - K_BP.transpose(0, 2, 1) @ X[:, :, :6]).sum(axis=0)
+        rhs = self._unit_rhs.copy()                          # [0 | e_z]
+        rhs[:, 0] = f_P
+        rhs[:, 0] -= np.einsum('lij,li->j', K_BP, X[:, :, 6])
+        sol = np.linalg.solve(K, rhs)
+        return sol[:, 0], sol[:, 1]
 
     def solve(self, theta, P, wrench, f_B=None):
         """Displacements under a platform wrench (N, 6) plus optional elbow loads f_B (N, 3, 6):
