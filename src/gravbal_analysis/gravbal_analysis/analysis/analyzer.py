@@ -26,11 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.acceleration_radius import BOUNDS
+from ..core.acceleration_radius import BOUNDS, SCALAR_ROWS
 from ..core.errors import RequestError
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
-                            perturbed_balanced, sign_vectors)
+                            perturbed_balanced, rate, request_errors, sign_vectors)
 from .elastic import elastic_parts
 from .force_capability import capability_small, force_radius, payload_capacity
 from .generalized_weight import generalized_weight
@@ -104,16 +104,24 @@ class Analyzer:
                  payload: float = 0.0):
         """(r_o, r_i, MR_p, balanced RadiusResult, unbalanced RadiusResult) for every posture
         (the robot without and with the mechanism evaluated as one batch: ``balanced_radii``)."""
-        if mechanism == 'none':
-            ro = ri = self.radius('none', Q, V, bound, payload=payload)
-        else:
-            if bound not in BOUNDS:
-                raise RequestError(f'unknown torque_bound {bound!r}: use one of '
-                                   f'{", ".join(BOUNDS)}')
-            ro, ri = balanced_radii([self.balanced('none', payload=payload),
-                                     self.balanced(mechanism, payload=payload)], Q, V, bound,
-                                    rows=getattr(self.robot, 'task_rows', None))
-        return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro
+        return self._evaluate(mechanism, Q, V, bound, payload)[:5]
+
+    def _evaluate(self, mechanism: str, Q, V=None, bound: str = 'ellipsoid',
+                  payload: float = 0.0, extra=()):
+        """``evaluate``, and the RadiusResults of the balanced robots ``extra`` (a request's
+        perturbed model, eq. 50's r_e) at the same postures, all in one ``balanced_radii``
+        batch (each row gets the numbers it gets alone): (r_o, r_i, MR_p, balanced, unbalanced,
+        [extra results])."""
+        if bound not in BOUNDS:
+            raise RequestError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
+        bals = [self.balanced('none', payload=payload)]
+        if mechanism != 'none':
+            bals.append(self.balanced(mechanism, payload=payload))
+        out = balanced_radii(bals + list(extra), Q, V, bound,
+                             rows=getattr(self.robot, 'task_rows', None))
+        ro, ri = out[0], out[len(bals) - 1]
+        return (ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro,
+                out[len(bals):])
 
     def capability(self, res: RadiusResult, bound: str = 'ellipsoid', Q=None) -> Capability:
         """Generalized weight (Mahjoub sec. 3.3), force radius and payload capacity (ch. 4) of a
@@ -205,6 +213,28 @@ class Analyzer:
             return [float(x) for x in wl['table1_parallelogram_ratio']]
         return self.model_wear_ratios(mechanism)
 
+    def _stacked_error_model(self, mechanism: str, years: float, payload: float):
+        """(AgeingState, perturbed balanced robot) of a single request with ``years`` of
+        service, when its r_e (eq. 50) can join the request's own ``balanced_radii`` batch and
+        get the floats ``deterioration_rate`` gives it: the exact method, one sign
+        combination with a non-zero error state, all task rows, and a batch the small-row
+        kernel takes as it takes each part alone (a 3-joint arm, equal torque limits, at
+        most SCALAR_ROWS rows). Else None (``deterioration_rate`` then evaluates it)."""
+        if (self.deterioration_method != 'exact'
+                or getattr(self.robot, 'task_rows', None) is not None):
+            return None
+        bal = self.balanced(mechanism, payload=payload)
+        state = ageing_state(self.desc, years, self.wear_ratios(mechanism))
+        combos = request_errors(bal, state, self.error_signs)
+        if len(combos) != 1 or combos[0][2] is None:
+            return None
+        pbal = combos[0][2]
+        bals = [self.balanced('none', payload=payload), bal, pbal][mechanism == 'none':]
+        if (len(bals) > SCALAR_ROWS or pbal.arm.nq != 3
+                or not all(np.array_equal(b.limits, bal.limits) for b in bals)):
+            return None
+        return state, pbal
+
     def model_wear_ratios(self, mechanism: str, design: str | None = None) -> list:
         """The joint-force model's wear ratios (mean normal force over the default region)."""
         key = (mechanism, design or self.design)
@@ -250,7 +280,10 @@ class Analyzer:
         v = self.robot.check_values(velocity, 'velocity', allow_empty=True)
         check_fields('EvaluatePosture', position=q, **({} if v is None else {'velocity': v}))
         V = None if v is None else v[None]
-        ro, ri, mr, res, unbal = self.evaluate(mechanism, q[None], V, bound, payload)
+        pbal = (self._stacked_error_model(mechanism, service_years, payload)
+                if service_years > 0 else None)
+        ro, ri, mr, res, unbal, pres = self._evaluate(mechanism, q[None], V, bound, payload,
+                                                      () if pbal is None else (pbal[1],))
         singular = bool(res.singular[0])
         if service_years > 0:
             h = float(hadamard_ratio(res.terms.J)[0])
@@ -284,7 +317,12 @@ class Analyzer:
         grav = unbal.residual[0]
         r_e, dr, residual = ri[0], 0.0, res.residual[0]
         angular, lengths = 0.0, []
-        if service_years > 0:
+        if pbal is not None:            # r_e from the batch above: DR_p, eq. 50
+            state = pbal[0]
+            r_e, dr, residual = pres[0].radius[0], rate(ri[0], pres[0].radius[0]), \
+                pres[0].residual[0]
+            angular, lengths = state.angular_error_deg, list(state.length_error)
+        elif service_years > 0:
             state = ageing_state(self.desc, service_years, self.wear_ratios(mechanism))
             # the as-built radius is ri (deterioration_rate's own takes every task row)
             d, _, re_, used = deterioration_rate(

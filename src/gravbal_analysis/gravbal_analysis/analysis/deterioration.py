@@ -31,7 +31,8 @@ from ..core.errors import RequestError
 from ..core.memo import ObjectCache
 
 __all__ = ['SIGN_MODES', 'METHODS', 'AgeingState', 'error_components', 'ageing_state',
-           'error_state', 'sign_vectors', 'perturbed_balanced', 'deterioration_rate']
+           'error_state', 'sign_vectors', 'perturbed_balanced', 'request_errors',
+           'deterioration_rate', 'rate']
 
 SIGN_MODES = ('positive', 'negative', 'worst')
 METHODS = ('exact', 'first_order')
@@ -62,7 +63,7 @@ def wearing_link_lengths(desc) -> list:
     return list(_CONSTANTS.get(desc, 'lengths', lambda: _wearing_link_lengths(desc)))
 
 
-_CONSTANTS = ObjectCache(8)
+_CONSTANTS = ObjectCache(64)      # per description: its constants and recent ageing states
 
 
 def _wearing_link_lengths(desc) -> tuple:
@@ -72,7 +73,20 @@ def _wearing_link_lengths(desc) -> tuple:
 
 
 def ageing_state(desc, years: float, wear_ratios) -> AgeingState:
-    """Angular error (Table 1 column 2) and length errors (columns 3-8) after ``years``."""
+    """Angular error (Table 1 column 2: ``ageing.angular_error_deg``) and length errors
+    (columns 3-8: ``wear.length_error``, linear Archard wear, eq. 58) after ``years``: a pure
+    function of (description, years, wear ratios), kept per description (frozen, shared)."""
+    ratios = tuple(wear_ratios)
+    if type(years) not in (float, int) or not all(type(r) in (float, int) for r in ratios):
+        return _ageing_state(desc, years, ratios)      # arrays, numpy scalars: not kept
+    key = (type(years), years, tuple(type(r) for r in ratios), ratios)
+    return _STATES.get(desc, key, lambda: _ageing_state(desc, years, ratios))
+
+
+_STATES = ObjectCache(32)
+
+
+def _ageing_state(desc, years, wear_ratios) -> AgeingState:
     em = desc.error_model
     ag, wr = em['ageing'], em['wear']
     ang = float(ageing.angular_error_deg(years, ag['final_error_deg'], ag['horizon_years']))
@@ -123,6 +137,35 @@ def perturbed_balanced(bal: BalancedArm, E) -> BalancedArm:
 
 
 _PERTURBED = ObjectCache(16)
+
+
+def request_errors(bal: BalancedArm, state: AgeingState, signs='positive') -> tuple:
+    """(signs s, error state E, perturbed balanced robot or None where E is zero) for every
+    sign combination of ``signs`` (``sign_vectors``) at the ageing state ``state``: what a
+    request with service_years evaluates besides the posture, a pure function of (bal, state,
+    signs), kept per balanced robot (read-only arrays, shared)."""
+    key = (state, signs if isinstance(signs, str) else tuple(float(x) for x in signs))
+    return _ERRORS.get(bal, key, lambda: _request_errors(bal, state, signs))
+
+
+_ERRORS = ObjectCache(16)
+
+
+def _request_errors(bal, state, signs) -> tuple:
+    out = []
+    for s in sign_vectors(bal.base.desc, signs):
+        E = error_state(bal.base.desc, state, s)
+        pbal = perturbed_balanced(bal, E) if np.any(E) else None
+        s.flags.writeable = False
+        E.flags.writeable = False
+        out.append((s, E, pbal))
+    return tuple(out)
+
+
+def rate(r_i: float, r_e: float) -> float:
+    """DR_p = (r_i - r_e) / r_i (eq. 50) of one posture, 0 where r_i = 0 (the floats of
+    ``deterioration_rate``'s arrays)."""
+    return (r_i - r_e) / r_i if r_i > 0 else 0.0
 
 
 def _perturbed_balanced(bal: BalancedArm, E) -> BalancedArm:
