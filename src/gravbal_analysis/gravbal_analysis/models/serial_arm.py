@@ -152,31 +152,16 @@ class SerialArm:
     def terms(self, Q, V=None) -> DynamicTerms:
         """M, c + g, g, J and Jd qd for every posture (rows of Q, and of V when given)."""
         Q = self._postures(Q)
-        N, n = Q.shape
-        m, d, fid = self.model, self.data, self.end_frame
-        M = np.empty((N, n, n))
-        g = np.empty((N, n))
-        J = np.empty((N, 3, n))
-        jdqd = np.zeros((N, 3))
-        crba, grav, jac = pin.crba, pin.computeGeneralizedGravity, pin.computeFrameJacobian
-        for k in range(N):
-            q = Q[k]
-            M[k] = np.reshape(crba(m, d, q), (n, n))
-            g[k] = grav(m, d, q)
-            J[k] = np.reshape(jac(m, d, q, fid, _LWA), (6, n))[:3]   # (6,) when n = 1
-        # CRBA fills the upper triangle only
-        il = self._lower
-        M[:, il[0], il[1]] = M[:, il[1], il[0]]
-        nle = g.copy()
-        if V is not None:
-            V = np.atleast_2d(np.asarray(V, dtype=float))
-            if V.shape != Q.shape:
-                raise ValueError(f'velocity shape {V.shape} does not match positions {Q.shape}')
-            zero = np.zeros(n)
-            for k in np.flatnonzero(np.any(V != 0.0, axis=1)):
-                nle[k] = pin.nonLinearEffects(m, d, Q[k], V[k])
-                pin.forwardKinematics(m, d, Q[k], V[k], zero)
-                jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
+        if V is None and len(Q) == 1:            # a single request: the same calls, no loop
+            m, d, q, n = self.model, self.data, Q[0], self.nq
+            M = np.reshape(pin.crba(m, d, q), (1, n, n))     # a new array (upper triangle)
+            il = self._lower
+            M[0, il[0], il[1]] = M[0, il[1], il[0]]
+            g = np.reshape(pin.computeGeneralizedGravity(m, d, q), (1, n))
+            J = np.reshape(pin.computeFrameJacobian(m, d, q, self.end_frame, _LWA),
+                           (1, 6, n))[:, :3]
+            return DynamicTerms(M=M, nle=g.copy(), g=g, J=J, jdqd=np.zeros((1, 3)))
+        M, nle, g, J, jdqd, _ = self._row_pass(Q, V, end=True)
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
 
     def batch_dynamics(self, Q, V=None, rotations: bool = False):
@@ -185,31 +170,52 @@ class SerialArm:
         without the end point's J and Jd qd, for the live balancer's small batches. R: with
         ``rotations``, every joint frame's world rotation (N, n, 3, 3), those of
         :meth:`joint_rotations` (forwardKinematics of the same row), else None."""
-        Q = self._postures(Q)
+        M, nle, g, _, _, R = self._row_pass(self._postures(Q), V, rotations=rotations)
+        return M, nle, g, R
+
+    def _row_pass(self, Q, V=None, dynamics: bool = True, end: bool = False,
+                  rotations: bool = False):
+        """The one Pinocchio pass per row behind :meth:`terms`, :meth:`batch_dynamics` and
+        :meth:`joint_rotations`: (M, c + g, g, J, Jd qd, R), each None when not asked for.
+        ``dynamics``: M (CRBA, its upper triangle mirrored), g (computeGeneralizedGravity) and
+        c + g (nonLinearEffects where a row of V is not zero, else g); ``end``: the end
+        point's linear J (computeFrameJacobian) and Jd qd (forwardKinematics with qdd = 0,
+        classical acceleration; zero where the row of V is); ``rotations``: every joint
+        frame's world rotation (forwardKinematics)."""
         N, n = Q.shape
-        m, d = self.model, self.data
-        M = np.empty((N, n, n))
-        g = np.empty((N, n))
-        nle = np.empty((N, n))
+        m, d, fid = self.model, self.data, self.end_frame
         moving = [False] * N
         if V is not None:
             V = self._rows_like(Q, V, 'velocity')
             moving = (V != 0.0).any(axis=1).tolist()
+        M = np.empty((N, n, n)) if dynamics else None
+        g = np.empty((N, n)) if dynamics else None
+        nle = np.empty((N, n)) if dynamics else None
+        J = np.empty((N, 3, n)) if end else None
+        jdqd = np.zeros((N, 3)) if end else None
         R = np.empty((N, n, 3, 3)) if rotations else None
         crba, grav, nl, fk, oMi = (pin.crba, pin.computeGeneralizedGravity, pin.nonLinearEffects,
                                    pin.forwardKinematics, d.oMi)
+        jac, zero = pin.computeFrameJacobian, np.zeros(n)
         for k in range(N):
             q = Q[k]
-            M[k] = crba(m, d, q)                      # (n, n); (1,) or (1, 1) when n = 1
-            g[k] = grav(m, d, q)
-            nle[k] = nl(m, d, q, V[k]) if moving[k] else g[k]
+            if dynamics:
+                M[k] = crba(m, d, q)                  # (n, n); (1,) or (1, 1) when n = 1
+                g[k] = grav(m, d, q)
+                nle[k] = nl(m, d, q, V[k]) if moving[k] else g[k]
+            if end:
+                J[k] = np.reshape(jac(m, d, q, fid, _LWA), (6, n))[:3]   # (6,) when n = 1
+                if moving[k]:
+                    fk(m, d, q, V[k], zero)
+                    jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
             if rotations:
                 fk(m, d, q)
                 for j in range(n):
                     R[k, j] = oMi[j + 1].rotation
-        il = self._lower
-        M[:, il[0], il[1]] = M[:, il[1], il[0]]       # CRBA fills the upper triangle only
-        return M, nle, g, R
+        if dynamics:
+            il = self._lower
+            M[:, il[0], il[1]] = M[:, il[1], il[0]]   # CRBA fills the upper triangle only
+        return M, nle, g, J, jdqd, R
 
     def _rows_like(self, Q, X, what):
         X = np.atleast_2d(np.asarray(X, dtype=float))
@@ -243,15 +249,7 @@ class SerialArm:
 
     def joint_rotations(self, Q) -> np.ndarray:
         """World rotation of every joint's frame, (N, n, 3, 3); column 2 is the joint's axis."""
-        Q = self._postures(Q)
-        m, d = self.model, self.data
-        R = np.empty((len(Q), self.nq, 3, 3))
-        fk = pin.forwardKinematics
-        for k, q in enumerate(Q):
-            fk(m, d, q)
-            for j in range(self.nq):
-                R[k, j] = d.oMi[j + 1].rotation
-        return R
+        return self._row_pass(self._postures(Q), dynamics=False, rotations=True)[5]
 
     def joint_axes(self, Q, R=None) -> np.ndarray:
         """World rotation axis of every joint, (N, n, 3); zero for prismatic joints."""
