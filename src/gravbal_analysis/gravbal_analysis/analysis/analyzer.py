@@ -28,6 +28,7 @@ import numpy as np
 
 from ..core.acceleration_radius import BOUNDS, SCALAR_ROWS
 from ..core.errors import RequestError
+from ..core.memo import ObjectCache
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, rate, request_errors, sign_vectors)
@@ -42,6 +43,8 @@ from .service_life import project_service_life
 from .workspace import default_region, evaluate_region, grid, make_region
 
 __all__ = ['Analyzer', 'Capability']
+
+_STACKED = ObjectCache(16)      # per balanced robot: Analyzer._stacked_error_model
 
 
 @dataclass
@@ -220,11 +223,19 @@ class Analyzer:
         combination with a non-zero error state, all task rows, and a batch the small-row
         kernel takes as it takes each part alone (a 3-joint arm, equal torque limits, at
         most SCALAR_ROWS rows). Else None (``deterioration_rate`` then evaluates it)."""
-        if (self.deterioration_method != 'exact'
+        if (self.deterioration_method != 'exact' or type(years) not in (float, int)
                 or getattr(self.robot, 'task_rows', None) is not None):
             return None
         bal = self.balanced(mechanism, payload=payload)
-        state = ageing_state(self.desc, years, self.wear_ratios(mechanism))
+        ratios = tuple(self.wear_ratios(mechanism))
+        signs = self.error_signs
+        # a pure function of these (and of bal, the owner): kept, as its parts are
+        key = (type(years), years, ratios, signs if isinstance(signs, str) else tuple(signs))
+        return _STACKED.get(bal, key, lambda: self._stacked_make(mechanism, bal, years, ratios,
+                                                                 payload))
+
+    def _stacked_make(self, mechanism, bal, years, ratios, payload):
+        state = ageing_state(self.desc, years, ratios)
         combos = request_errors(bal, state, self.error_signs)
         if len(combos) != 1 or combos[0][2] is None:
             return None

@@ -79,6 +79,7 @@ class SerialArm:
         self.extra_masses = tuple(extra_masses)
         self.placements = placements
         self._lower = np.tril_indices(self.nq, -1)     # M's strict lower triangle (terms)
+        self._lower_pairs = tuple(zip(*(self._lower[0].tolist(), self._lower[1].tolist())))
         # each joint's motion axis in its own frame: rotation (revolute) or translation part
         data = model.createData()
         pin.computeJointJacobians(model, data, np.zeros(self.nq))
@@ -152,15 +153,14 @@ class SerialArm:
     def terms(self, Q, V=None) -> DynamicTerms:
         """M, c + g, g, J and Jd qd for every posture (rows of Q, and of V when given)."""
         Q = self._postures(Q)
-        if V is None and len(Q) == 1:            # a single request: the same calls, no loop
-            m, d, q, n = self.model, self.data, Q[0], self.nq
-            M = np.reshape(pin.crba(m, d, q), (1, n, n))     # a new array (upper triangle)
-            il = self._lower
-            M[0, il[0], il[1]] = M[0, il[1], il[0]]
-            g = np.reshape(pin.computeGeneralizedGravity(m, d, q), (1, n))
-            J = np.reshape(pin.computeFrameJacobian(m, d, q, self.end_frame, _LWA),
-                           (1, 6, n))[:, :3]
-            return DynamicTerms(M=M, nle=g.copy(), g=g, J=J, jdqd=np.zeros((1, 3)))
+        if V is None and len(Q) == 1 and self.nq > 1:   # a single request: the same calls
+            m, d, q = self.model, self.data, Q[0]
+            M = pin.crba(m, d, q)                 # a new (n, n) array, its upper triangle
+            for i, j in self._lower_pairs:
+                M[i, j] = M[j, i]
+            g = pin.computeGeneralizedGravity(m, d, q)[None]          # new arrays too
+            J = pin.computeFrameJacobian(m, d, q, self.end_frame, _LWA)[None, :3]
+            return DynamicTerms(M=M[None], nle=g.copy(), g=g, J=J, jdqd=np.zeros((1, 3)))
         M, nle, g, J, jdqd, _ = self._row_pass(Q, V, end=True)
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
 
