@@ -142,3 +142,30 @@ def test_ageing_state_kept_per_request_scalars(analyzers):
         a = de.ageing_state(desc, years, ratios)
         b = de._ageing_state(desc, years, tuple(ratios))
         assert a == b and de.ageing_state(desc, years, ratios) == b
+
+
+def test_one_posture_paths_are_the_batch_rows(analyzers, rng):
+    """SerialArm's one-posture shortcuts (terms, joint_rotations, end_position) and the kept
+    SpringTorque of a BalancedArm give the floats of the batched row pass, bit for bit."""
+    Q = random_postures(rng, 7)
+    for an in (analyzers[OPTIONS[0]], analyzers[OPTIONS[1]]):
+        for mech in MECHANISMS:
+            bal = an.balanced(mech)
+            arm = bal.arm
+            t, R, P, S = (bal.terms(Q), arm.joint_rotations(Q), arm.end_position(Q),
+                          bal.spring_torque(Q))
+            for k in range(len(Q)):
+                q = Q[k:k + 1]
+                t1 = bal.terms(q)
+                for f in ('M', 'nle', 'g', 'J', 'jdqd'):
+                    assert np.array_equal(getattr(t1, f), getattr(t, f)[k:k + 1]), (mech, f)
+                    assert getattr(t1, f).flags.c_contiguous, (mech, f)
+                assert np.array_equal(arm.joint_rotations(q), R[k:k + 1])
+                assert np.array_equal(arm.end_position(q), P[k:k + 1])
+                assert np.array_equal(bal.spring_torque(q), S[k:k + 1])
+            if bal.design.springs:
+                from gravbal_analysis.mechanisms.parallelogram import spring_torque
+                assert np.array_equal(S, spring_torque(arm, bal.design.springs, Q))
+            e = arm.end_position(Q[:1])
+            arm.end_position(Q[1:2])
+            assert np.array_equal(e, P[:1])          # a copy, not the model data's own

@@ -61,6 +61,8 @@ class BalancedArm:
         self.mechanism = design.mechanism
         self.arm = base.with_masses(design.counterweights) if design.counterweights else base
         self.limits = self.arm.limits
+        # the springs' constants, prepared once (eqs. 55-57: parallelogram.SpringTorque)
+        self._springs = pg.SpringTorque(self.arm, design.springs) if design.springs else None
 
     def compensation_torque(self, Q) -> np.ndarray:
         """Torque the mechanism supplies at each joint, (N, n): g_unbalanced - residual."""
@@ -70,7 +72,7 @@ class BalancedArm:
         """Generalised force the springs supply at every joint, (N, n); zero without springs."""
         if not self.design.springs:
             return np.zeros((len(np.atleast_2d(Q)), self.arm.nq))
-        return pg.spring_torque(self.arm, self.design.springs, Q)
+        return self._springs(self.arm.joint_rotations(Q))   # pg.spring_torque's floats
 
     def residual_torque(self, Q, gravity=None) -> np.ndarray:
         """Actuator torque that holds the balanced arm standing still, (N, n), N m.
