@@ -151,7 +151,9 @@ class SerialArm:
         return np.array([pin.computePotentialEnergy(m, d, q) for q in Q])
 
     def terms(self, Q, V=None) -> DynamicTerms:
-        """M, c + g, g, J and Jd qd for every posture (rows of Q, and of V when given)."""
+        """M, c + g, g, J and Jd qd for every posture (rows of Q, and of V when given): the terms
+        of Cheng eqs. 18-20 (tau = M qdd + c + g, xdd = J qdd + Jd qd). One standing posture (a
+        single request) takes the same Pinocchio calls without the row loop, the same floats."""
         Q = self._postures(Q)
         if V is None and len(Q) == 1 and self.nq > 1:   # a single request: the same calls
             m, d, q = self.model, self.data, Q[0]
