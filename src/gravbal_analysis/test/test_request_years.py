@@ -169,3 +169,35 @@ def test_one_posture_paths_are_the_batch_rows(analyzers, rng):
             e = arm.end_position(Q[:1])
             arm.end_position(Q[1:2])
             assert np.array_equal(e, P[:1])          # a copy, not the model data's own
+
+
+def test_deterioration_rate_against_fresh_models(analyzers, rng):
+    """deterioration_rate with its kept perturbed models (``request_errors``) against eq. 50
+    evaluated from scratch: every sign combination's perturbed arm rebuilt
+    (error_model.perturbed_arm), its radius alone, the largest DR per posture."""
+    from gravbal_analysis.analysis import error_model as em
+    from gravbal_analysis.analysis.radius import balanced_radius
+    from gravbal_analysis.mechanisms.balancer import BalancedArm
+    Q = random_postures(rng, 5)
+    an = analyzers[OPTIONS[0]]
+    for mech in MECHANISMS:
+        bal = an.balanced(mech)
+        for years in (3.0, 9.5):
+            st = de.ageing_state(an.desc, years, an.wear_ratios(mech))
+            for signs, method in (('positive', 'exact'), ('worst', 'exact'),
+                                  ('worst', 'first_order')):
+                dr, r_i, r_e, used = de.deterioration_rate(bal, Q, st, signs=signs,
+                                                           method=method)
+                ri = balanced_radius(bal, Q).radius
+                best = np.full(len(Q), -np.inf)
+                best_re = np.zeros(len(Q))
+                for s in de.sign_vectors(an.desc, signs):
+                    E = de.error_state(an.desc, st, s)
+                    p = BalancedArm(em.perturbed_arm(bal.base, E), bal.design)
+                    J = em.first_order_jacobian(an.desc, Q, E) if method == 'first_order' else None
+                    re = balanced_radius(p, Q, J=J).radius
+                    d = (ri - re) / ri
+                    worse = d > best
+                    best, best_re = np.where(worse, d, best), np.where(worse, re, best_re)
+                assert np.array_equal(r_i, ri) and np.array_equal(r_e, best_re), (mech, signs)
+                assert np.array_equal(dr, best), (mech, years, signs, method)

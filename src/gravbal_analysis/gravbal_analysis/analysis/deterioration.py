@@ -148,7 +148,7 @@ def request_errors(bal: BalancedArm, state: AgeingState, signs='positive') -> tu
     return _ERRORS.get(bal, key, lambda: _request_errors(bal, state, signs))
 
 
-_ERRORS = ObjectCache(16)
+_ERRORS = ObjectCache(4)         # per balanced robot: 'worst' keeps 2^m models per state
 
 
 def _request_errors(bal, state, signs) -> tuple:
@@ -174,8 +174,8 @@ def _perturbed_balanced(bal: BalancedArm, E) -> BalancedArm:
     return pbal
 
 
-def _r_e(bal: BalancedArm, Q, V, bound, E, method):
-    pbal = perturbed_balanced(bal, E)
+def _r_e(bal: BalancedArm, Q, V, bound, E, method, pbal=None):
+    pbal = perturbed_balanced(bal, E) if pbal is None else pbal
     J = error_model.first_order_jacobian(bal.base.desc, Q, E) if method == 'first_order' else None
     return balanced_radius(pbal, Q, V, bound, J=J).radius
 
@@ -194,9 +194,15 @@ def deterioration_rate(bal: BalancedArm, Q, state: AgeingState, V=None, bound='e
     if r_i is None:
         r_i = balanced_radius(bal, Q, V, bound).radius
     best = None
-    for s in sign_vectors(bal.base.desc, signs):
-        E = error_state(bal.base.desc, state, s)
-        r_e = _r_e(bal, Q, V, bound, E, method) if np.any(E) else r_i   # as built: DR = 0
+    try:
+        hash(state)
+        combos = request_errors(bal, state, signs)      # kept: 'worst' has 2^m models
+    except TypeError:                                   # an ageing state of arrays
+        combos = [(s, error_state(bal.base.desc, state, s), None)
+                  for s in sign_vectors(bal.base.desc, signs)]
+    for s, E, pbal in combos:
+        r_e = (_r_e(bal, Q, V, bound, E, method, pbal) if np.any(E)
+               else r_i)                                # as built: DR = 0
         with np.errstate(divide='ignore', invalid='ignore'):
             dr = np.where(r_i > 0, (r_i - r_e) / r_i, 0.0)
         if best is None:
