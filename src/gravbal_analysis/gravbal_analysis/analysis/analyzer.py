@@ -291,10 +291,10 @@ class Analyzer:
         v = self.robot.check_values(velocity, 'velocity', allow_empty=True)
         check_fields('EvaluatePosture', position=q, **({} if v is None else {'velocity': v}))
         V = None if v is None else v[None]
-        pbal = (self._stacked_error_model(mechanism, service_years, payload)
-                if service_years > 0 else None)
+        stacked = (self._stacked_error_model(mechanism, service_years, payload)
+                   if service_years > 0 else None)     # (ageing state, perturbed model)
         ro, ri, mr, res, unbal, pres = self._evaluate(mechanism, q[None], V, bound, payload,
-                                                      () if pbal is None else (pbal[1],))
+                                                      () if stacked is None else stacked[1:])
         singular = bool(res.singular[0])
         if service_years > 0:
             h = float(hadamard_ratio(res.terms.J)[0])
@@ -328,10 +328,10 @@ class Analyzer:
         grav = unbal.residual[0]
         r_e, dr, residual = ri[0], 0.0, res.residual[0]
         angular, lengths = 0.0, []
-        if pbal is not None:            # r_e from the batch above: DR_p, eq. 50
-            state = pbal[0]
-            r_e, dr, residual = pres[0].radius[0], rate(ri[0], pres[0].radius[0]), \
-                pres[0].residual[0]
+        if stacked is not None:         # r_e from the batch above: DR_p, eq. 50
+            state = stacked[0]
+            r_e, residual = pres[0].radius[0], pres[0].residual[0]   # the perturbed model's
+            dr = rate(ri[0], r_e)
             angular, lengths = state.angular_error_deg, list(state.length_error)
         elif service_years > 0:
             state = ageing_state(self.desc, service_years, self.wear_ratios(mechanism))
