@@ -79,6 +79,7 @@ class SerialArm:
         self.extra_masses = tuple(extra_masses)
         self.placements = placements
         self._lower = np.tril_indices(self.nq, -1)     # M's strict lower triangle (terms)
+        self._lower_pairs = tuple(zip(*(self._lower[0].tolist(), self._lower[1].tolist())))
         # each joint's motion axis in its own frame: rotation (revolute) or translation part
         data = model.createData()
         pin.computeJointJacobians(model, data, np.zeros(self.nq))
@@ -150,33 +151,19 @@ class SerialArm:
         return np.array([pin.computePotentialEnergy(m, d, q) for q in Q])
 
     def terms(self, Q, V=None) -> DynamicTerms:
-        """M, c + g, g, J and Jd qd for every posture (rows of Q, and of V when given)."""
+        """M, c + g, g, J and Jd qd for every posture (rows of Q, and of V when given): the terms
+        of Cheng eqs. 18-20 (tau = M qdd + c + g, xdd = J qdd + Jd qd). One standing posture (a
+        single request) takes the same Pinocchio calls without the row loop, the same floats."""
         Q = self._postures(Q)
-        N, n = Q.shape
-        m, d, fid = self.model, self.data, self.end_frame
-        M = np.empty((N, n, n))
-        g = np.empty((N, n))
-        J = np.empty((N, 3, n))
-        jdqd = np.zeros((N, 3))
-        crba, grav, jac = pin.crba, pin.computeGeneralizedGravity, pin.computeFrameJacobian
-        for k in range(N):
-            q = Q[k]
-            M[k] = np.reshape(crba(m, d, q), (n, n))
-            g[k] = grav(m, d, q)
-            J[k] = np.reshape(jac(m, d, q, fid, _LWA), (6, n))[:3]   # (6,) when n = 1
-        # CRBA fills the upper triangle only
-        il = self._lower
-        M[:, il[0], il[1]] = M[:, il[1], il[0]]
-        nle = g.copy()
-        if V is not None:
-            V = np.atleast_2d(np.asarray(V, dtype=float))
-            if V.shape != Q.shape:
-                raise ValueError(f'velocity shape {V.shape} does not match positions {Q.shape}')
-            zero = np.zeros(n)
-            for k in np.flatnonzero(np.any(V != 0.0, axis=1)):
-                nle[k] = pin.nonLinearEffects(m, d, Q[k], V[k])
-                pin.forwardKinematics(m, d, Q[k], V[k], zero)
-                jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
+        if V is None and len(Q) == 1 and self.nq > 1:   # a single request: the same calls
+            m, d, q = self.model, self.data, Q[0]
+            M = pin.crba(m, d, q)                 # a new (n, n) array, its upper triangle
+            for i, j in self._lower_pairs:
+                M[i, j] = M[j, i]
+            g = pin.computeGeneralizedGravity(m, d, q)[None]          # new arrays too
+            J = pin.computeFrameJacobian(m, d, q, self.end_frame, _LWA)[None, :3]
+            return DynamicTerms(M=M[None], nle=g.copy(), g=g, J=J, jdqd=np.zeros((1, 3)))
+        M, nle, g, J, jdqd, _ = self._row_pass(Q, V, end=True)
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
 
     def batch_dynamics(self, Q, V=None, rotations: bool = False):
@@ -185,31 +172,52 @@ class SerialArm:
         without the end point's J and Jd qd, for the live balancer's small batches. R: with
         ``rotations``, every joint frame's world rotation (N, n, 3, 3), those of
         :meth:`joint_rotations` (forwardKinematics of the same row), else None."""
-        Q = self._postures(Q)
+        M, nle, g, _, _, R = self._row_pass(self._postures(Q), V, rotations=rotations)
+        return M, nle, g, R
+
+    def _row_pass(self, Q, V=None, dynamics: bool = True, end: bool = False,
+                  rotations: bool = False):
+        """The one Pinocchio pass per row behind :meth:`terms`, :meth:`batch_dynamics` and
+        :meth:`joint_rotations`: (M, c + g, g, J, Jd qd, R), each None when not asked for.
+        ``dynamics``: M (CRBA, its upper triangle mirrored), g (computeGeneralizedGravity) and
+        c + g (nonLinearEffects where a row of V is not zero, else g); ``end``: the end
+        point's linear J (computeFrameJacobian) and Jd qd (forwardKinematics with qdd = 0,
+        classical acceleration; zero where the row of V is); ``rotations``: every joint
+        frame's world rotation (forwardKinematics)."""
         N, n = Q.shape
-        m, d = self.model, self.data
-        M = np.empty((N, n, n))
-        g = np.empty((N, n))
-        nle = np.empty((N, n))
+        m, d, fid = self.model, self.data, self.end_frame
         moving = [False] * N
         if V is not None:
             V = self._rows_like(Q, V, 'velocity')
             moving = (V != 0.0).any(axis=1).tolist()
+        M = np.empty((N, n, n)) if dynamics else None
+        g = np.empty((N, n)) if dynamics else None
+        nle = np.empty((N, n)) if dynamics else None
+        J = np.empty((N, 3, n)) if end else None
+        jdqd = np.zeros((N, 3)) if end else None
         R = np.empty((N, n, 3, 3)) if rotations else None
         crba, grav, nl, fk, oMi = (pin.crba, pin.computeGeneralizedGravity, pin.nonLinearEffects,
                                    pin.forwardKinematics, d.oMi)
+        jac, zero = pin.computeFrameJacobian, np.zeros(n)
         for k in range(N):
             q = Q[k]
-            M[k] = crba(m, d, q)                      # (n, n); (1,) or (1, 1) when n = 1
-            g[k] = grav(m, d, q)
-            nle[k] = nl(m, d, q, V[k]) if moving[k] else g[k]
+            if dynamics:
+                M[k] = crba(m, d, q)                  # (n, n); (1,) or (1, 1) when n = 1
+                g[k] = grav(m, d, q)
+                nle[k] = nl(m, d, q, V[k]) if moving[k] else g[k]
+            if end:
+                J[k] = np.reshape(jac(m, d, q, fid, _LWA), (6, n))[:3]   # (6,) when n = 1
+                if moving[k]:
+                    fk(m, d, q, V[k], zero)
+                    jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
             if rotations:
                 fk(m, d, q)
                 for j in range(n):
                     R[k, j] = oMi[j + 1].rotation
-        il = self._lower
-        M[:, il[0], il[1]] = M[:, il[1], il[0]]       # CRBA fills the upper triangle only
-        return M, nle, g, R
+        if dynamics:
+            il = self._lower
+            M[:, il[0], il[1]] = M[:, il[1], il[0]]   # CRBA fills the upper triangle only
+        return M, nle, g, J, jdqd, R
 
     def _rows_like(self, Q, X, what):
         X = np.atleast_2d(np.asarray(X, dtype=float))
@@ -235,6 +243,9 @@ class SerialArm:
         """End-point position in the base frame, (N, 3), m."""
         Q = self._postures(Q)
         m, d = self.model, self.data
+        if len(Q) == 1:                           # a single request: no loop
+            pin.framesForwardKinematics(m, d, Q[0])
+            return np.array([d.oMf[self.end_frame].translation])   # a copy: data's own
         out = np.empty((len(Q), 3))
         for k, q in enumerate(Q):
             pin.framesForwardKinematics(m, d, q)
@@ -244,14 +255,12 @@ class SerialArm:
     def joint_rotations(self, Q) -> np.ndarray:
         """World rotation of every joint's frame, (N, n, 3, 3); column 2 is the joint's axis."""
         Q = self._postures(Q)
-        m, d = self.model, self.data
-        R = np.empty((len(Q), self.nq, 3, 3))
-        fk = pin.forwardKinematics
-        for k, q in enumerate(Q):
-            fk(m, d, q)
-            for j in range(self.nq):
-                R[k, j] = d.oMi[j + 1].rotation
-        return R
+        if len(Q) == 1:                           # a single posture: the same reads, no loop
+            m, d = self.model, self.data
+            pin.forwardKinematics(m, d, Q[0])
+            oMi = d.oMi
+            return np.array([[oMi[j].rotation for j in range(1, self.nq + 1)]])
+        return self._row_pass(Q, dynamics=False, rotations=True)[5]
 
     def joint_axes(self, Q, R=None) -> np.ndarray:
         """World rotation axis of every joint, (N, n, 3); zero for prismatic joints."""
