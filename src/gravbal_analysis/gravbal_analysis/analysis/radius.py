@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.acceleration_radius import SCALAR_ROWS, image_map, image_radius, image_radius_small
+from ..core.acceleration_radius import SCALAR_ROWS, image_map, image_radius, image_radius_rows
 
 __all__ = ['RadiusResult', 'balanced_radius', 'balanced_radii', 'idealised_static']
 
@@ -59,17 +59,23 @@ def balanced_radii(bals, Q, V=None, bound: str = 'ellipsoid', rows=None, J=None)
             Jt, jdqd = Jt[:, list(rows)], jdqd[:, list(rows)]
         parts.append((t, Jt, static, jdqd, np.asarray(bal.limits, float)))
     limits = parts[0][4]
-    same_limits = all(np.array_equal(p[4], limits) for p in parts[1:])
+    lim = limits.tolist()
+    same_limits = all(p[4] is limits or p[4].tolist() == lim for p in parts[1:])
     if (len(parts) * len(Q) <= SCALAR_ROWS and same_limits
             and all(p[1].shape[1:] == (3, 3) for p in parts)):
-        # a single request's few rows (3-joint arm, all task rows): the scalar kernel
-        r, singular = image_radius_small(
-            np.concatenate([p[0].M for p in parts]), np.concatenate([p[1] for p in parts]),
-            np.concatenate([p[2] for p in parts]),
-            np.concatenate([p[0].nle - p[0].g for p in parts]),
-            np.concatenate([p[3] for p in parts]), limits, bound)
+        # a single request's few rows (3-joint arm, all task rows): the scalar kernel, on the
+        # rows as Python lists (tau0 = static + (c + g - g): the batched path's operations)
+        M, Jr, tau0, jd = [], [], [], []
+        for t, Jt, static, jdqd, _ in parts:
+            M += t.M.tolist()
+            Jr += Jt.tolist()
+            jd += jdqd.tolist()
+            for s, c, g in zip(static.tolist(), t.nle.tolist(), t.g.tolist()):
+                tau0.append([s[0] + (c[0] - g[0]), s[1] + (c[1] - g[1]), s[2] + (c[2] - g[2])])
+        r, singular = image_radius_rows(M, Jr, tau0, jd, lim, bound)
         n = len(Q)
-        return [RadiusResult(r[k * n:(k + 1) * n], singular[k * n:(k + 1) * n], p[0].g, p[0])
+        return [RadiusResult(np.array(r[k * n:(k + 1) * n], float),
+                             np.array(singular[k * n:(k + 1) * n], bool), p[0].g, p[0])
                 for k, p in enumerate(parts)]
     if len(parts) > 1 and len(parts) * len(Q) <= STACK_ROWS and same_limits:
         A, a0, singular = image_map(

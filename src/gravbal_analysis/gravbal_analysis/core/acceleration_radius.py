@@ -37,8 +37,8 @@ import numpy as np
 from .vec3 import hadamard_ratio_3
 
 __all__ = ['BOUNDS', 'image_map', 'image_radius', 'radius_ellipsoid_image', 'radius_box_image',
-           'image_radius_small', 'torque_map', 'radius_ellipsoid', 'radius_box',
-           'acceleration_radius', 'singular_postures']
+           'image_radius_small', 'image_radius_rows', 'torque_map', 'radius_ellipsoid',
+           'radius_box', 'acceleration_radius', 'singular_postures']
 
 BOUNDS = ('ellipsoid', 'box')
 
@@ -329,53 +329,109 @@ def image_radius_small(M, J, static, velocity_terms, jdqd, limits, bound: str = 
                        singular_tol: float = SINGULAR_TOL):
     """``image_map`` then ``image_radius`` for a few rows (at most SCALAR_ROWS) of a square
     3-joint robot (J (K, 3, 3): the PUMA's and the Delta's single requests): (radius (K,),
-    singular (K,) bool), the same numbers as the batched pair (to rounding: the same LAPACK
-    solve and SVD, the rest in Python floats in the batched code's order of operations).
+    singular (K,) bool), the same numbers as the batched pair to rounding
+    (``image_radius_rows``, which takes the rows as Python lists)."""
+    tau0 = (np.asarray(static, float) + velocity_terms).tolist()
+    r, singular = image_radius_rows(np.asarray(M, float).tolist(), np.asarray(J, float).tolist(),
+                                    tau0, np.asarray(jdqd, float).tolist(),
+                                    [float(x) for x in limits], bound, singular_tol)
+    return np.array(r, float), np.array(singular, bool)
+
+
+def _cholesky_solve_3(M, B):
+    """X = M^-1 B for one symmetric positive definite 3 x 3 M (a mass matrix) and the columns
+    B (a list of 3-lists), by M = L L^T in Python floats (Golub and Van Loan alg. 4.2.1, then
+    the two triangular solves); None when M is not exactly symmetric or not positive definite
+    (the caller then uses LAPACK). The forward error is that of LAPACK's LU solve, about
+    cond(M) eps: both are backward stable (Higham 2002, thms. 9.4 and 10.3)."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = M
+    if m01 != m10 or m02 != m20 or m12 != m21 or not m00 > 0.0:
+        return None
+    l00 = math.sqrt(m00)
+    l10, l20 = m10 / l00, m20 / l00
+    d1 = m11 - l10 * l10
+    if not d1 > 0.0:
+        return None
+    l11 = math.sqrt(d1)
+    l21 = (m21 - l20 * l10) / l11
+    d2 = m22 - l20 * l20 - l21 * l21
+    if not d2 > 0.0:
+        return None
+    l22 = math.sqrt(d2)
+    out = []
+    for b0, b1, b2 in B:
+        y0 = b0 / l00
+        y1 = (b1 - l10 * y0) / l11
+        x2 = (b2 - l20 * y0 - l21 * y1) / l22 / l22
+        x1 = (y1 - l21 * x2) / l11
+        out.append(((y0 - l10 * x1 - l20 * x2) / l00, x1, x2))
+    return out
+
+
+def image_radius_rows(M, J, tau0, jdqd, limits, bound: str = 'ellipsoid',
+                      singular_tol: float = SINGULAR_TOL):
+    """``image_radius_small`` of rows given as Python lists: M[k], J[k] (3 x 3 nested lists),
+    tau0[k] = static + c(q, qd), jdqd[k] (3-lists), limits (3 floats). Returns (radius list,
+    singular list).
 
     A single request pays for the batched functions' array set-up (masks, broadcasts, einsum
-    parsing: about 25 numpy calls per row) more than for the mathematics; here the work is
-    one ``solve`` for every row, one ``svd`` (ellipsoid bound) and plain floats."""
+    parsing: about 25 numpy calls per row) more than for the mathematics. Here the image map
+    (eqs. 27-30: A = J M^-1 L, a0 = Jd qd - J M^-1 tau0) is solved in Python floats
+    (``_cholesky_solve_3``; LAPACK where M is not symmetric positive definite), the ellipsoid
+    radius (eq. 26) takes one LAPACK ``svd`` for every row and the secular equation in floats
+    (``_nearest_boundary_3``), the box radius (eq. 23) is floats only (``_box_radius_3``)."""
+    if bound not in BOUNDS and bound != '':
+        raise ValueError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
     K = len(M)
-    Jl = J.tolist()
-    lim = [float(x) for x in limits]
-    tau0 = (np.asarray(static, float) + velocity_terms).tolist()
-    # X = M^-1 [J^T | tau0], one LAPACK call for every row
-    X = np.linalg.solve(M, np.concatenate([np.transpose(J, (0, 2, 1)),
-                                           np.asarray(tau0)[:, :, None]], 2)).tolist()
-    jd = np.asarray(jdqd, float).tolist()
+    l0, l1, l2 = limits
     As, a0s, singular = [], [], []
+    prev_J, prev_sing = None, False
     for k in range(K):
-        sing = not hadamard_ratio_3(Jl[k]) > singular_tol     # NaN (a zero column): singular
-        singular.append(sing)
-        if sing:
-            As.append([[0.0] * 3 for _ in range(3)])
-            a0s.append([0.0] * 3)
+        Jk = J[k]
+        if Jk != prev_J:                                    # rows with the same J share it
+            prev_J = Jk
+            prev_sing = not hadamard_ratio_3(Jk) > singular_tol   # NaN (a zero column)
+        singular.append(prev_sing)
+        if prev_sing:
+            As.append(None)
+            a0s.append(None)
             continue
-        x = X[k]
-        As.append([[x[j][r] * lim[j] for j in range(3)] for r in range(3)])
-        a0s.append([-(row[0] * x[0][3] + row[1] * x[1][3] + row[2] * x[2][3]) + jd[k][r]
-                    for r, row in enumerate(Jl[k])])
-    if bound in ('', 'ellipsoid'):
-        U, sigma, _ = np.linalg.svd(np.array(As), full_matrices=False)
-        U, sigma = U.tolist(), sigma.tolist()
-        r = []
-        for k in range(K):
-            sg = sigma[k][::-1]                              # ascending
-            u = [row[::-1] for row in U[k]]
-            a0 = a0s[k]
-            if not sg[0] > 0.0:
-                r.append(0.0)
-                continue
-            p = [-(u[0][m] * a0[0] + u[1][m] * a0[1] + u[2][m] * a0[2]) / sg[m]
-                 for m in range(3)]
-            if not p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0:
-                r.append(0.0)
-                continue
-            r.append(_nearest_boundary_one([1.0 / x for x in sg], p))
-        return np.array(r), np.array(singular)
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = Jk
+        t = tau0[k]
+        B = ((j00, j01, j02), (j10, j11, j12), (j20, j21, j22), t)    # [J^T | tau0], columns
+        X = _cholesky_solve_3(M[k], B)
+        if X is None:
+            X = np.linalg.solve(np.array(M[k]), np.array(B).T).T.tolist()
+        x0, x1, x2, xt = X                      # X[r] = M^-1 (J^T e_r), xt = M^-1 tau0
+        As.append([[x0[0] * l0, x0[1] * l1, x0[2] * l2],
+                   [x1[0] * l0, x1[1] * l1, x1[2] * l2],
+                   [x2[0] * l0, x2[1] * l1, x2[2] * l2]])
+        jd = jdqd[k]
+        a0s.append([-(j00 * xt[0] + j01 * xt[1] + j02 * xt[2]) + jd[0],
+                    -(j10 * xt[0] + j11 * xt[1] + j12 * xt[2]) + jd[1],
+                    -(j20 * xt[0] + j21 * xt[1] + j22 * xt[2]) + jd[2]])
+    r = [0.0] * K
+    live = [k for k in range(K) if As[k] is not None]
     if bound == 'box':
-        return np.array([_box_radius_3(A, a0) for A, a0 in zip(As, a0s)]), np.array(singular)
-    raise ValueError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
+        for k in live:
+            r[k] = _box_radius_3(As[k], a0s[k])
+        return r, singular
+    if not live:
+        return r, singular
+    U, sigma, _ = np.linalg.svd(np.array([As[k] for k in live]), full_matrices=False)
+    for k, Uk, sg in zip(live, U.tolist(), sigma.tolist()):
+        s2, s1, s0 = sg                                     # ascending: s0 the smallest
+        if not s0 > 0.0:
+            continue
+        (u00, u01, u02), (u10, u11, u12), (u20, u21, u22) = Uk
+        e0, e1, e2 = a0s[k]
+        # p = -U^T a0 / sigma, U's columns taken smallest sigma first
+        p = [-(u02 * e0 + u12 * e1 + u22 * e2) / s0, -(u01 * e0 + u11 * e1 + u21 * e2) / s1,
+             -(u00 * e0 + u10 * e1 + u20 * e2) / s2]
+        if not p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0:
+            continue
+        r[k] = _nearest_boundary_3([1.0 / s0, 1.0 / s1, 1.0 / s2], p)
+    return r, singular
 
 
 def _box_radius_3(A, a0, parallel_tol: float = 1e-12) -> float:
