@@ -7,8 +7,8 @@ stand in for, which are the independent reference here: ``image_map`` + ``image_
 Many random PUMA 560 and Delta postures, with both designs (the thesis designs' idealised
 standing torque), both torque bounds, with and without velocity, with payloads up to where the
 actuators cannot hold the robot (radius 0), and near the PUMA's elbow singularity. Every
-number must agree to 1e-12 relative, or to 1e-12 of the quantity's largest value over the
-postures (values near 0).
+number must agree to 1e-12 relative, or to 1e-12 of the quantity's typical value over the
+postures (values near 0); the generalized weight to 1e-12 of its norm.
 """
 import numpy as np
 import pytest
@@ -57,11 +57,19 @@ def _postures(robot, rng, n):
 
 
 def _assert_close(pairs, what):
+    """Each value to RTOL relative, or to RTOL of the quantity's typical (median nonzero)
+    magnitude over the postures: a value near 0 is a difference of numbers of that size."""
     got = np.array([a for a, _ in pairs], float)
     ref = np.array([b for _, b in pairs], float)
-    scale = np.abs(ref).max()
+    scale = np.median(np.abs(ref[ref != 0.0])) if np.any(ref != 0.0) else 1.0
     bad = ~np.isclose(got, ref, rtol=RTOL, atol=RTOL * scale)
     assert not bad.any(), (what, got[bad], ref[bad])
+
+
+def _assert_close_rows(pairs, what):
+    """Vectors to RTOL of their norm."""
+    for a, b in pairs:
+        assert np.allclose(a, b, rtol=0.0, atol=RTOL * np.linalg.norm(b)), (what, a, b)
 
 
 @pytest.mark.parametrize('robot', ['puma560', 'delta'])
@@ -93,13 +101,13 @@ def test_request_kernels_are_the_batched_functions(analyzers, rng, robot, design
                 an.capabilities([res, unbal], bound, q)
             continue
         for cap, (w, f, p) in zip(an.capabilities([res, unbal], bound, q), ref):
-            W += list(zip(cap.generalized_weight[0], w))
+            W.append((cap.generalized_weight[0], w))
             fr.append((cap.force_radius[0], f))
             pc.append((cap.payload_capacity[0], p))
     assert all(a == b for a, b in flags)
     assert n_zero > 0                      # some postures the actuators cannot hold
     assert robot != 'puma560' or n_singular > 0
     _assert_close(radii, 'acceleration radius')
-    _assert_close(W, 'generalized weight')
+    _assert_close_rows(W, 'generalized weight')
     _assert_close(fr, 'force radius')
     _assert_close(pc, 'payload capacity')

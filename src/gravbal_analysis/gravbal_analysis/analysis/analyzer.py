@@ -26,13 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.acceleration_radius import BOUNDS
+from ..core.acceleration_radius import BOUNDS, SCALAR_ROWS
 from ..core.errors import RequestError
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, sign_vectors)
 from .elastic import elastic_parts
-from .force_capability import capability_small, force_radius, payload_capacity
+from .force_capability import (capability_rows, capability_small, force_radius,
+                               payload_capacity)
 from .generalized_weight import generalized_weight
 from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
                      hadamard_ratio, shown)
@@ -133,9 +134,24 @@ class Analyzer:
         and without its mechanism): one stacked batch when their Jacobians are equal (then every
         row takes the same branches, and gets the same numbers, as alone), else one by one."""
         J = results[0].terms.J
-        if len(results) == 1 or not all(np.array_equal(r.terms.J, J) for r in results[1:]):
+        Jl = J.tolist()
+        if len(results) == 1 or not all(r.terms.J is J or r.terms.J.tolist() == Jl
+                                        for r in results[1:]):
             return [self.capability(r, bound, Q) for r in results]
         n = len(J)
+        if (n * len(results) <= SCALAR_ROWS and J.shape[1:] == (3, 3)
+                and getattr(self.robot, 'task_rows', None) is None):
+            # a single request's rows, as lists (no concatenations): the same numbers
+            small = capability_rows(Jl * len(results),
+                                    [x for r in results for x in r.residual.tolist()],
+                                    self.robot.torque_limits.tolist(),
+                                    self.robot.gravity_vector.tolist(), bound)
+            if small is not None:
+                W, fr, pc = small
+                return [Capability(np.array(W[k * n:(k + 1) * n], float),
+                                   np.array(fr[k * n:(k + 1) * n], float),
+                                   np.array(pc[k * n:(k + 1) * n], float))
+                        for k in range(len(results))]
         cap = self._capability(np.concatenate([r.terms.J for r in results]),
                                np.concatenate([r.residual for r in results]), bound, Q)
         return [Capability(cap.generalized_weight[k * n:(k + 1) * n],

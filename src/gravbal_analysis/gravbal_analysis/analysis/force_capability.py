@@ -44,10 +44,15 @@ from ..core.acceleration_radius import (BOUNDS, SCALAR_ROWS, _nearest_boundary_o
 from .generalized_weight import SINGULAR_TOL, task_jacobian
 
 __all__ = ['RANK_TOL', 'force_set', 'force_radius', 'payload_interval', 'payload_capacity',
-           'capability_small']
+           'capability_small', 'capability_rows']
 
 #: singular values of A below this fraction of the largest count as 0 (exactly singular postures)
 RANK_TOL = 1e-12
+#: ``capability_rows`` solves J^T W = -static by cofactors where cond_F(J) = ||J||_F ||J^-1||_F
+#: is at most this: its error and the SVD's are both about cond eps, so that they agree to
+#: well under 1e-12 of |W| (random PUMA postures: median 7, 3.6 % above 100; the Delta's
+#: below 10); more ill-conditioned rows take the SVD of J, as ``generalized_weight`` does
+COND_COFACTOR = 100.0
 
 
 def _check_bound(bound):
@@ -167,16 +172,129 @@ def payload_capacity(J, static, limits, gravity, bound: str = 'ellipsoid'):
 def capability_small(J, static, limits, gravity, bound: str = 'ellipsoid'):
     """(W (K, 3), force radius (K,), payload capacity (K,)) of a few rows (at most SCALAR_ROWS)
     of a square 3-joint robot (J (K, 3, 3), all task rows): ``generalized_weight``,
-    ``force_radius`` and ``payload_capacity`` of a single request, the same numbers (to
-    rounding: the same LAPACK SVDs, the rest in Python floats in the batched code's order).
-    Rows with the same J (a request's robot with and without its mechanism) share their SVDs.
-    None where the batched functions take a branch this does not (a rank-deficient force set,
-    a zero row of it, a number that is not finite): the caller then uses them."""
-    bound = _check_bound(bound)
+    ``force_radius`` and ``payload_capacity`` of a single request, the same numbers to rounding
+    (``capability_rows``, on the rows as lists). None where the batched functions take a branch
+    this does not (a rank-deficient force set, a zero row of it, a number that is not finite):
+    the caller then uses them."""
     J = np.asarray(J, float)
-    K = len(J)
-    if K > SCALAR_ROWS or J.shape[1:] != (3, 3):
+    if len(J) > SCALAR_ROWS or J.shape[1:] != (3, 3):
+        _check_bound(bound)
         return None
+    out = capability_rows(J.tolist(), np.asarray(static, float).tolist(),
+                          [float(x) for x in limits], [float(x) for x in gravity], bound)
+    return None if out is None else tuple(np.array(x, float) for x in out)
+
+
+def _cofactors_3(J):
+    """(cofactor matrix C of J, det J) of one 3 x 3 (nested lists): J^-1 = C^T / det J."""
+    (a, b, c), (d, e, f), (g, h, i) = J
+    C = ((e * i - f * h, f * g - d * i, d * h - e * g),
+         (c * h - b * i, a * i - c * g, b * g - a * h),
+         (b * f - c * e, c * d - a * f, a * e - b * d))
+    return C, a * C[0][0] + b * C[0][1] + c * C[0][2]
+
+
+def capability_rows(J, static, limits, gravity, bound: str = 'ellipsoid'):
+    """``capability_small`` of rows given as Python lists: J[k] (3 x 3), static[k], limits,
+    gravity (3 floats each). Returns (W rows, force radii, payload capacities) as lists, or None
+    (``capability_small``).
+
+    In Python floats: the generalized weight (Mahjoub sec. 3.3) W = -J^-T static by cofactors,
+    W_m = -sum_i C_mi static_i / det J (Cramer's rule; the SVD route, ``_capability_svd``, where
+    J is ill-conditioned, cond_F(J) > COND_COFACTOR), the force radius for the box bound
+    (min_i (1 - |h_i|) / ||a_i||, Cheng eq. 23 on the force set of the module doc) and the
+    payload capacity (``payload_interval``). The ellipsoid's force radius (eq. 4.2: the force
+    set's boundary distance) takes one LAPACK ``svd`` of the force sets A = L^-1 J^T with
+    distinct J, and the secular equation in floats (``_nearest_boundary_one``)."""
+    bound = _check_bound(bound)
+    K = len(J)
+    if K > SCALAR_ROWS:
+        return None
+    Linv = [1.0 / x for x in limits]
+    grav = [-x for x in gravity]
+    distinct, first = [], []        # rows with distinct J; first[k]: the first row with J[k]
+    for k in range(K):
+        for d in distinct:
+            if J[d] == J[k]:
+                first.append(d)
+                break
+        else:
+            distinct.append(k)
+            first.append(k)
+    cof = {}
+    for d in distinct:
+        C, det = _cofactors_3(J[d])
+        nJ = math.sqrt(sum(x * x for row in J[d] for x in row))
+        nC = math.sqrt(sum(x * x for row in C for x in row))
+        if not (det != 0.0 and nJ * nC <= COND_COFACTOR * abs(det)):
+            return _capability_svd(J, static, limits, gravity, bound)
+        cof[d] = (C, det)
+    A = {d: [[Linv[i] * J[d][j][i] for j in range(3)] for i in range(3)] for d in distinct}
+    if bound == 'ellipsoid':                        # one LAPACK call for every distinct A
+        U_, s_, _ = np.linalg.svd(np.array([A[d] for d in distinct]), full_matrices=False)
+        svd = dict(zip(distinct, zip(U_.tolist(), s_.tolist())))
+    W, fr, pc = [], [], []
+    for k in range(K):
+        d = first[k]
+        Jk, st = J[k], static[k]
+        h = [Linv[0] * st[0], Linv[1] * st[1], Linv[2] * st[2]]
+        (C0, C1, C2), det = cof[d]
+        r0, r1, r2 = -st[0], -st[1], -st[2]
+        W.append([(C0[0] * r0 + C0[1] * r1 + C0[2] * r2) / det,
+                  (C1[0] * r0 + C1[1] * r1 + C1[2] * r2) / det,
+                  (C2[0] * r0 + C2[1] * r1 + C2[2] * r2) / det])
+        # force radius: distance from 0 to the boundary of the force set
+        if bound == 'ellipsoid':
+            U, s = svd[d]
+            if not (s[1] > RANK_TOL * s[0] and s[2] > RANK_TOL * s[0]):
+                return None                             # rank-deficient: _radius_ellipsoid_any
+            p = [U[0][i] * h[0] + U[1][i] * h[1] + U[2][i] * h[2] for i in range(3)]
+            ok = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0 and s[0] > 0.0 and s[2] > 0.0
+            fr.append(_nearest_boundary_one(s, p) if ok else 0.0)
+        else:
+            rn = [math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) for a in A[d]]
+            if not all(x > 0.0 for x in rn):
+                return None
+            r = min((1.0 - abs(h[i])) / rn[i] for i in range(3))
+            fr.append(r if math.isfinite(r) and r > 0.0 else 0.0)
+        hi = _payload_hi(Jk, h, Linv, grav, bound)
+        pc.append(hi if hi >= 0.0 else 0.0)
+        if not (math.isfinite(fr[-1]) and math.isfinite(pc[-1])):
+            return None
+    return W, fr, pc
+
+
+def _payload_hi(Jk, h, Linv, grav, bound):
+    """``payload_interval``'s upper end for one row in floats: tau_m(m) = static + m b,
+    b = -J^T g_vec, scaled by L^-1 (h = L^-1 static); the ellipsoid's larger root of
+    ||h + m b||^2 = 1, the box's smallest upper end of the slabs |h_i + m b_i| <= 1."""
+    b = [Linv[j] * (Jk[0][j] * grav[0] + Jk[1][j] * grav[1] + Jk[2][j] * grav[2])
+         for j in range(3)]
+    if bound == 'ellipsoid':
+        bb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2]
+        hb = h[0] * b[0] + h[1] * b[1] + h[2] * b[2]
+        hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2]
+        if not bb > 0.0:
+            return math.inf if hh <= 1.0 else math.nan
+        disc = hb * hb - bb * (hh - 1.0)
+        return (-hb + math.sqrt(disc)) / bb if disc >= 0.0 else math.nan
+    lo, hi = -math.inf, math.inf
+    for i in range(3):
+        if b[i] == 0.0:
+            ok0 = abs(h[i]) <= 1.0
+            rlo, rhi = (-math.inf, math.inf) if ok0 else (math.inf, -math.inf)
+        else:
+            a1, a2 = (-1.0 - h[i]) / b[i], (1.0 - h[i]) / b[i]
+            rlo, rhi = min(a1, a2), max(a1, a2)
+        lo, hi = max(lo, rlo), min(hi, rhi)
+    return hi if lo <= hi else math.nan
+
+
+def _capability_svd(J, static, limits, gravity, bound: str = 'ellipsoid'):
+    """``capability_rows`` with the generalized weight from the SVD of J (the pseudo-inverse
+    of ``generalized_weight``), for rows where J is ill-conditioned. Lists in, lists out."""
+    K = len(J)
+    J = np.array(J, float)
     Linv = [1.0 / float(x) for x in limits]
     grav = [-float(x) for x in gravity]
     st = np.asarray(static, float).tolist()
@@ -249,4 +367,4 @@ def capability_small(J, static, limits, gravity, bound: str = 'ellipsoid'):
         pc.append(hi if hi >= 0.0 else 0.0)
         if not (math.isfinite(fr[-1]) and math.isfinite(pc[-1])):
             return None
-    return np.array(W), np.array(fr), np.array(pc)
+    return W, fr, pc
