@@ -114,6 +114,9 @@ class Analyzer:
             ro, ri = balanced_radii([self.balanced('none', payload=payload),
                                      self.balanced(mechanism, payload=payload)], Q, V, bound,
                                     rows=getattr(self.robot, 'task_rows', None))
+        if len(ro.radius) == 1:                 # a request: eq. 31 in floats, the same number
+            o, i = float(ro.radius[0]), float(ri.radius[0])
+            return ro.radius, ri.radius, np.array([(i - o) / o if o > 0.0 else 0.0]), ri, ro
         return ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro
 
     def capability(self, res: RadiusResult, bound: str = 'ellipsoid', Q=None) -> Capability:

@@ -242,7 +242,17 @@ def check_reply(service: str, reply) -> str | None:
     """The reason ``reply`` (any object with the reply's fields) may not be sent as a success,
     or None. Also checks that the workspace arrays have the shape's size."""
     for name, rng in REPLIES[service].items():
-        why = rng.why(name, getattr(reply, name))
+        value = getattr(reply, name)
+        kind = type(value)
+        # what a reply holds (Python floats, float64 arrays) passes here without ``why``'s
+        # checks of element types; anything else, and every refusal, is ``why``'s
+        if kind is float:
+            if rng.allows(value):
+                continue
+        elif kind is array.array and value.typecode == 'd':
+            if all(map(rng.allows, value)):
+                continue
+        why = rng.why(name, value)
         if why:
             return f'the reply is not meaningful: {why}'
     if service == 'EvaluateWorkspace':
