@@ -215,7 +215,8 @@ def _nearest_boundary_one(s, p) -> float:
 def _nearest_boundary_3(s, p) -> float:
     """``_nearest_boundary_one`` written out for three coordinates (the PUMA's and the Delta's
     rows): the same operations in the same order (Python's ``sum`` adds from the left, as
-    here), so the same floats, at half the interpreter's cost."""
+    here; ``z_of`` and ``_newton_step`` inlined, 1 - u rho_i computed once per iterate), so
+    the same floats, at a third of the interpreter's cost."""
     s0, s1, s2 = s
     p0, p1, p2 = p
     r0, r1, r2 = (s0 / s0) ** 2, (s1 / s0) ** 2, (s2 / s0) ** 2
@@ -223,40 +224,50 @@ def _nearest_boundary_3(s, p) -> float:
     ptop = math.sqrt((p0 * p0 if t0 else 0.0) + (p1 * p1 if t1 else 0.0)
                      + (p2 * p2 if t2 else 0.0))
     rest = 0.0
-    for x, r, t in ((p0, r0, t0), (p1, r1, t1), (p2, r2, t2)):
-        if not t and x != 0.0:
-            rest += (x / (1.0 - r)) ** 2
+    if not t0 and p0 != 0.0:
+        rest += (p0 / (1.0 - r0)) ** 2
+    if not t1 and p1 != 0.0:
+        rest += (p1 / (1.0 - r1)) ** 2
+    if not t2 and p2 != 0.0:
+        rest += (p2 / (1.0 - r2)) ** 2
     lo, hi = 0.0, 1.0
-
-    def z_of(u):
-        d0, d1, d2 = 1.0 - u * r0, 1.0 - u * r1, 1.0 - u * r2
-        return (p0 / d0 if p0 != 0.0 and d0 > 0.0 else 0.0,
-                p1 / d1 if p1 != 0.0 and d1 > 0.0 else 0.0,
-                p2 / d2 if p2 != 0.0 and d2 > 0.0 else 0.0)
     if ptop <= HARD_CASE_TOL and rest <= 1.0:
         u = 1.0
     else:
         u = min(1.0 - ptop, 1.0 - _POLE_GAP)
+        nz0, nz1, nz2 = p0 != 0.0, p1 != 0.0, p2 != 0.0
+        sqrt = math.sqrt
         for _ in range(SECULAR_ITERATIONS):
-            z0, z1, z2 = z_of(u)
+            d0, d1, d2 = 1.0 - u * r0, 1.0 - u * r1, 1.0 - u * r2
+            z0 = p0 / d0 if nz0 and d0 > 0.0 else 0.0
+            z1 = p1 / d1 if nz1 and d1 > 0.0 else 0.0
+            z2 = p2 / d2 if nz2 and d2 > 0.0 else 0.0
             n2 = z0 * z0 + z1 * z1 + z2 * z2
             if n2 == 0.0:
                 lo = u
                 u = 0.5 * (lo + hi)
                 continue
-            F = 1.0 - 1.0 / math.sqrt(n2)
+            F = 1.0 - 1.0 / sqrt(n2)
             dF = 0.0
             if z0 != 0.0:
-                dF += z0 * z0 * r0 / (1.0 - u * r0)
+                dF += z0 * z0 * r0 / d0
             if z1 != 0.0:
-                dF += z1 * z1 * r1 / (1.0 - u * r1)
+                dF += z1 * z1 * r1 / d1
             if z2 != 0.0:
-                dF += z2 * z2 * r2 / (1.0 - u * r2)
+                dF += z2 * z2 * r2 / d2
             dF = dF / n2 ** 1.5
-            u, lo, hi, done = _newton_step(u, F, dF, lo, hi)
-            if done:
+            # _newton_step: the bracket shrinks to F's side of u; Newton inside it, else bisection
+            step = u - F / dF if dF > 0.0 else math.nan
+            if F < 0.0:
+                lo = u
+            else:
+                hi = u
+            if abs(F) < SECULAR_TOL or abs(step - u) <= 4e-16 or hi - lo <= 4e-16:
                 break
-    z0, z1, z2 = z_of(u)
+            u = step if lo < step < hi else 0.5 * (lo + hi)
+    d1, d2 = 1.0 - u * r1, 1.0 - u * r2
+    z1 = p1 / d1 if p1 != 0.0 and d1 > 0.0 else 0.0
+    z2 = p2 / d2 if p2 != 0.0 and d2 > 0.0 else 0.0
     z0 = math.copysign(math.sqrt(max(1.0 - (z1 * z1 + z2 * z2), 0.0)),
                        -1.0 if p0 < 0.0 else 1.0)
     a, b, c = (z0 - p0) / s0, (z1 - p1) / s1, (z2 - p2) / s2
