@@ -109,6 +109,9 @@ class Range:
         elif type(value) in _SEQUENCES and all(type(x) in _SCALARS and self.allows(float(x))
                                                 for x in value):
             return None
+        elif (type(value) is np.ndarray and value.dtype.char == 'd'
+              and all(map(self.allows, value.ravel().tolist()))):
+            return None                         # a float64 array (a checked position)
         try:
             v = np.asarray(value, float).ravel()
         except (TypeError, ValueError):
