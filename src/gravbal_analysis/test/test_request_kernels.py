@@ -91,6 +91,8 @@ def test_request_kernels_are_the_batched_functions(analyzers, rng, robot, design
             radii.append((r[0], ref))
             n_zero += ref == 0.0
         flags.append((bool(res.singular[0]), singular))
+        # the ellipsoid's force sets were decomposed with the radii (capability_rows's svd)
+        assert (res.force_svd is not None) == (bound == 'ellipsoid')
         n_singular += singular
         J, limits, g = res.terms.J, an.robot.torque_limits, an.robot.gravity_vector
         ref = [(generalized_weight(J, x.residual)[0][0], force_radius(J, x.residual, limits,

@@ -113,7 +113,8 @@ class Analyzer:
                                    f'{", ".join(BOUNDS)}')
             ro, ri = balanced_radii([self.balanced('none', payload=payload),
                                      self.balanced(mechanism, payload=payload)], Q, V, bound,
-                                    rows=getattr(self.robot, 'task_rows', None))
+                                    rows=getattr(self.robot, 'task_rows', None),
+                                    force_limits=self.robot.torque_limits)
         if len(ro.radius) == 1:                 # a request: eq. 31 in floats, the same number
             o, i = float(ro.radius[0]), float(ri.radius[0])
             return ro.radius, ri.radius, np.array([(i - o) / o if o > 0.0 else 0.0]), ri, ro
@@ -144,11 +145,16 @@ class Analyzer:
         n = len(J)
         if (n * len(results) <= SCALAR_ROWS and J.shape[1:] == (3, 3)
                 and getattr(self.robot, 'task_rows', None) is None):
-            # a single request's rows, as lists (no concatenations): the same numbers
+            # a single request's rows, as lists (no concatenations): the same numbers, with
+            # the force sets' SVDs balanced_radii took if they are of these J and limits
+            lim = self.robot.torque_limits.tolist()
+            fs = results[0].force_svd
+            svd = (None if fs is None or len(fs) != n
+                   or not all(f[0] == Jk and f[1] == lim for f, Jk in zip(fs, Jl))
+                   else [f[2] for f in fs] * len(results))
             small = capability_rows(Jl * len(results),
-                                    [x for r in results for x in r.residual.tolist()],
-                                    self.robot.torque_limits.tolist(),
-                                    self.robot.gravity_vector.tolist(), bound)
+                                    [x for r in results for x in r.residual.tolist()], lim,
+                                    self.robot.gravity_vector.tolist(), bound, svd)
             if small is not None:
                 W, fr, pc = small
                 return [Capability(np.array(W[k * n:(k + 1) * n], float),

@@ -44,7 +44,7 @@ from ..core.acceleration_radius import (BOUNDS, SCALAR_ROWS, _nearest_boundary_o
 from .generalized_weight import SINGULAR_TOL, task_jacobian
 
 __all__ = ['RANK_TOL', 'force_set', 'force_radius', 'payload_interval', 'payload_capacity',
-           'capability_small', 'capability_rows']
+           'capability_small', 'capability_rows', 'force_set_3']
 
 #: singular values of A below this fraction of the largest count as 0 (exactly singular postures)
 RANK_TOL = 1e-12
@@ -194,7 +194,14 @@ def _cofactors_3(J):
     return C, a * C[0][0] + b * C[0][1] + c * C[0][2]
 
 
-def capability_rows(J, static, limits, gravity, bound: str = 'ellipsoid'):
+def force_set_3(J, limits) -> list:
+    """The force set's A = L^-1 J^T (module doc) of one 3 x 3 J, limits 3 floats, as nested
+    lists (``capability_rows``'s, to the bit)."""
+    Linv = [1.0 / x for x in limits]
+    return [[Linv[i] * J[j][i] for j in range(3)] for i in range(3)]
+
+
+def capability_rows(J, static, limits, gravity, bound: str = 'ellipsoid', svd=None):
     """``capability_small`` of rows given as Python lists: J[k] (3 x 3), static[k], limits,
     gravity (3 floats each). Returns (W rows, force radii, payload capacities) as lists, or None
     (``capability_small``).
@@ -205,7 +212,9 @@ def capability_rows(J, static, limits, gravity, bound: str = 'ellipsoid'):
     (min_i (1 - |h_i|) / ||a_i||, Cheng eq. 23 on the force set of the module doc) and the
     payload capacity (``payload_interval``). The ellipsoid's force radius (eq. 4.2: the force
     set's boundary distance) takes one LAPACK ``svd`` of the force sets A = L^-1 J^T with
-    distinct J, and the secular equation in floats (``_nearest_boundary_one``)."""
+    distinct J, and the secular equation in floats (``_nearest_boundary_one``). ``svd``: per
+    row, None or the (U, sigma) lists of its A = ``force_set_3(J[k], limits)`` already taken
+    (``balanced_radii``'s LAPACK call): those rows need no call of their own."""
     bound = _check_bound(bound)
     K = len(J)
     if K > SCALAR_ROWS:
@@ -229,10 +238,14 @@ def capability_rows(J, static, limits, gravity, bound: str = 'ellipsoid'):
         if not (det != 0.0 and nJ * nC <= COND_COFACTOR * abs(det)):
             return _capability_svd(J, static, limits, gravity, bound)
         cof[d] = (C, det)
-    A = {d: [[Linv[i] * J[d][j][i] for j in range(3)] for i in range(3)] for d in distinct}
+    A = {d: force_set_3(J[d], limits) for d in distinct}
     if bound == 'ellipsoid':                        # one LAPACK call for every distinct A
-        U_, s_, _ = np.linalg.svd(np.array([A[d] for d in distinct]), full_matrices=False)
-        svd = dict(zip(distinct, zip(U_.tolist(), s_.tolist())))
+        given = {d: svd[d] for d in distinct if svd is not None and svd[d] is not None}
+        need = [d for d in distinct if d not in given]
+        if need:
+            U_, s_, _ = np.linalg.svd(np.array([A[d] for d in need]), full_matrices=False)
+            given.update(zip(need, zip(U_.tolist(), s_.tolist())))
+        svd = given
     W, fr, pc = [], [], []
     for k in range(K):
         d = first[k]

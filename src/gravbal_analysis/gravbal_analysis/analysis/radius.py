@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.acceleration_radius import SCALAR_ROWS, image_map, image_radius, image_radius_rows
+from .force_capability import force_set_3
 
 __all__ = ['RadiusResult', 'balanced_radius', 'balanced_radii', 'idealised_static']
 
@@ -26,6 +27,9 @@ class RadiusResult:
     singular: np.ndarray        # (N,) bool
     residual: np.ndarray        # (N, n) torque still needed with the mechanism, standing
     terms: object = None        # the balanced robot's DynamicTerms
+    #: per posture, (J, limits, (U, sigma)) of the force set A = L^-1 J^T of terms.J (nested
+    #: lists), decomposed with the radius (``balanced_radii``'s ``force_limits``), or None
+    force_svd: object = None
 
 
 def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
@@ -43,12 +47,15 @@ def balanced_radius(bal, Q, V=None, bound: str = 'ellipsoid', J=None,
 STACK_ROWS = 1024
 
 
-def balanced_radii(bals, Q, V=None, bound: str = 'ellipsoid', rows=None, J=None) -> list:
+def balanced_radii(bals, Q, V=None, bound: str = 'ellipsoid', rows=None, J=None,
+                   force_limits=None) -> list:
     """``balanced_radius`` of several balanced robots at the same postures: a RadiusResult per
     robot. Each robot's terms come from its own model; with equal torque limits their image maps
     and radii are evaluated as one stacked batch (eqs. 27-30 row by row, so every row gets the
     numbers it gets alone): a request's robot with and without its mechanism costs one numpy
-    evaluation instead of two."""
+    evaluation instead of two. ``force_limits``: a single request's ellipsoid radii also
+    decompose the force sets L^-1 J^T of these limits (Mahjoub ch. 4, ``capability_rows``) in
+    their LAPACK call (RadiusResult.force_svd)."""
     Q = np.atleast_2d(np.asarray(Q, float))
     parts = []
     for bal in bals:
@@ -72,11 +79,23 @@ def balanced_radii(bals, Q, V=None, bound: str = 'ellipsoid', rows=None, J=None)
             jd += jdqd.tolist()
             for s, c, g in zip(static.tolist(), t.nle.tolist(), t.g.tolist()):
                 tau0.append([s[0] + (c[0] - g[0]), s[1] + (c[1] - g[1]), s[2] + (c[2] - g[2])])
-        r, singular = image_radius_rows(M, Jr, tau0, jd, lim, bound)
+        extra, which = [], []
+        if force_limits is not None and J is None and rows is None and bound in ('', 'ellipsoid'):
+            flim = [float(x) for x in force_limits]
+            for Jk in Jr:                   # the rows' distinct J (here the model's J)
+                if Jk not in which:
+                    which.append(Jk)
+                    extra.append(force_set_3(Jk, flim))
+        r, singular, svds = image_radius_rows(M, Jr, tau0, jd, lim, bound, extra=extra)
         n = len(Q)
-        return [RadiusResult(np.array(r[k * n:(k + 1) * n], float),
-                             np.array(singular[k * n:(k + 1) * n], bool), p[0].g, p[0])
-                for k, p in enumerate(parts)]
+        out = []
+        for k, p in enumerate(parts):
+            fsvd = (None if not svds else
+                    [(Jk, flim, svds[which.index(Jk)]) for Jk in Jr[k * n:(k + 1) * n]])
+            out.append(RadiusResult(np.array(r[k * n:(k + 1) * n], float),
+                                    np.array(singular[k * n:(k + 1) * n], bool), p[0].g, p[0],
+                                    fsvd))
+        return out
     if len(parts) > 1 and len(parts) * len(Q) <= STACK_ROWS and same_limits:
         A, a0, singular = image_map(
             np.concatenate([p[0].M for p in parts]), np.concatenate([p[1] for p in parts]),

@@ -343,9 +343,9 @@ def image_radius_small(M, J, static, velocity_terms, jdqd, limits, bound: str = 
     singular (K,) bool), the same numbers as the batched pair to rounding
     (``image_radius_rows``, which takes the rows as Python lists)."""
     tau0 = (np.asarray(static, float) + velocity_terms).tolist()
-    r, singular = image_radius_rows(np.asarray(M, float).tolist(), np.asarray(J, float).tolist(),
-                                    tau0, np.asarray(jdqd, float).tolist(),
-                                    [float(x) for x in limits], bound, singular_tol)
+    r, singular, _ = image_radius_rows(
+        np.asarray(M, float).tolist(), np.asarray(J, float).tolist(), tau0,
+        np.asarray(jdqd, float).tolist(), [float(x) for x in limits], bound, singular_tol)
     return np.array(r, float), np.array(singular, bool)
 
 
@@ -380,10 +380,12 @@ def _cholesky_solve_3(M, B):
 
 
 def image_radius_rows(M, J, tau0, jdqd, limits, bound: str = 'ellipsoid',
-                      singular_tol: float = SINGULAR_TOL):
+                      singular_tol: float = SINGULAR_TOL, extra=()):
     """``image_radius_small`` of rows given as Python lists: M[k], J[k] (3 x 3 nested lists),
     tau0[k] = static + c(q, qd), jdqd[k] (3-lists), limits (3 floats). Returns (radius list,
-    singular list).
+    singular list, extra's SVDs): ``extra``, more 3 x 3 matrices (nested lists) whose SVDs the
+    caller needs, are decomposed in the same LAPACK call when there is one (the ellipsoid
+    bound): a list of (U, sigma) lists per matrix, else [].
 
     A single request pays for the batched functions' array set-up (masks, broadcasts, einsum
     parsing: about 25 numpy calls per row) more than for the mathematics. Here the image map
@@ -426,11 +428,13 @@ def image_radius_rows(M, J, tau0, jdqd, limits, bound: str = 'ellipsoid',
     if bound == 'box':
         for k in live:
             r[k] = _box_radius_3(As[k], a0s[k])
-        return r, singular
-    if not live:
-        return r, singular
-    U, sigma, _ = np.linalg.svd(np.array([As[k] for k in live]), full_matrices=False)
-    for k, Uk, sg in zip(live, U.tolist(), sigma.tolist()):
+        return r, singular, []
+    if not live and not extra:
+        return r, singular, []
+    U, sigma, _ = np.linalg.svd(np.array([As[k] for k in live] + list(extra)),
+                                full_matrices=False)
+    U, sigma = U.tolist(), sigma.tolist()
+    for k, Uk, sg in zip(live, U, sigma):
         s2, s1, s0 = sg                                     # ascending: s0 the smallest
         if not s0 > 0.0:
             continue
@@ -442,7 +446,8 @@ def image_radius_rows(M, J, tau0, jdqd, limits, bound: str = 'ellipsoid',
         if not p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0:
             continue
         r[k] = _nearest_boundary_3([1.0 / s0, 1.0 / s1, 1.0 / s2], p)
-    return r, singular
+    n = len(live)
+    return r, singular, list(zip(U[n:], sigma[n:]))
 
 
 def _box_radius_3(A, a0, parallel_tol: float = 1e-12) -> float:
