@@ -11,6 +11,7 @@ balance: an idealised design's standing torque is then the payload's alone, -J^T
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,7 +81,9 @@ def balanced_radii(bals, Q, V=None, bound: str = 'ellipsoid', rows=None, J=None,
             for s, c, g in zip(static.tolist(), t.nle.tolist(), t.g.tolist()):
                 tau0.append([s[0] + (c[0] - g[0]), s[1] + (c[1] - g[1]), s[2] + (c[2] - g[2])])
         extra, which = [], []
-        if force_limits is not None and J is None and rows is None and bound in ('', 'ellipsoid'):
+        if (force_limits is not None and J is None and rows is None
+                and bound in ('', 'ellipsoid')       # (a J that is not finite: no SVD of it)
+                and all(math.isfinite(x) for Jk in Jr for row in Jk for x in row)):
             flim = [float(x) for x in force_limits]
             for Jk in Jr:                   # the rows' distinct J (here the model's J)
                 if Jk not in which:
