@@ -33,7 +33,8 @@ from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, rate, request_errors, sign_vectors)
 from .elastic import _elastic_parts_one, elastic_parts
-from .force_capability import capability_small, force_radius, payload_capacity
+from .force_capability import (capability_rows, capability_small, force_radius,
+                               payload_capacity)
 from .generalized_weight import generalized_weight
 from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
                      hadamard_ratio, shown)
@@ -114,17 +115,23 @@ class Analyzer:
         """``evaluate``, and the RadiusResults of the balanced robots ``extra`` (a request's
         perturbed model, eq. 50's r_e) at the same postures, all in one ``balanced_radii``
         batch (each row gets the numbers it gets alone): (r_o, r_i, MR_p, balanced, unbalanced,
-        [extra results])."""
+        [extra results]). The force sets' SVDs come with the radii (``force_limits``), for
+        ``capabilities``."""
         if bound not in BOUNDS:
             raise RequestError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
         bals = [self.balanced('none', payload=payload)]
         if mechanism != 'none':
             bals.append(self.balanced(mechanism, payload=payload))
         out = balanced_radii(bals + list(extra), Q, V, bound,
-                             rows=getattr(self.robot, 'task_rows', None))
+                             rows=getattr(self.robot, 'task_rows', None),
+                             force_limits=self.robot.torque_limits)
         ro, ri = out[0], out[len(bals) - 1]
-        return (ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro,
-                out[len(bals):])
+        if len(ro.radius) == 1:                 # a request: eq. 31 in floats, the same number
+            o, i = float(ro.radius[0]), float(ri.radius[0])
+            mr = np.array([(i - o) / o if o > 0.0 else 0.0])
+        else:
+            mr = maneuverability_ratio(ri.radius, ro.radius)
+        return ro.radius, ri.radius, mr, ri, ro, out[len(bals):]
 
     def capability(self, res: RadiusResult, bound: str = 'ellipsoid', Q=None) -> Capability:
         """Generalized weight (Mahjoub sec. 3.3), force radius and payload capacity (ch. 4) of a
@@ -144,9 +151,29 @@ class Analyzer:
         and without its mechanism): one stacked batch when their Jacobians are equal (then every
         row takes the same branches, and gets the same numbers, as alone), else one by one."""
         J = results[0].terms.J
-        if len(results) == 1 or not all(np.array_equal(r.terms.J, J) for r in results[1:]):
+        Jl = J.tolist()
+        if len(results) == 1 or not all(r.terms.J is J or r.terms.J.tolist() == Jl
+                                        for r in results[1:]):
             return [self.capability(r, bound, Q) for r in results]
         n = len(J)
+        if (n * len(results) <= SCALAR_ROWS and J.shape[1:] == (3, 3)
+                and getattr(self.robot, 'task_rows', None) is None):
+            # a single request's rows, as lists (no concatenations): the same numbers, with
+            # the force sets' SVDs balanced_radii took if they are of these J and limits
+            lim = self.robot.torque_limits.tolist()
+            fs = results[0].force_svd
+            svd = (None if fs is None or len(fs) != n
+                   or not all(f[0] == Jk and f[1] == lim for f, Jk in zip(fs, Jl))
+                   else [f[2] for f in fs] * len(results))
+            small = capability_rows(Jl * len(results),
+                                    [x for r in results for x in r.residual.tolist()], lim,
+                                    self.robot.gravity_vector.tolist(), bound, svd)
+            if small is not None:
+                W, fr, pc = small
+                return [Capability(np.array(W[k * n:(k + 1) * n], float),
+                                   np.array(fr[k * n:(k + 1) * n], float),
+                                   np.array(pc[k * n:(k + 1) * n], float))
+                        for k in range(len(results))]
         cap = self._capability(np.concatenate([r.terms.J for r in results]),
                                np.concatenate([r.residual for r in results]), bound, Q)
         return [Capability(cap.generalized_weight[k * n:(k + 1) * n],
