@@ -72,14 +72,12 @@ def _assert_close_rows(pairs, what):
         assert np.allclose(a, b, rtol=0.0, atol=RTOL * np.linalg.norm(b)), (what, a, b)
 
 
-@pytest.mark.parametrize('robot', ['puma560', 'delta'])
-@pytest.mark.parametrize('design', ['physical', 'thesis'])
+@pytest.mark.parametrize('robot, design', [('puma560', 'physical'), ('puma560', 'thesis'),
+                                           ('delta', 'physical')])     # the Delta: one design
 @pytest.mark.parametrize('bound', ['ellipsoid', 'box'])
 def test_request_kernels_are_the_batched_functions(analyzers, rng, robot, design, bound):
     an = analyzers[(robot, design)]
     mechanisms = [m for m in an.robot.mechanisms if m != 'none']
-    if design == 'thesis' and robot == 'delta':
-        pytest.skip('the Delta has one design')
     radii, flags, W, fr, pc = ([] for _ in range(5))
     n_zero = n_singular = 0
     for k, (q, V, payload) in enumerate(_postures(robot, rng, 150)):
