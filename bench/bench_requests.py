@@ -131,6 +131,8 @@ def main(argv=None) -> int:
         return empty_node()
     if args.profile:
         print(profile(args.profile, args.profile_cases))
+    if args.rounds <= 0:
+        return 0
 
     import rclpy
     from std_srvs.srv import Trigger
