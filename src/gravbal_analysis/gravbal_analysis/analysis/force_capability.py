@@ -256,25 +256,35 @@ def capability_rows(J, static, limits, gravity, bound: str = 'ellipsoid', svd=No
         W.append([(C0[0] * r0 + C0[1] * r1 + C0[2] * r2) / det,
                   (C1[0] * r0 + C1[1] * r1 + C1[2] * r2) / det,
                   (C2[0] * r0 + C2[1] * r1 + C2[2] * r2) / det])
-        # force radius: distance from 0 to the boundary of the force set
-        if bound == 'ellipsoid':
-            U, s = svd[d]
-            if not (s[1] > RANK_TOL * s[0] and s[2] > RANK_TOL * s[0]):
-                return None                             # rank-deficient: _radius_ellipsoid_any
-            p = [U[0][i] * h[0] + U[1][i] * h[1] + U[2][i] * h[2] for i in range(3)]
-            ok = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0 and s[0] > 0.0 and s[2] > 0.0
-            fr.append(_nearest_boundary_one(s, p) if ok else 0.0)
-        else:
-            rn = [math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) for a in A[d]]
-            if not all(x > 0.0 for x in rn):
-                return None
-            r = min((1.0 - abs(h[i])) / rn[i] for i in range(3))
-            fr.append(r if math.isfinite(r) and r > 0.0 else 0.0)
+        r = _force_radius_row(bound, *(svd[d] if bound == 'ellipsoid' else (None, None)),
+                              A[d], h)
+        if r is None:
+            return None
+        fr.append(r)
         hi = _payload_hi(Jk, h, Linv, grav, bound)
         pc.append(hi if hi >= 0.0 else 0.0)
         if not (math.isfinite(fr[-1]) and math.isfinite(pc[-1])):
             return None
     return W, fr, pc
+
+
+def _force_radius_row(bound, U, s, A, h):
+    """The force radius (Mahjoub ch. 4) of one row in floats: the distance from 0 to the
+    boundary of the force set {A u + h}, scaled by L^-1 (h = L^-1 static); for the ellipsoid
+    from the SVD (U, s) of A = L^-1 J^T, for the box from A's rows (the slabs
+    |A_i f + h_i| <= 1). None where the batched functions take another branch (a
+    rank-deficient ellipsoid, a zero row of A)."""
+    if bound == 'ellipsoid':
+        if not (s[1] > RANK_TOL * s[0] and s[2] > RANK_TOL * s[0]):
+            return None                                 # rank-deficient: _radius_ellipsoid_any
+        p = [U[0][i] * h[0] + U[1][i] * h[1] + U[2][i] * h[2] for i in range(3)]
+        ok = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0 and s[0] > 0.0 and s[2] > 0.0
+        return _nearest_boundary_one(s, p) if ok else 0.0
+    rn = [math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) for a in A]
+    if not all(x > 0.0 for x in rn):
+        return None
+    r = min((1.0 - abs(h[i])) / rn[i] for i in range(3))
+    return r if math.isfinite(r) and r > 0.0 else 0.0
 
 
 def _payload_hi(Jk, h, Linv, grav, bound):
@@ -338,45 +348,12 @@ def _capability_svd(J, static, limits, gravity, bound: str = 'ellipsoid'):
         y = [(Vt[i][0] * rhs[0] + Vt[i][1] * rhs[1] + Vt[i][2] * rhs[2]) * inv[i]
              for i in range(3)]
         W.append([U[i][0] * y[0] + U[i][1] * y[1] + U[i][2] * y[2] for i in range(3)])
-        # force radius: distance from 0 to the boundary of the force set
-        if bound == 'ellipsoid':
-            s = sA[d]
-            if not (s[1] > RANK_TOL * s[0] and s[2] > RANK_TOL * s[0]):
-                return None                             # rank-deficient: _radius_ellipsoid_any
-            U = UA[d]
-            p = [U[0][i] * h[0] + U[1][i] * h[1] + U[2][i] * h[2] for i in range(3)]
-            ok = p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 1.0 and s[0] > 0.0 and s[2] > 0.0
-            fr.append(_nearest_boundary_one(s, p) if ok else 0.0)
-        else:
-            rn = [math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) for a in Al[d]]
-            if not all(x > 0.0 for x in rn):
-                return None
-            r = min((1.0 - abs(h[i])) / rn[i] for i in range(3))
-            fr.append(r if math.isfinite(r) and r > 0.0 else 0.0)
-        # payload capacity: the largest end-point mass held (payload_interval)
-        b = [Linv[j] * (Jl[k][0][j] * grav[0] + Jl[k][1][j] * grav[1] + Jl[k][2][j] * grav[2])
-             for j in range(3)]
-        if bound == 'ellipsoid':
-            bb = b[0] * b[0] + b[1] * b[1] + b[2] * b[2]
-            hb = h[0] * b[0] + h[1] * b[1] + h[2] * b[2]
-            hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2]
-            if not bb > 0.0:
-                hi = math.inf if hh <= 1.0 else math.nan
-            else:
-                disc = hb * hb - bb * (hh - 1.0)
-                hi = (-hb + math.sqrt(disc)) / bb if disc >= 0.0 else math.nan
-        else:
-            lo, hi = -math.inf, math.inf
-            for i in range(3):
-                if b[i] == 0.0:
-                    ok0 = abs(h[i]) <= 1.0
-                    rlo, rhi = (-math.inf, math.inf) if ok0 else (math.inf, -math.inf)
-                else:
-                    a1, a2 = (-1.0 - h[i]) / b[i], (1.0 - h[i]) / b[i]
-                    rlo, rhi = min(a1, a2), max(a1, a2)
-                lo, hi = max(lo, rlo), min(hi, rhi)
-            if not lo <= hi:
-                hi = math.nan
+        r = _force_radius_row(bound, *((UA[d], sA[d]) if bound == 'ellipsoid' else (None, None)),
+                              Al[d], h)
+        if r is None:
+            return None
+        fr.append(r)
+        hi = _payload_hi(Jl[k], h, Linv, grav, bound)
         pc.append(hi if hi >= 0.0 else 0.0)
         if not (math.isfinite(fr[-1]) and math.isfinite(pc[-1])):
             return None
