@@ -27,4 +27,8 @@ class DynamicTerms:
         """The same terms with another standing torque (a balancer's residual replacing g):
         nle keeps its velocity part c(q, qd)."""
         static = np.asarray(static, float)
-        return replace(self, nle=self.nle - self.g + static, g=static)
+        if type(self) is not DynamicTerms:
+            return replace(self, nle=self.nle - self.g + static, g=static)
+        # ``replace``'s result, built directly (it calls __init__ with every field)
+        return DynamicTerms(M=self.M, nle=self.nle - self.g + static, g=static, J=self.J,
+                            jdqd=self.jdqd)

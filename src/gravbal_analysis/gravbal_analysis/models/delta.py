@@ -66,6 +66,12 @@ class SingularPostureError(DeltaPostureError):
 
 
 def _rows(x, what):
+    if type(x) is np.ndarray and x.shape == (1, 3) and x.dtype == np.float64:
+        # one posture (a single request): the same checks in Python floats
+        a, b, c = x[0].tolist()
+        if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+            raise DeltaPostureError(f'{what} must be finite numbers')
+        return x
     if not (type(x) is np.ndarray and x.ndim == 2 and x.dtype == np.float64):
         x = np.atleast_2d(np.asarray(x, dtype=float))
     if x.ndim != 2 or x.shape[1] != 3:
@@ -174,14 +180,27 @@ class DeltaModel:
             key, last = th.tobytes(), self._last_fk
             if last is not None and last[0] == key:
                 return last[1].copy()
-            P = self._forward_kinematics(th, check)
-            self._last_fk = (key, P.copy())
+            legs = []
+            P = self._forward_kinematics(th, check, legs)
+            self._last_fk = (key, P.copy(), legs or None)
             return P
         return self._forward_kinematics(th, check)
 
-    def _forward_kinematics(self, th, check):
+    def _legs_one(self, th):
+        """The forearms (e, B) of ``forearms`` for the last single posture of
+        ``forward_kinematics`` (1, 3), as new lists (legs, 3) of Python floats, when that posture
+        is ``th`` and ``_forward_one`` computed it (else None): the floats of
+        ``DeltaStiffness._forearms_one`` at that posture and its P, which are the same
+        operations in the same order (B_i = A_i + l_A (c u_i - s e_z), e_i = (P + r u_i) - B_i)."""
+        last = self._last_fk
+        if last is None or last[2] is None or last[0] != th.tobytes():
+            return None
+        e, B = last[2]
+        return [r[:] for r in e], [r[:] for r in B]
+
+    def _forward_kinematics(self, th, check, legs=None):
         if check and len(th) == 1:
-            P = self._forward_one(th)
+            P = self._forward_one(th, legs)
             if P is not None:
                 return P
         B, _, _ = self.elbows(th)
@@ -239,7 +258,7 @@ class DeltaModel:
                 f'assembled (no platform position)')
         return np.where(bad[:, None], np.nan, P)
 
-    def _forward_one(self, th):
+    def _forward_one(self, th, legs=None):
         """``_forward_kinematics(th, check=True)`` of one posture (1, 3) in Python floats: P
         (1, 3), or None where the numpy path decides (a degenerate, unassembled or singular
         posture: it raises with its message, or, at a measure within rounding of SINGULAR_TOL,
@@ -250,7 +269,9 @@ class DeltaModel:
         (x_0 y_0 + x_2 y_2) + x_1 y_1, and the 2 x 2 Gram matrix D D^T stays one numpy product
         (its BLAS kernel fuses multiply-adds); so P is numpy's to the bit on this numpy build,
         and otherwise to rounding. The singularity measures of ``singularity_measures``
-        (|e_i.dB_i| / (l_A l_B), |det E| / l_B^3) are checked in Python floats."""
+        (|e_i.dB_i| / (l_A l_B), |det E| / l_B^3) are checked in Python floats. ``legs``: a
+        list that receives the forearms e and elbows B (lists, legs x 3) of an accepted
+        posture."""
         A, U, RU, _ = self._consts
         la, lb = self.la, self.lb
         cs, sn = np.cos(th[0]).tolist(), np.sin(th[0]).tolist()
@@ -294,6 +315,8 @@ class DeltaModel:
                 return None
         if not abs(det3(e)) / lb ** 3 >= tol:
             return None
+        if legs is not None:
+            legs += (e, [list(b) for b in B])
         return np.array([P])
 
     def forearms(self, theta, P):

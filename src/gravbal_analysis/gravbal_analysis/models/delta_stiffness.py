@@ -63,6 +63,18 @@ from .delta import SINGULAR_TOL, DeltaModel, SingularPostureError, _fmt, _rows
 
 __all__ = ['beam_element_stiffness', 'DeltaStiffness']
 
+try:    # the LAPACK gesv gufunc ``np.linalg.solve`` calls (numpy >= 1.8; a private module)
+    from numpy.linalg import _umath_linalg
+    _gesv = _umath_linalg.solve
+except (ImportError, AttributeError):        # pragma: no cover - another numpy layout
+    _gesv = None
+
+
+def _finite(x) -> bool:
+    """All of x finite (its sum is finite; an overflowing sum only sends the caller to the
+    checked path)."""
+    return math.isfinite(x.sum())
+
 
 def beam_element_stiffness(length: float, E: float, G: float, section) -> np.ndarray:
     """12 x 12 stiffness of a straight 3D beam in its local axes (x along the beam).
@@ -134,15 +146,17 @@ class DeltaStiffness:
         self._loads = {}                         # (arms, rods, elbows) -> (f_B, f_P) constants
         self._unit_rhs = np.zeros((6, 2))        # solve_one's right-hand sides: [F_eq | e_z]
         self._unit_rhs[2, 1] = 1.0
-        # solve_one's per-leg constants: R6's rows (0, v) and (v, 0) as flat pieces, and the
-        # rods' joint offsets rho from B (+-(d/2) v) and from P (r u +- (d/2) v)
+        # solve_one's per-leg constants: the rods' joint offsets rho from B (+-(d/2) v) and
+        # from P (r u +- (d/2) v)
         hs = self.half_spacing
-        self._vrows = [(v + [0.0, 0.0, 0.0], [0.0, 0.0, 0.0] + v) for v in self._v]
         self._rho = []
         for v, ru in zip(self._v, self._ru):
             o1, o2 = [hs * x for x in v], [hs * -x for x in v]
             self._rho.append((o1, [ru[k] + o1[k] for k in range(3)],
                               o2, [ru[k] + o2[k] for k in range(3)]))
+        # and as one flat tuple per leg: A, v, then the offsets o1, q1, o2, q2
+        self._legc = [tuple(A) + tuple(v) + tuple(x for o in rho for x in o)
+                      for A, v, rho in zip(self._A, self._v, self._rho)]
 
     # -- postures ------------------------------------------------------------------------------
     def posture(self, P=None, theta=None):
@@ -183,7 +197,9 @@ class DeltaStiffness:
         if len(theta) != 1:
             raise ValueError(f'posture_one takes one posture, got {len(theta)}')
         P = m.forward_kinematics(theta)
-        legs = self._forearms_one(theta, P)
+        legs = m._legs_one(theta)               # the forward kinematics' own, if it made them
+        if legs is None:
+            legs = self._forearms_one(theta, P)
         if self._constraint_one(legs[0]) < SINGULAR_TOL:
             raise SingularPostureError(
                 f'singular posture at platform {_fmt(P[0])} m: constraint singularity (the '
@@ -354,42 +370,60 @@ class DeltaStiffness:
         cancels most of K_PP (the arm is far softer than the rods), so one ulp moved in K_BB
         (a BLAS product for the rods' Gram sums, fused multiply-adds, instead of einsum's)
         moves dX by ~1e-11 relative."""
+        rows = self._rows_one(legs, f_B)
+        if _gesv is not None:
+            with np.errstate(all='ignore'):
+                out = self._solve_rows(rows, f_P, _gesv)
+            if out is not None:
+                return out
+        return self._solve_rows(rows, f_P, np.linalg.solve)
+
+    def _rows_one(self, legs, f_B):
+        """``solve_one``'s rows (3 legs x 11 x 6): R6 (6 rows), the two rods' [a_B | a_P]
+        (2 x 2 rows of 6) and f_B, in Python floats (``_geometry_one``'s operations)."""
         la, lb = self.model.la, self.model.lb
         e, B = legs
-        Z = [0.0, 0.0, 0.0]
         flat = []                 # per leg (11 x 6): R6, the 2 rods' a_B and a_P, f_B
-        for A, v, vrows, (o1, q1, o2, q2), b, ei, fb in zip(
-                self._A, self._v, self._vrows, self._rho, B, e, f_B):
-            w = [(b[0] - A[0]) / la, (b[1] - A[1]) / la, (b[2] - A[2]) / la]
-            z = [w[1] * v[2] - w[2] * v[1], w[2] * v[0] - w[0] * v[2], w[0] * v[1] - w[1] * v[0]]
-            eh = [ei[0] / lb, ei[1] / lb, ei[2] / lb]
-            flat += w                            # R6 = [[R, 0], [0, R]], R's rows w, v, w x v
-            flat += Z
-            flat += vrows[0]
-            flat += z
-            flat += Z
-            flat += Z
-            flat += w
-            flat += vrows[1]
-            flat += Z
-            flat += z
-            for o in (o1, q1, o2, q2):
-                flat += eh
-                flat += cross3(o, eh)
+        for ((a0, a1, a2, v0, v1, v2, o1x, o1y, o1z, q1x, q1y, q1z, o2x, o2y, o2z, q2x, q2y,
+              q2z), (b0, b1, b2), (e0, e1, e2), fb) in zip(self._legc, B, e, f_B):
+            wx, wy, wz = (b0 - a0) / la, (b1 - a1) / la, (b2 - a2) / la
+            zx, zy, zz = wy * v2 - wz * v1, wz * v0 - wx * v2, wx * v1 - wy * v0    # w x v
+            hx, hy, hz = e0 / lb, e1 / lb, e2 / lb                                    # e_hat
+            # R6 = [[R, 0], [0, R]], R's rows w, v, w x v; then per rod a_B = (e_hat, o x
+            # e_hat), a_P = (e_hat, q x e_hat) (``cross3``'s operations)
+            flat += (wx, wy, wz, 0.0, 0.0, 0.0, v0, v1, v2, 0.0, 0.0, 0.0,
+                     zx, zy, zz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, wx, wy, wz,
+                     0.0, 0.0, 0.0, v0, v1, v2, 0.0, 0.0, 0.0, zx, zy, zz,
+                     hx, hy, hz, o1y * hz - o1z * hy, o1z * hx - o1x * hz, o1x * hy - o1y * hx,
+                     hx, hy, hz, q1y * hz - q1z * hy, q1z * hx - q1x * hz, q1x * hy - q1y * hx,
+                     hx, hy, hz, o2y * hz - o2z * hy, o2z * hx - o2x * hz, o2x * hy - o2y * hx,
+                     hx, hy, hz, q2y * hz - q2z * hy, q2z * hx - q2x * hz, q2x * hy - q2y * hx)
             flat += fb
-        rows = np.fromiter(flat, float, 198).reshape(3, 11, 6)
+        return np.fromiter(flat, float, 198).reshape(3, 11, 6)
+
+    def _solve_rows(self, rows, f_P, solve):
+        """``solve_one``'s numpy part from its rows (3 legs x 11 x 6: R6, the rods' a_B | a_P,
+        f_B), with ``solve`` either ``np.linalg.solve`` (checked: a singular matrix raises
+        LinAlgError) or LAPACK's gufunc underneath it (``_gesv``, the same call without the
+        wrapper's checks): then None where a solution is not finite, for the checked path to
+        decide (raise, or return what it returns)."""
         R6 = rows[:, :6]
         a = rows[:, 6:10].reshape(3, 2, 12)                  # (3 legs, 2 rods, [a_B | a_P])
         G = np.einsum('lri,lrj->lij', a, a)                  # (3, 12, 12)
         k = self.k_rod
         K_BB = R6.transpose(0, 2, 1) @ self.arm_local @ R6 + k * G[:, :6, :6]
         K_BP = -k * G[:, :6, 6:]
-        X = np.linalg.solve(K_BB, np.concatenate((K_BP, rows[:, 10:].transpose(0, 2, 1)), 2))
+        X = solve(K_BB, np.concatenate((K_BP, rows[:, 10:].transpose(0, 2, 1)), 2))
+        checked = solve is np.linalg.solve
+        if not (checked or _finite(X)):
+            return None
         K = (k * G[:, 6:, 6:] - K_BP.transpose(0, 2, 1) @ X[:, :, :6]).sum(axis=0)
         rhs = self._unit_rhs.copy()                          # [0 | e_z]
         rhs[:, 0] = f_P
         rhs[:, 0] -= np.einsum('lij,li->j', K_BP, X[:, :, 6])
-        sol = np.linalg.solve(K, rhs)
+        sol = solve(K, rhs)
+        if not (checked or _finite(sol)):
+            return None
         return sol[:, 0], sol[:, 1]
 
     def solve(self, theta, P, wrench, f_B=None):
