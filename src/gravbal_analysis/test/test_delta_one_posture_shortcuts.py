@@ -172,3 +172,26 @@ def test_rows_one_is_the_reference(stiff, postures):
         assert a.tobytes() == b.tobytes()
         n += 1
     assert n >= 150
+
+
+def test_pantograph_terms_are_with_static(postures):
+    """PantographBalance.terms reading the model's remembered terms: the floats of
+    ``model.terms(...).with_static(...)``, new arrays the caller may change."""
+    an = make_analyzer('delta')
+    bal = an.balanced('pantograph')
+    m = bal.model
+    th = postures[:40]
+    th = th[np.all(np.isfinite(m.forward_kinematics(th, check=False)), axis=1)]
+    rng = np.random.default_rng(5)
+    cases = [(q[None], None) for q in th[:15]] + [(q[None], rng.uniform(-2, 2, (1, 3)))
+                                                  for q in th[15:30]] + [(th[:4], None)]
+    for q, v in cases:
+        for _ in range(2):                   # a new posture, then the remembered one
+            got = bal.terms(q, v)
+            t = m.terms(q, v)
+            ref = t.with_static(t.g - t.J[:, 2, :] * bal.F)
+            for f in ('M', 'nle', 'g', 'J', 'jdqd'):
+                assert getattr(got, f).tobytes() == getattr(ref, f).tobytes()
+                getattr(got, f)[...] += 1.0      # the caller's arrays
+        again = bal.terms(q, v)
+        assert again.M.tobytes() == ref.M.tobytes() and again.g.tobytes() == ref.g.tobytes()

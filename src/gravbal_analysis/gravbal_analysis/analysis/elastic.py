@@ -23,6 +23,7 @@ dX_1 = K^-1 e_z: one factorisation serves every force.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +46,7 @@ MAX_MAP_POINTS = 10 ** 6
 
 def _payload(stiffness, payload):
     p = stiffness.data.payload if payload is None else float(payload)
-    if not (np.isfinite(p) and p >= 0):
+    if not (math.isfinite(p) and p >= 0):
         raise RequestError(f'payload must be a finite mass >= 0 kg, got {payload!r}')
     return p
 

@@ -514,6 +514,17 @@ class DeltaModel:
         One posture (a single request, a live state) is remembered: asked again for the same
         posture and velocity (the robot without and with its pantograph share this model) the
         model returns copies of the same terms."""
+        t = self._terms_kept(theta, thetad)
+        if t[1] is None:
+            return t[0]
+        t = t[0]
+        return DynamicTerms(M=t.M.copy(), nle=t.nle.copy(), g=t.g.copy(), J=t.J.copy(),
+                            jdqd=t.jdqd.copy())
+
+    def _terms_kept(self, theta, thetad=None):
+        """``terms``' work: (terms, None) for a batch (new arrays, the caller's), or (the
+        remembered terms of one posture, True): those arrays are the model's, to read, not to
+        change or hand out (``terms`` copies them)."""
         theta = _rows(theta, 'actuated angles')
         if thetad is not None:
             thetad = _rows(thetad, 'actuated velocities')
@@ -521,15 +532,13 @@ class DeltaModel:
                 raise DeltaPostureError(f'velocity shape {thetad.shape} does not match positions '
                                         f'{theta.shape}')
         if len(theta) != 1:
-            return self._terms(theta, thetad)
+            return self._terms(theta, thetad), None
         key = (theta.tobytes(), None if thetad is None else thetad.tobytes())
         last = self._last_terms
         if last is None or last[0] != key:
             last = (key, self._terms(theta, thetad))
             self._last_terms = last
-        t = last[1]
-        return DynamicTerms(M=t.M.copy(), nle=t.nle.copy(), g=t.g.copy(), J=t.J.copy(),
-                            jdqd=t.jdqd.copy())
+        return last[1], True
 
     def _terms(self, theta, thetad) -> DynamicTerms:
         """The terms of validated postures: in Python floats up to ROWS_MAX postures (a live
