@@ -195,3 +195,32 @@ def test_pantograph_terms_are_with_static(postures):
                 getattr(got, f)[...] += 1.0      # the caller's arrays
         again = bal.terms(q, v)
         assert again.M.tobytes() == ref.M.tobytes() and again.g.tobytes() == ref.g.tobytes()
+
+
+def test_self_weight_and_constraint_one_are_the_reference(stiff, postures):
+    """``_self_weight_one`` and ``_constraint_one`` written out against their first versions
+    (``cross3`` and list comprehensions): the same floats."""
+    import math
+    from gravbal_analysis.core.vec3 import cross3, det3
+    m = stiff.model
+    n = 0
+    for th in postures:
+        P = m.forward_kinematics(th[None], check=False)
+        if not np.isfinite(P).all():
+            continue
+        e, B = stiff._forearms_one(th[None], P)
+        got = stiff._self_weight_one(B)             # (fills the posture-free constants)
+        f_B3, f_P, q = stiff._loads[(True, True, True)]
+        la, c = m.la, -(m.la ** 2 / 12.0)
+        ref = ([row + [c * x for x in cross3([(b[k] - A[k]) / la for k in range(3)], q)]
+                for row, A, b in zip(f_B3, stiff._A, B)], list(f_P))
+        assert got == ref
+        nr = []
+        for v, ei in zip(stiff._v, e):
+            cv = cross3(v, ei)
+            norm = math.sqrt(cv[0] * cv[0] + cv[1] * cv[1] + cv[2] * cv[2])
+            nr.append([x / norm for x in cv])
+        a, b = stiff._constraint_one(e), abs(det3(nr))
+        assert a == b or (math.isnan(a) and math.isnan(b))
+        n += 1
+    assert n >= 150

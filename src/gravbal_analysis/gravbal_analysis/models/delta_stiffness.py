@@ -209,10 +209,10 @@ class DeltaStiffness:
     def _constraint_one(self, e) -> float:
         """``constraint_measure`` of one posture from its forearms e (lists), Python floats."""
         n = []
-        for v, ei in zip(self._v, e):
-            c = cross3(v, ei)
-            norm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
-            n.append([x / norm for x in c])
+        for (v0, v1, v2), (e0, e1, e2) in zip(self._v, e):
+            c0, c1, c2 = v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0     # v x e
+            norm = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+            n.append((c0 / norm, c1 / norm, c2 / norm))
         return abs(det3(n))
 
     def _forearms_one(self, theta, P):
@@ -324,8 +324,13 @@ class DeltaStiffness:
         if not arms:
             return [row + [0.0, 0.0, 0.0] for row in f_B3], list(f_P)
         la, c = m.la, -(m.la ** 2 / 12.0)
-        return ([row + [c * x for x in cross3([(b[k] - A[k]) / la for k in range(3)], q)]
-                 for row, A, b in zip(f_B3, self._A, B)], list(f_P))
+        qx, qy, qz = q
+        f_B = []
+        for row, (a0, a1, a2), (b0, b1, b2) in zip(f_B3, self._A, B):
+            w0, w1, w2 = (b0 - a0) / la, (b1 - a1) / la, (b2 - a2) / la     # c (w x q)
+            f_B.append(row + [c * (w1 * qz - w2 * qy), c * (w2 * qx - w0 * qz),
+                              c * (w0 * qy - w1 * qx)])
+        return f_B, list(f_P)
 
     def _self_weight_loads(self, theta, arms, rods, elbows, g):
         m = self.model
