@@ -17,7 +17,6 @@ import pytest
 from gravbal_analysis.analysis.requests import make_analyzer
 from gravbal_analysis.core.errors import RequestError
 from gravbal_analysis.models import delta as dm
-from gravbal_analysis.models import delta_stiffness as ds
 
 from test_delta_elastic import workspace_points
 
@@ -94,36 +93,10 @@ def test_remembered_legs_are_forearms_one(stiff, postures):
     assert n_shared >= 150
 
 
-def test_solve_one_fast_is_the_checked_path(stiff, postures):
-    m = stiff.model
-    n = 0
-    for th in postures:
-        got = _outcome(lambda: stiff.posture_one(th[None]))
-        if isinstance(got[0], type):
-            continue
-        _, P, legs = got
-        for f_B, f_P in (stiff._self_weight_one(legs[1]), ([[0.0] * 6] * 3, [0.0] * 6)):
-            fast = stiff.solve_one(legs, f_B, f_P)
-            # the checked path: solve_one's rows through np.linalg.solve
-            saved = ds._gesv
-            ds._gesv = None
-            try:
-                ref = stiff.solve_one(legs, f_B, f_P)
-            finally:
-                ds._gesv = saved
-            assert all(np.array_equal(a, b) for a, b in zip(fast, ref))
-            assert all(a.tobytes() == b.tobytes() for a, b in zip(fast, ref))
-        n += 1
-    assert n >= 150
-    assert m is stiff.model
-
-
-def test_singular_system_declines_then_raises(stiff):
+def test_singular_system_raises(stiff):
     rows = np.zeros((3, 11, 6))                 # K_BB = 0
-    with np.errstate(all='ignore'):
-        assert stiff._solve_rows(rows, [0.0] * 6, ds._gesv) is None
     with pytest.raises(np.linalg.LinAlgError):
-        stiff._solve_rows(rows, [0.0] * 6, np.linalg.solve)
+        stiff._solve_rows(rows, [0.0] * 6)
 
 
 def test_with_static_is_replace(stiff, postures):

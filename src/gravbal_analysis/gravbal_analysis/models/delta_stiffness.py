@@ -63,19 +63,6 @@ from .delta import SINGULAR_TOL, DeltaModel, SingularPostureError, _fmt, _rows
 
 __all__ = ['beam_element_stiffness', 'DeltaStiffness']
 
-try:    # the LAPACK gesv gufunc ``np.linalg.solve`` calls (numpy >= 1.8; a private module)
-    from numpy.linalg import _umath_linalg
-    _gesv = _umath_linalg.solve
-except (ImportError, AttributeError):        # pragma: no cover - another numpy layout
-    _gesv = None
-
-
-def _finite(x) -> bool:
-    """All of x finite (its sum is finite; an overflowing sum only sends the caller to the
-    checked path)."""
-    return math.isfinite(x.sum())
-
-
 def beam_element_stiffness(length: float, E: float, G: float, section) -> np.ndarray:
     """12 x 12 stiffness of a straight 3D beam in its local axes (x along the beam).
 
@@ -375,13 +362,7 @@ class DeltaStiffness:
         cancels most of K_PP (the arm is far softer than the rods), so one ulp moved in K_BB
         (a BLAS product for the rods' Gram sums, fused multiply-adds, instead of einsum's)
         moves dX by ~1e-11 relative."""
-        rows = self._rows_one(legs, f_B)
-        if _gesv is not None:
-            with np.errstate(all='ignore'):
-                out = self._solve_rows(rows, f_P, _gesv)
-            if out is not None:
-                return out
-        return self._solve_rows(rows, f_P, np.linalg.solve)
+        return self._solve_rows(self._rows_one(legs, f_B), f_P)
 
     def _rows_one(self, legs, f_B):
         """``solve_one``'s rows (3 legs x 11 x 6): R6 (6 rows), the two rods' [a_B | a_P]
@@ -406,29 +387,21 @@ class DeltaStiffness:
             flat += fb
         return np.fromiter(flat, float, 198).reshape(3, 11, 6)
 
-    def _solve_rows(self, rows, f_P, solve):
+    def _solve_rows(self, rows, f_P):
         """``solve_one``'s numpy part from its rows (3 legs x 11 x 6: R6, the rods' a_B | a_P,
-        f_B), with ``solve`` either ``np.linalg.solve`` (checked: a singular matrix raises
-        LinAlgError) or LAPACK's gufunc underneath it (``_gesv``, the same call without the
-        wrapper's checks): then None where a solution is not finite, for the checked path to
-        decide (raise, or return what it returns)."""
+        f_B); a singular system raises LinAlgError (``np.linalg.solve``)."""
         R6 = rows[:, :6]
         a = rows[:, 6:10].reshape(3, 2, 12)                  # (3 legs, 2 rods, [a_B | a_P])
         G = np.einsum('lri,lrj->lij', a, a)                  # (3, 12, 12)
         k = self.k_rod
         K_BB = R6.transpose(0, 2, 1) @ self.arm_local @ R6 + k * G[:, :6, :6]
         K_BP = -k * G[:, :6, 6:]
-        X = solve(K_BB, np.concatenate((K_BP, rows[:, 10:].transpose(0, 2, 1)), 2))
-        checked = solve is np.linalg.solve
-        if not (checked or _finite(X)):
-            return None
+        X = np.linalg.solve(K_BB, np.concatenate((K_BP, rows[:, 10:].transpose(0, 2, 1)), 2))
         K = (k * G[:, 6:, 6:] - K_BP.transpose(0, 2, 1) @ X[:, :, :6]).sum(axis=0)
         rhs = self._unit_rhs.copy()                          # [0 | e_z]
         rhs[:, 0] = f_P
         rhs[:, 0] -= np.einsum('lij,li->j', K_BP, X[:, :, 6])
-        sol = solve(K, rhs)
-        if not (checked or _finite(sol)):
-            return None
+        sol = np.linalg.solve(K, rhs)
         return sol[:, 0], sol[:, 1]
 
     def solve(self, theta, P, wrench, f_B=None):
