@@ -4,8 +4,9 @@ An rclpy executor pays, for every request it answers, a wait set rebuilt over al
 entities (the analyser has its four services, six parameter services, two action servers), a
 Task around the callback, and in a MultiThreadedExecutor a hand-off to a pool thread. For a
 request whose answer takes a millisecond (/evaluate_posture, /design_balancer) that is a large
-share of the round trip: an empty service answered this way measured 0.44 ms median against
-0.55 ms from a SingleThreadedExecutor, same run, alternating calls (BENCHMARKS.md, issue 8).
+share of the round trip. An empty service answered this way measured a median of 0.51 ms against
+0.54 ms from a SingleThreadedExecutor on a quiet machine, and 0.81 against 1.18 ms with other
+work running (``bench/bench_service_thread.py``: same run, alternating calls; BENCHMARKS.md).
 
 ``ServiceThread`` creates the services in a callback group the executor never runs
 (``runtime.NotExecuted``) and serves them from one thread that waits on them alone (and on a
