@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from gravbal_analysis.analysis.requests import make_analyzer
-from gravbal_analysis.core.errors import RequestError
 from gravbal_analysis.models import delta as dm
 
 from test_delta_elastic import workspace_points
+from test_delta_elastic_one_posture import _outcome
 
 
 @pytest.fixture(scope='module')
@@ -33,13 +33,6 @@ def postures(stiff):
     th = m.inverse_kinematics(workspace_points(rng, 200), check=False)
     th = th[np.all(np.isfinite(th), axis=1)]
     return np.concatenate([th, rng.uniform(-np.pi, np.pi, (60, 3))])
-
-
-def _outcome(f):
-    try:
-        return f()
-    except RequestError as exc:
-        return type(exc), str(exc)
 
 
 def _general_rows(x, what):
