@@ -8,6 +8,11 @@
 #
 # The simulators start publishing once the balancer and the recorder subscribe to them (the
 # bring-up calls their ~/start); rates are per robot, up to 1000 Hz.
+#
+# thread_priority: the simulators and balancers run under SCHED_FIFO (the simulators above the
+# balancers), ahead of every normal process, so the live path keeps its latency whatever else
+# the machine runs (nodes/scheduling.py). Without the right (root, CAP_SYS_NICE or an rtprio
+# limit) each says so in a warning and runs under normal scheduling; 0 turns it off.
 
 /puma560/sim:
   ros__parameters:
@@ -15,6 +20,7 @@
     trajectory: puma560_pick_and_place
     rate: 250.0
     loop: true
+    thread_priority: 20
 
 /delta/sim:
   ros__parameters:
@@ -23,18 +29,21 @@
     speed_level: table2_medium
     rate: 250.0
     loop: true
+    thread_priority: 20
 
 /puma560/balancer:
   ros__parameters:
     robot: puma560
     mechanism: parallelogram
     design: physical
+    thread_priority: 10
 
 /delta/balancer:
   ros__parameters:
     robot: delta
     mechanism: pantograph
     design: physical
+    thread_priority: 10
 
 /analyser:
   ros__parameters:

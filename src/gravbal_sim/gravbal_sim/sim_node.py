@@ -16,6 +16,10 @@ restarts a running trajectory from its start; the others are read-only).
 Services: ~/start (std_srvs/Trigger): (re)start the trajectory from its beginning; ~/stop: stop
 publishing. Both replies say how many messages were published so far.
 
+With ``thread_priority`` > 0 the node's threads run under SCHED_FIFO
+(``gravbal_analysis.nodes.scheduling``; ``gravbal up`` sets it above the balancers'), so samples
+go out on time whatever else the machine runs.
+
 On SIGINT/SIGTERM the node stops publishing and waits until its subscribers have acknowledged
 every message it published (at most ``stop_timeout``) before it exits (``runtime.run_node``).
 """
@@ -38,6 +42,7 @@ from std_srvs.srv import Trigger
 from gravbal_analysis.live.cdr import ENCAPSULATION, encode_joint_states
 from gravbal_analysis.nodes.parameters import Param, Parameters
 from gravbal_analysis.nodes.runtime import run_node
+from gravbal_analysis.nodes.scheduling import apply_thread_priority, thread_priority_param
 from gravbal_analysis.robots.loader import load_robot
 
 from .source import MAX_RATE, default_trajectory, make_source
@@ -67,6 +72,7 @@ PARAMETERS = [
           'every published state', unit='s', read_only=True, range=(0.0, 3600.0)),
     Param('stats_path', '', 'write {"published": N, ...} as JSON there on shutdown',
           read_only=True),
+    thread_priority_param(),
 ]
 
 
@@ -96,6 +102,8 @@ class SimNode(Node):
         self.create_service(Trigger, '~/stop', self.on_stop)
         if p['autostart']:
             self.start()
+        # last: loading the robot and computing the trajectory ran under normal scheduling
+        apply_thread_priority(self, p['thread_priority'])
         self.thread = threading.Thread(target=self._run, name='publish', daemon=True)
         self.thread.start()
 

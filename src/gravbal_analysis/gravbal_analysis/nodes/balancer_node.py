@@ -27,6 +27,9 @@ state pays an executor round. Under load the batches grow instead of the queue.
   non-finite values, beyond the robot's physical limits: see ``live.stream``) is skipped with a
   throttled warning that echoes at most a few of its names and values; nothing is published
   for it.
+* Real time: with ``thread_priority`` > 0 the node's threads run under SCHED_FIFO
+  (``nodes.scheduling``; ``gravbal up`` sets it), so a state is balanced as soon as it arrives
+  whatever else the machine runs.
 * Gravity feed-forward for ros2_control: with ``effort_command_topic`` set, the standing residual
   (the actuator torque still needed to hold the posture; gravity for mechanism 'none') of every
   state goes out as std_msgs/Float64MultiArray in the order of ``effort_command_joints``, for a
@@ -65,6 +68,7 @@ from ..mechanisms.balancer import DESIGNS
 from .parameters import Param, Parameters
 from .robot_description import load_robot
 from .runtime import NotExecuted, run_node
+from .scheduling import apply_thread_priority, thread_priority_param
 
 __all__ = ['BalancerNode', 'main', 'PARAMETERS']
 
@@ -117,6 +121,7 @@ PARAMETERS = [
           'and acknowledged', unit='s', read_only=True, range=(0.0, 3600.0)),
     Param('stats_path', '', 'write counts, cost and latency as JSON there on shutdown',
           read_only=True),
+    thread_priority_param(),
 ]
 
 
@@ -160,6 +165,8 @@ class BalancerNode(Node):
         if p['diagnostics_period'] > 0:
             self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
             self.create_timer(p['diagnostics_period'], self.publish_diagnostics)
+        # last: loading the robot and its balancer ran under normal scheduling
+        apply_thread_priority(self, p['thread_priority'])
         self.thread = threading.Thread(target=self._run, name='balance', daemon=True)
         self.thread.start()
 
