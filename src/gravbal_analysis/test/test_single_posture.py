@@ -1,7 +1,7 @@
 """The single-request kernels (issue 8: a few rows in Python floats around one LAPACK call)
 against the batched numpy path they stand in for, and against independent derivations.
 
-* ``image_radius_small``: against ``image_map`` + ``image_radius`` on a batch large enough for
+* ``image_radius_rows``: against ``image_map`` + ``image_radius`` on a batch large enough for
   the vectorised secular solver (another implementation of the same iteration), and against
   brute-force sampling of the torque set's image (test_acceleration_radius's ``brute_*``);
 * ``capability_small``: against ``generalized_weight``, ``force_radius``, ``payload_capacity``
@@ -41,6 +41,15 @@ def _close(a, b, rtol=1e-12):
     assert np.allclose(a, b, rtol=rtol, atol=rtol * scale), (a, b)
 
 
+def _radius_rows(M, J, static, velocity_terms, jdqd, limits, bound):
+    """``ar.image_radius_rows`` of arrays: (radius (K,), singular (K,) bool)."""
+    r, singular, _ = ar.image_radius_rows(
+        np.asarray(M, float).tolist(), np.asarray(J, float).tolist(),
+        (np.asarray(static, float) + velocity_terms).tolist(), np.asarray(jdqd, float).tolist(),
+        [float(x) for x in limits], bound)
+    return np.array(r, float), np.array(singular, bool)
+
+
 def _terms(puma, rng, n, with_velocity):
     Q = random_postures(rng, n)
     V = rng.uniform(-2, 2, (n, 3)) if with_velocity else None
@@ -49,7 +58,7 @@ def _terms(puma, rng, n, with_velocity):
 
 @pytest.mark.parametrize('bound', ['ellipsoid', 'box'])
 @pytest.mark.parametrize('with_velocity', [False, True])
-def test_image_radius_small_is_the_batched_radius(puma, rng, bound, with_velocity):
+def test_image_radius_rows_is_the_batched_radius(puma, rng, bound, with_velocity):
     t = _terms(puma, rng, N_BATCH, with_velocity)
     static = t.g * rng.uniform(0.0, 8.0, (N_BATCH, 1))     # some rows the arm cannot hold
     A, a0, sing = ar.image_map(t.M, t.J, static, t.nle - t.g, t.jdqd, puma.limits)
@@ -57,27 +66,27 @@ def test_image_radius_small_is_the_batched_radius(puma, rng, bound, with_velocit
     assert (ref > 0).any() and (ref == 0).any()
     for k in range(0, N_BATCH, 2):                       # two rows at a time, as a request
         sl = slice(k, k + 2)
-        r, s = ar.image_radius_small(t.M[sl], t.J[sl], static[sl], (t.nle - t.g)[sl],
-                                     t.jdqd[sl], puma.limits, bound)
+        r, s = _radius_rows(t.M[sl], t.J[sl], static[sl], (t.nle - t.g)[sl],
+                         t.jdqd[sl], puma.limits, bound)
         _close(r, ref[sl])
         assert np.array_equal(s, sing[sl])
 
 
 @pytest.mark.parametrize('bound, brute', [('ellipsoid', brute_ellipsoid), ('box', brute_box)])
-def test_image_radius_small_matches_brute_force(puma, rng, bound, brute):
+def test_image_radius_rows_matches_brute_force(puma, rng, bound, brute):
     t = _terms(puma, rng, 3, True)
-    r, _ = ar.image_radius_small(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits, bound)
+    r, _ = _radius_rows(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits, bound)
     A, a0, _ = ar.image_map(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits)
     for k in range(3):
         if r[k] > 0:
             assert r[k] == pytest.approx(brute(A[k], a0[k]), rel=1e-6)
 
 
-def test_image_radius_small_singular_row_is_flagged(puma):
+def test_image_radius_rows_singular_row_is_flagged(puma):
     q3 = np.arctan2(-0.4331, 0.0203)            # test_acceleration_radius: the elbow singularity
     t = puma.terms([[0.2, -0.4, q3], [0.0, -0.5, 3.0]])
     for bound in ('ellipsoid', 'box'):
-        r, s = ar.image_radius_small(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits, bound)
+        r, s = _radius_rows(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits, bound)
         assert s.tolist() == [True, False]
         assert r[0] == 0.0 and r[1] > 0.0
 

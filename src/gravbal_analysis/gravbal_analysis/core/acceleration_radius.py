@@ -37,7 +37,7 @@ import numpy as np
 from .vec3 import hadamard_ratio_3
 
 __all__ = ['BOUNDS', 'image_map', 'image_radius', 'radius_ellipsoid_image', 'radius_box_image',
-           'image_radius_small', 'image_radius_rows', 'torque_map', 'radius_ellipsoid',
+           'image_radius_rows', 'torque_map', 'radius_ellipsoid',
            'radius_box', 'acceleration_radius', 'singular_postures']
 
 BOUNDS = ('ellipsoid', 'box')
@@ -336,19 +336,6 @@ def image_radius(A, a0, bound: str = 'ellipsoid'):
     raise ValueError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
 
 
-def image_radius_small(M, J, static, velocity_terms, jdqd, limits, bound: str = 'ellipsoid',
-                       singular_tol: float = SINGULAR_TOL):
-    """``image_map`` then ``image_radius`` for a few rows (at most SCALAR_ROWS) of a square
-    3-joint robot (J (K, 3, 3): the PUMA's and the Delta's single requests): (radius (K,),
-    singular (K,) bool), the same numbers as the batched pair to rounding
-    (``image_radius_rows``, which takes the rows as Python lists)."""
-    tau0 = (np.asarray(static, float) + velocity_terms).tolist()
-    r, singular, _ = image_radius_rows(
-        np.asarray(M, float).tolist(), np.asarray(J, float).tolist(), tau0,
-        np.asarray(jdqd, float).tolist(), [float(x) for x in limits], bound, singular_tol)
-    return np.array(r, float), np.array(singular, bool)
-
-
 def _cholesky_solve_3(M, B):
     """X = M^-1 B for one symmetric positive definite 3 x 3 M (a mass matrix) and the columns
     B (a list of 3-lists), by M = L L^T in Python floats (Golub and Van Loan alg. 4.2.1, then
@@ -381,7 +368,9 @@ def _cholesky_solve_3(M, B):
 
 def image_radius_rows(M, J, tau0, jdqd, limits, bound: str = 'ellipsoid',
                       singular_tol: float = SINGULAR_TOL, extra=()):
-    """``image_radius_small`` of rows given as Python lists: M[k], J[k] (3 x 3 nested lists),
+    """``image_map`` then ``image_radius`` for a few rows (at most SCALAR_ROWS) of a square
+    3-joint robot (the PUMA's and the Delta's single requests), the same numbers as the batched
+    pair to rounding, with the rows given as Python lists: M[k], J[k] (3 x 3 nested lists),
     tau0[k] = static + c(q, qd), jdqd[k] (3-lists), limits (3 floats). Returns (radius list,
     singular list, extra's SVDs): ``extra``, more 3 x 3 matrices (nested lists) whose SVDs the
     caller needs, are decomposed in the same LAPACK call when there is one (the ellipsoid
