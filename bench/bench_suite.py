@@ -18,6 +18,10 @@ config/gravbal.yaml with both simulators' rate set to 1000 Hz. Measured in the s
   this process (the probe) included: on 2 cores its three 1 kHz subscriptions are part of the
   load the latency is measured under.
 
+The simulators and balancers run under SCHED_FIFO as config/gravbal.yaml sets them
+(``thread_priority``; the priority of each process's threads is printed);
+``--sim thread_priority=0 --balancer thread_priority=0`` measures them under normal scheduling.
+
 ``--probe balance_torque`` subscribes this process to /balance_torque only (the latency's
 subscriber); the rate, the states without a BalanceTorque and the baseline (stamp ->
 JointState reception by the recorder) then come from the bag.
@@ -51,6 +55,13 @@ import yaml  # noqa: E402
 
 CLK = os.sysconf('SC_CLK_TCK')
 ROBOTS = ('puma560', 'delta')
+
+
+def fifo_priority(pid: int):
+    """The SCHED_FIFO priority every thread of ``pid`` has, 0 if none has it, or 'mixed'."""
+    from gravbal_analysis.nodes.scheduling import thread_policies
+    got = {prio if pol == os.SCHED_FIFO else 0 for pol, prio in thread_policies(pid).values()}
+    return got.pop() if len(got) == 1 else 'mixed'
 
 
 def cpu_seconds(pid: int) -> float:
@@ -126,6 +137,9 @@ def main(argv=None) -> int:
                     "and baseline then come from the bag: the recorder's reception times)")
     ap.add_argument('--balancer', action='append', default=[], metavar='NAME=VALUE',
                     help="set a parameter of both balancers (YAML value), e.g. batch_period=0")
+    ap.add_argument('--sim', action='append', default=[], metavar='NAME=VALUE',
+                    help='set a parameter of both simulators (YAML value), e.g. '
+                    'thread_priority=0')
     args = ap.parse_args(argv)
     if args.recorder_baseline is None:
         run_suite(args)
@@ -161,9 +175,10 @@ def run_suite(args, recorder_tree=None) -> dict:
         cfg[f'/{r}/sim']['ros__parameters'].update(rate=args.rate,
                                                    stats_path=str(tmp / f'sim_{r}.json'))
         cfg[f'/{r}/balancer']['ros__parameters']['stats_path'] = str(tmp / f'bal_{r}.json')
-        for kv in args.balancer:
-            k, v = kv.split('=', 1)
-            cfg[f'/{r}/balancer']['ros__parameters'][k] = yaml.safe_load(v)
+        for node, sets in (('balancer', args.balancer), ('sim', args.sim)):
+            for kv in sets:
+                k, v = kv.split('=', 1)
+                cfg[f'/{r}/{node}']['ros__parameters'][k] = yaml.safe_load(v)
     params = tmp / 'suite.yaml'
     params.write_text(yaml.safe_dump(cfg))
     suite = Suite(params, tmp / 'out', log_dir=tmp / 'logs')
@@ -191,6 +206,7 @@ def run_suite(args, recorder_tree=None) -> dict:
         t0 = time.monotonic()
         cpu0 = {k: cpu_seconds(p.pid) for k, p in suite.procs.items()}
         cpu0['probe (this process)'] = cpu_seconds(os.getpid())
+        policies = {k: fifo_priority(p.pid) for k, p in suite.procs.items()}
         while time.monotonic() - t0 < args.seconds:
             rclpy.spin_once(node, timeout_sec=0.1)
             suite.check_alive()
@@ -205,7 +221,8 @@ def run_suite(args, recorder_tree=None) -> dict:
         rclpy.try_shutdown()
     res = {'seconds': args.seconds, 'rate_hz': args.rate, 'warnings': warnings,
            'exit_codes': codes, 'load_before': load0, 'load_during_end': load1,
-           'cpu_per_wall_s': {k: round((cpu1[k] - cpu0[k]) / wall, 3) for k in cpu0}}
+           'cpu_per_wall_s': {k: round((cpu1[k] - cpu0[k]) / wall, 3) for k in cpu0},
+           'sched_fifo_priority': policies}
     rec = next((k for k in cpu0 if k.rsplit('/', 1)[-1] == 'recorder'), None)
     offered = sum(len(v) for v in probe.got.values())      # what the recorder was sent
     if rec is not None:
@@ -260,6 +277,8 @@ def run_suite(args, recorder_tree=None) -> dict:
               f"{'here' if args.probe == 'all' else 'in the recorder'} p50 "
               f"{j['p50_ms']:.2f} / p99 {j['p99_ms']:.2f} ms)")
     print('CPU s per s: ' + ', '.join(f'{k} {v:.2f}' for k, v in res['cpu_per_wall_s'].items()))
+    print('SCHED_FIFO priority (every thread; 0 = normal scheduling): ' + ', '.join(
+        f'{k} {v}' for k, v in res['sched_fifo_priority'].items()))
     print(f'load average before {load0[0]:.2f}, at the end {load1[0]:.2f}; bag {suite.bag_path}')
     return res
 
