@@ -79,7 +79,7 @@ def test_a_refusal_says_why_and_changes_nothing():
 
 
 @pytest.mark.parametrize('priority', [-1, 100])
-def test_a_priority_outside_1_99_is_refused(priority):
+def test_a_priority_outside_0_99_is_refused(priority):
     from gravbal_analysis.nodes.scheduling import configure_sched_fifo
     before = os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
     assert configure_sched_fifo(priority) == f'priority {priority} is outside 0-99'

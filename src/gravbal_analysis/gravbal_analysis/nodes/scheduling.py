@@ -102,14 +102,13 @@ def thread_priority_param():
                  read_only=True, range=(0, MAX_PRIORITY))
 
 
-def apply_thread_priority(node, priority: int) -> bool:
-    """``configure_sched_fifo`` for a node's process, logged; True if it took effect."""
+def apply_thread_priority(node, priority: int) -> None:
+    """``configure_sched_fifo`` for a node's process (nothing for 0), logged either way."""
     if not priority:
-        return False
+        return
     why = configure_sched_fifo(priority)
     if why:
         node.get_logger().warning(f'thread_priority {priority}: {why}; running under normal '
                                   'scheduling')
-        return False
-    node.get_logger().info(f'threads under SCHED_FIFO priority {priority}')
-    return True
+    else:
+        node.get_logger().info(f'threads under SCHED_FIFO priority {priority}')
