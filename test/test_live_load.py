@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 import rclpy
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -142,7 +143,7 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
     out_topic = '/backlog/balance_torque'
     recorder = processes('gravbal_analysis', 'recorder', params={
         'output_dir': str(tmp_path), 'bag_name': 'backlog', 'topics': f"['{out_topic}']",
-        'services': '[]', 'discover_gravbal': 'false', 'qos_depth': n + 1000})
+        'services': '[]', 'discover_gravbal': 'false', 'qos_depth': 2 * n + 1000})
     balancers, pubs, msgs = {}, {}, {}
     for r, mech in MECHANISM.items():
         topic = f'/backlog/{r}/joint_states'
@@ -161,11 +162,23 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
                                        tab.velocity[k], tab.effort[k])
         msgs[r] = [cdr.ENCAPSULATION + struct.pack('<iI', 1000 + j // 1000, j % 1000 * 10 ** 6)
                    + row for j, row in enumerate(rows)]
+    matched = {}                # balancer -> subscribers matched to its output (its diagnostics)
+
+    def diagnostics(msg):
+        for st in msg.status:
+            for r in MECHANISM:
+                if st.name.startswith(f'/backlog_{r}/balancer'):
+                    matched[r] = int({kv.key: kv.value for kv in st.values}['subscribers'])
+    diag = ros_node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics, 100)
     try:
+        # the burst goes out only once the recorder is matched to both balancers' outputs: a
+        # balancer that stops before discovery matched it publishes its backlog to nobody
         deadline = time.monotonic() + 120
-        while (any(p.get_subscription_count() < 1 for p in pubs.values())
+        while ((any(p.get_subscription_count() < 1 for p in pubs.values())
+                or any(matched.get(r, 0) < 1 for r in MECHANISM))
                and time.monotonic() < deadline):
             rclpy.spin_once(ros_node, timeout_sec=0.1)
+        assert matched == {r: 1 for r in MECHANISM}, matched
         for r in MECHANISM:                    # a burst, far faster than a balancer takes it
             for m in msgs[r]:
                 pubs[r].publish(m)
@@ -173,6 +186,7 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
             balancers[r].send_signal(signal.SIGTERM)     # every state is in its queue now
         codes = {r: proc.wait(700) for r, proc in balancers.items()}
     finally:
+        ros_node.destroy_subscription(diag)
         for p in pubs.values():
             ros_node.destroy_publisher(p)
     assert codes == {r: 0 for r in MECHANISM}

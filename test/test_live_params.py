@@ -178,9 +178,10 @@ def test_diagnostics_report_the_counts(link, ros_node):
     mine = [s for d in diag[n0:] for s in d.status if s.name.startswith(NODE)]
     assert mine
     v = {kv.key: kv.value for kv in mine[-1].values}
-    assert {'received', 'published', 'skipped', 'dropped', 'queued', 'latency_ms_p50',
-            'latency_ms_p99'} <= set(v)
+    assert {'received', 'published', 'skipped', 'dropped', 'queued', 'subscribers',
+            'latency_ms_p50', 'latency_ms_p99'} <= set(v)
     assert int(v['received']) == int(v['published']) + int(v['skipped'])
+    assert int(v['subscribers']) == 1                     # this test's node, on /lp/out
     assert int(v['skipped']) >= 4 and mine[-1].hardware_id == 'puma560'
 
 

@@ -22,7 +22,8 @@ state pays an executor round. Under load the batches grow instead of the queue.
 * Overload is never silent: a throttled warning with counts when a batch fills ``max_batch``
   or its oldest state waited longer than ``latency_warning``; a DiagnosticArray on /diagnostics
   every ``diagnostics_period`` with received, published, skipped, dropped, queue and batch
-  sizes and the reception-to-publication latency percentiles.
+  sizes, the subscribers matched to /balance_torque and the reception-to-publication latency
+  percentiles.
 * A malformed JointState (arrays of different lengths, names that are not the robot's joints,
   non-finite values, beyond the robot's physical limits: see ``live.stream``) is skipped with a
   throttled warning that echoes at most a few of its names and values; nothing is published
@@ -340,13 +341,16 @@ class BalancerNode(Node):
         if behind:
             st.level, st.message = DiagnosticStatus.WARN, f'falling behind ({behind} batches)'
         elif self._holding():
-            st.level, st.message = DiagnosticStatus.WARN, 'waiting for subscribers'
+            st.level, st.message = DiagnosticStatus.WARN, (
+                f'waiting for subscribers ({self.pub.get_subscription_count()} of '
+                f'{self.params["wait_for_subscribers"]} matched)')
         else:
             st.level, st.message = DiagnosticStatus.OK, 'ok'
         values = {
             'robot': s.robot.name, 'mechanism': s.mechanism, 'design': s.design,
             'received': self.received, 'published': self.published, 'skipped': self.skipped,
             'dropped': self.dropped, 'queued': len(self._held),
+            'subscribers': self.pub.get_subscription_count(),
             'batches': len(sizes), 'batch_size_max': max(sizes) if sizes else 0,
             'latency_ms_p50': _pct(lat, 50), 'latency_ms_p99': _pct(lat, 99),
             'latency_ms_max': _pct(lat, 100)}
