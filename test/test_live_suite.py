@@ -108,7 +108,7 @@ def run(processes, caller, ros_node, tmp_path_factory):
         'services': "['/evaluate_posture']", 'discover_gravbal': 'false', 'qos_depth': QUEUE})
     balancer = processes('gravbal_analysis', 'balancer', params={
         'robot': 'puma560', 'mechanism': 'parallelogram', 'stats_path': str(stats['balancer']),
-        'qos_depth': QUEUE})
+        'qos_depth': QUEUE, 'wait_for_subscribers': 1})    # the recorder matched, as gravbal up
     sim = processes('gravbal_sim', 'sim', ns='/puma560', params={
         'robot': 'puma560', 'rate': 1000.0, 'autostart': 'false', 'wait_for_subscribers': 2,
         'stats_path': str(stats['sim']), 'qos_depth': QUEUE})
@@ -217,8 +217,9 @@ def test_playback_into_a_fresh_balancer_reproduces_balance_torque(run, processes
     qos = QoSProfile(depth=QUEUE, reliability=ReliabilityPolicy.RELIABLE)
     sub = ros_node.create_subscription(BalanceTorque, BT, got.append, qos)
     try:
-        balancer = processes('gravbal_analysis', 'balancer', params={
-            'robot': 'puma560', 'mechanism': 'parallelogram', 'qos_depth': QUEUE})
+        balancer = processes('gravbal_analysis', 'balancer', params={   # holds until ours match
+            'robot': 'puma560', 'mechanism': 'parallelogram', 'qos_depth': QUEUE,
+            'wait_for_subscribers': 1})
         wait_subscribers(ros_node, {JS: 1})
         player = processes('gravbal_analysis', 'player', params={
             'bag': str(run['path']), 'topics': f"['{JS}']", 'rate': 1.0,
