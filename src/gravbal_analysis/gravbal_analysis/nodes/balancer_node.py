@@ -22,7 +22,7 @@ state pays an executor round. Under load the batches grow instead of the queue.
 * Overload is never silent: a throttled warning with counts when a batch fills ``max_batch``
   or its oldest state waited longer than ``latency_warning``; a DiagnosticArray on /diagnostics
   every ``diagnostics_period`` with received, published, skipped, dropped, queue and batch
-  sizes, the subscribers matched to /balance_torque and the reception-to-publication latency
+  sizes, the subscribers matched to its output and the reception-to-publication latency
   percentiles.
 * A malformed JointState (arrays of different lengths, names that are not the robot's joints,
   non-finite values, beyond the robot's physical limits: see ``live.stream``) is skipped with a
