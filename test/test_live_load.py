@@ -162,13 +162,14 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
                                        tab.velocity[k], tab.effort[k])
         msgs[r] = [cdr.ENCAPSULATION + struct.pack('<iI', 1000 + j // 1000, j % 1000 * 10 ** 6)
                    + row for j, row in enumerate(rows)]
-    matched = {}                # balancer -> subscribers matched to its output (its diagnostics)
+    matched, said = {}, {}      # balancer -> subscribers matched to its output, its status
 
     def diagnostics(msg):
         for st in msg.status:
             for r in MECHANISM:
                 if st.name.startswith(f'/backlog_{r}/balancer'):
                     matched[r] = int({kv.key: kv.value for kv in st.values}['subscribers'])
+                    said[r] = st.message
     diag = ros_node.create_subscription(DiagnosticArray, '/diagnostics', diagnostics, 100)
     try:
         # the burst goes out only once the recorder is matched to both balancers' outputs: a
@@ -179,6 +180,7 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
                and time.monotonic() < deadline):
             rclpy.spin_once(ros_node, timeout_sec=0.1)
         assert matched == {r: 1 for r in MECHANISM}, matched
+        assert said == {r: 'waiting for subscribers (1 of 2 matched)' for r in MECHANISM}
         for r in MECHANISM:                    # a burst, far faster than a balancer takes it
             for m in msgs[r]:
                 pubs[r].publish(m)

@@ -336,21 +336,23 @@ class BalancerNode(Node):
         sizes, self._period_batches = self._period_batches, []
         behind, self._behind = self._behind, 0
         s = self.stream
+        subscribers = self.pub.get_subscription_count()
+        wanted = self.params['wait_for_subscribers']
         st = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: balance',
                               hardware_id=s.robot.name)
         if behind:
             st.level, st.message = DiagnosticStatus.WARN, f'falling behind ({behind} batches)'
         elif self._holding():
             st.level, st.message = DiagnosticStatus.WARN, (
-                f'waiting for subscribers ({self.pub.get_subscription_count()} of '
-                f'{self.params["wait_for_subscribers"]} matched)')
+                f'waiting for subscribers ({subscribers} of {wanted} matched)'
+                if subscribers < wanted else 'waiting for the effort command topic\'s subscriber')
         else:
             st.level, st.message = DiagnosticStatus.OK, 'ok'
         values = {
             'robot': s.robot.name, 'mechanism': s.mechanism, 'design': s.design,
             'received': self.received, 'published': self.published, 'skipped': self.skipped,
             'dropped': self.dropped, 'queued': len(self._held),
-            'subscribers': self.pub.get_subscription_count(),
+            'subscribers': subscribers,
             'batches': len(sizes), 'batch_size_max': max(sizes) if sizes else 0,
             'latency_ms_p50': _pct(lat, 50), 'latency_ms_p99': _pct(lat, 99),
             'latency_ms_max': _pct(lat, 100)}
