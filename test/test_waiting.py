@@ -1,0 +1,49 @@
+"""The stall wait (test/waiting.py): fails on a real loss, passes on a slow stream.
+
+A stream of N items is produced by a thread at a given period. The allowances are scaled down
+from waiting.STALL_S for this test only (the helper's own check): the stall allowance is 50
+periods of the fast stream, 5 of the throttled one.
+"""
+import threading
+import time
+
+import pytest
+
+from waiting import Stalled, wait_count, wait_for
+
+N = 30
+PERIOD = 0.01                        # the fast stream: 100 items/s
+STALL = 50 * PERIOD                  # this test's stall allowance: 5 periods of the slow stream
+
+
+def _stream(n_sent, period, box):
+    def run():
+        for _ in range(n_sent):
+            time.sleep(period)
+            box.append(1)
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    return t
+
+
+def test_a_stream_that_stops_short_fails():
+    box = []
+    t = _stream(N - 5, PERIOD, box)            # 5 items are lost
+    with pytest.raises(Stalled, match='stalled at 25'):
+        wait_count(lambda: len(box), N, stall_s=STALL, startup_s=10 * STALL, what='stream')
+    t.join()
+
+
+def test_a_stream_throttled_to_a_tenth_passes():
+    box = []
+    t = _stream(N, 10 * PERIOD, box)           # a tenth of the rate: 3 s in all
+    t0 = time.monotonic()
+    assert wait_count(lambda: len(box), N, stall_s=STALL, startup_s=10 * STALL) == N
+    # the whole wait took far longer than any single allowance: no total deadline applied
+    assert time.monotonic() - t0 > STALL
+    t.join()
+
+
+def test_a_stream_that_never_starts_fails_after_the_startup_allowance():
+    with pytest.raises(Stalled, match='never started'):
+        wait_for(lambda: False, lambda: 0, stall_s=STALL, startup_s=2 * STALL, what='nothing')
