@@ -90,8 +90,10 @@ class Probe:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
+        from gravbal_analysis.nodes.rclpy_compat import take_raw
         from gravbal_analysis.nodes.runtime import NotExecuted
         from gravbal_msgs.msg import BalanceTorque
+        self.take = take_raw
         qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
         group = NotExecuted()
         self.subs = {t: node.create_subscription(BalanceTorque if t == '/balance_torque'
@@ -106,11 +108,9 @@ class Probe:
     def run(self):
         while not self.quit.is_set():
             for t, sub in self.subs.items():
-                with sub.handle:
-                    while (r := sub.handle.take_message(sub.msg_type, True)) is not None:
-                        data, info = r
-                        key = robot_of(data) if t == '/balance_torque' else t.split('/')[1]
-                        self.got[t].append((key, info['received_timestamp'], stamp_of(data)))
+                for data, info in self.take(sub, sub.msg_type, sys.maxsize):
+                    key = robot_of(data) if t == '/balance_torque' else t.split('/')[1]
+                    self.got[t].append((key, info['received_timestamp'], stamp_of(data)))
             self.quit.wait(0.001)
 
     def stop(self):

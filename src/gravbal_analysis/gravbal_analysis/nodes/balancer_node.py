@@ -55,7 +55,6 @@ from collections import deque
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -67,6 +66,7 @@ from ..live.cdr import Float64ArrayEncoder
 from ..live.stream import ACCELERATION_SOURCES, BalanceStream, effort_order
 from ..mechanisms.balancer import DESIGNS
 from .parameters import Param, Parameters
+from .rclpy_compat import take_raw, wait_for_subscription, wait_set
 from .robot_description import load_robot
 from .runtime import NotExecuted, run_node
 from .scheduling import apply_thread_priority, thread_priority_param
@@ -159,7 +159,7 @@ class BalancerNode(Node):
         self._last_taken = time.monotonic()
         self._group = NotExecuted()
         self._gc = self.create_guard_condition(lambda: None, callback_group=self._group)
-        self._ws = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, self.context.handle)
+        self._ws = wait_set(self, subscriptions=1, guard_conditions=1)
         self.sub = None
         self._subscribe()
         self.diag_pub = None
@@ -231,16 +231,7 @@ class BalancerNode(Node):
 
     # -- the balance thread ---------------------------------------------------------------------
     def _take(self, limit: int) -> list:
-        out = []
-        sub = self.sub
-        with sub.handle:
-            take = sub.handle.take_message
-            while len(out) < limit:
-                r = take(JointState, True)
-                if r is None:
-                    break
-                out.append(r)
-        return out
+        return take_raw(self.sub, JointState, limit)
 
     def _holding(self) -> bool:
         n = self.params['wait_for_subscribers']
@@ -289,12 +280,7 @@ class BalancerNode(Node):
         rest = 0.0 if since is None else since + self.period - time.monotonic()
         if rest > 0 and self._quit.wait(rest):
             return
-        sub, gc, ws = self.sub, self._gc, self._ws
-        with sub.handle, gc.handle:
-            ws.clear_entities()
-            ws.add_subscription(sub.handle)
-            ws.add_guard_condition(gc.handle)
-            ws.wait(IDLE_WAIT_NS)
+        wait_for_subscription(self._ws, self.sub, self._gc, IDLE_WAIT_NS)
 
     def _process(self, taken):
         if not taken:

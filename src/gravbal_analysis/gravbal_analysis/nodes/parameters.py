@@ -26,6 +26,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
 from ..core.errors import echo
+from .rclpy_compat import set_ignoring_read_only
 
 __all__ = ['Param', 'Parameters', 'TYPES', 'markdown_rows', 'markdown_table']
 
@@ -127,8 +128,7 @@ def _initialise(node, param, read_only: bool):
     empty-list default would be typed BYTE_ARRAY). The public setter refuses read-only
     parameters, so those take the setter rclpy's own declaration uses."""
     if read_only:   # rclpy's declaration path: the parameter's own descriptor, no read-only check
-        result = node._set_parameters_atomically_common(
-            [param], {param.name: node.describe_parameter(param.name)}, allow_not_set_type=True)
+        result = set_ignoring_read_only(node, param)
         if not result.successful:
             raise ValueError(f'parameter {param.name}: {result.reason}')
     else:

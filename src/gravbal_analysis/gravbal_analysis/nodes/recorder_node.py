@@ -48,6 +48,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ..bag.schema import BagError, qos_dict
 from ..bag.writer import COMPRESSIONS, BagWriter, bag_name
 from .parameters import Param, Parameters
+from .rclpy_compat import take_raw
 from .runtime import NotExecuted, run_node
 from .service_events import event_topic
 
@@ -230,16 +231,10 @@ class RecorderNode(Node):
             if sub is None:
                 continue
             n0 = len(batch)
-            with sub.handle:
-                take, cls = sub.handle.take_message, sub.msg_type
-                for _ in range(limit):
-                    r = take(cls, True)
-                    if r is None:
-                        break
-                    data, info = r
-                    batch.append((name, data, info['received_timestamp'],
-                                  info['source_timestamp'],
-                                  info['publication_sequence_number'] or 0))
+            for data, info in take_raw(sub, sub.msg_type, limit):
+                batch.append((name, data, info['received_timestamp'],
+                              info['source_timestamp'],
+                              info['publication_sequence_number'] or 0))
             if len(batch) > n0:
                 sources += 1
                 full = full or len(batch) - n0 >= limit

@@ -27,8 +27,7 @@ from __future__ import annotations
 import contextlib
 import threading
 
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
+from .rclpy_compat import send_response, take_request, wait_for_services, wait_set
 from .runtime import NotExecuted
 
 __all__ = ['ServiceThread']
@@ -47,7 +46,7 @@ class ServiceThread:
         self.services = [node.create_service(t, n, cb, callback_group=self.group, **kw)
                          for t, n, cb in services]
         self._guard = node.create_guard_condition(lambda: None, callback_group=self.group)
-        self._ws = _rclpy.WaitSet(0, 1, 0, 0, len(self.services), 0, node.context.handle)
+        self._ws = wait_set(node, guard_conditions=1, services=len(self.services))
         self._quit = threading.Event()
         self.answered = 0
         self.thread = threading.Thread(target=self._run, name=name, daemon=True)
@@ -79,22 +78,11 @@ class ServiceThread:
                 log.error(f'service thread stopped: {exc!r}')
 
     def _wait(self):
-        ws = self._ws
-        with contextlib.ExitStack() as held:
-            for srv in self.services:
-                held.enter_context(srv.handle)
-            held.enter_context(self._guard.handle)
-            ws.clear_entities()
-            for srv in self.services:
-                ws.add_service(srv.handle)
-            ws.add_guard_condition(self._guard.handle)
-            ws.wait(WAIT_NS)
+        wait_for_services(self._ws, self.services, self._guard, WAIT_NS)
 
     def _serve(self, srv) -> bool:
         """Answer one request of ``srv``; False if it had none."""
-        with srv.handle:
-            request, header = srv.handle.service_take_request(srv.srv_type.Request) or (None,
-                                                                                        None)
+        request, header = take_request(srv)
         if request is None:
             return False
         log = self.node.get_logger()
@@ -104,8 +92,7 @@ class ServiceThread:
             log.error(f'{srv.srv_name}: the callback raised {exc!r}; no reply sent')
             return True
         try:
-            with srv.handle:
-                srv.handle.service_send_response(response, header.request_id)
+            send_response(srv, response, header)
             self.answered += 1
         except Exception as exc:  # noqa: BLE001 - the client may have gone
             log.warning(f'{srv.srv_name}: reply not sent: {exc!r}', throttle_duration_sec=5.0)
