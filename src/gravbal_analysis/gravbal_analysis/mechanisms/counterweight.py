@@ -7,7 +7,7 @@ not written by hand: the counterweights are point masses of the Pinocchio model,
 gives M_cw (eq. 54). For a point mass cm at distance wc with cm wc = m c this is exactly eq. 52's
 I + (1 + m/cm) m c^2 (tested).
 
-Two designs (see docs/DESIGNS.md):
+Two designs (docs/puma560.md, "Two designs per mechanism"):
 
 * physical: sized from the model so that it really balances. The counterweight of link i sits at
   the distance wc_i of Table 5 from joint axis i, diametrically opposite the first moment S_i

@@ -21,10 +21,10 @@ inward (:mod:`.decoupling`). For a planar arm (the PUMA's joints 2-3) the carrie
 crosses an axis and T_i is eqs. 9-10's. Auxiliary links are massless (thesis sec. 5, item 5), so
 M is unchanged (eq. 56 with m_p = m_h = 0): no inertia is added to the model.
 
-Two designs (docs/DESIGNS.md): physical, k_i = g |T_i| / (lp_i lc_i) with u_i along T_i, which
-keeps gravity plus spring energy constant (tested); thesis, Table 6's printed k_i with u_i on
-the link's line. Eqs. 9-10 give the printed 1074.34 and 220.42 N/m only with the thesis's
-reading of Table 4 (r_z as along-link centre distances).
+Two designs (docs/puma560.md, "Two designs per mechanism"): physical, k_i = g |T_i| /
+(lp_i lc_i) with u_i along T_i, which keeps gravity plus spring energy constant (tested);
+thesis, Table 6's printed k_i with u_i on the link's line. Eqs. 9-10 give the printed 1074.34
+and 220.42 N/m only with the thesis's reading of Table 4 (r_z as along-link centre distances).
 """
 from __future__ import annotations
 

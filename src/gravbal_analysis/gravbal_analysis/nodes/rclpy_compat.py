@@ -20,7 +20,7 @@ verifies that the installed rclpy has every attribute and argument listed in ``R
 runs when this module is imported, so a node whose rclpy lacks one fails at start with an
 ``RclpyCompatError`` that names what is missing and the rclpy version, instead of an
 AttributeError in a thread at its first message. rclpy's own ``executors.py`` and
-``wait_for_message.py`` make the same calls (rclpy 7.1.5, the wheels of PLATFORM.md).
+``wait_for_message.py`` make the same calls (rclpy 7.1.5 from the PyPI wheels).
 
 The private functions are bound once, at import: the hot paths (1 kHz per robot) pay no lookup
 per call beyond what they paid when they called the handles' methods themselves.

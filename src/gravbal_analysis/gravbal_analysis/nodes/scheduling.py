@@ -4,8 +4,8 @@ On 2 cores the live suite at 1 kHz keeps about 0.8 cores busy in the simulators 
 everything else (the recorder, a user's subscribers, a compiler, a CPU-heavy neighbour) shares
 the rest. Under the normal scheduler a state then waits for the CPU at every hop, and the end-
 to-end latency tail grows with whatever else runs: with two CPU-burning processes beside the
-suite, stamp -> BalanceTorque p99 went from under 4 ms to 220 and 1279 ms (BENCHMARKS.md, "The
-live path under SCHED_FIFO"). Under SCHED_FIFO a simulator or balancer that wakes up runs at
+suite, stamp -> BalanceTorque p99 went from under 4 ms to 220 and 1279 ms (BENCHMARKS.md,
+``bench/bench_suite.py``). Under SCHED_FIFO a simulator or balancer that wakes up runs at
 once, ahead of every normal process, and the tail stays where it is on a quiet machine.
 
 This is what ros2_control's controller_manager does with its ``thread_priority`` parameter
