@@ -2,6 +2,8 @@
 and used nowhere else in the tree."""
 import ast
 import os
+import subprocess
+import sys
 import time
 import types
 from pathlib import Path
@@ -62,7 +64,7 @@ def test_a_missing_class_is_named_with_the_version():
         rclpy_compat.check({IMPL: _impl_without('WaitSet')})
     msg = str(err.value)
     assert f'{IMPL}.WaitSet' in msg
-    assert rclpy_compat.rclpy_version() in msg and 'rclpy 7.' in msg
+    assert f'the installed rclpy ({rclpy_compat.rclpy_version()})' in msg
     # every WaitSet method is reported (they hang off the missing class), nothing else is
     gone = rclpy_compat.missing({IMPL: _impl_without('WaitSet')})
     assert gone == [f'{IMPL}.{p}' for s, p in rclpy_compat.REQUIRED
@@ -93,6 +95,18 @@ def test_a_module_that_does_not_import_is_named(monkeypatch):
     gone = rclpy_compat.missing()
     assert len(gone) == 1 and gone[0].startswith('rclpy.no_such_module:Thing.handle (')
     assert 'not importable' in gone[0]
+
+
+def test_a_node_module_does_not_import_without_what_it_needs():
+    # a process whose rclpy extension lacks WaitSet: the balancer's module fails at import with
+    # the clear error, before any node starts a thread
+    code = ('from rclpy.impl.implementation_singleton import rclpy_implementation as r\n'
+            'del r.WaitSet\n'
+            'import gravbal_analysis.nodes.balancer_node\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert out.returncode != 0
+    assert 'RclpyCompatError: the installed rclpy (' in out.stderr
+    assert 'rclpy_implementation.WaitSet;' in out.stderr
 
 
 # -- what the functions do, against rclpy's public side -----------------------------------------
@@ -179,10 +193,9 @@ def private_uses(path: Path):
 
 def scanned_files():
     files = []
-    for d in ('src', 'bench', 'test', 'scripts'):
+    for d in ('src', 'bench', 'test', 'scripts', 'docs'):
         files += sorted((ROOT / d).rglob('*.py')) if (ROOT / d).is_dir() else []
-    return [p for p in files if p.resolve() not in (COMPAT.resolve(), HERE)
-            and 'build' not in p.relative_to(ROOT).parts[:1]]
+    return [p for p in files if p.resolve() not in (COMPAT.resolve(), HERE)]
 
 
 def test_no_module_but_rclpy_compat_uses_private_rclpy():
