@@ -42,6 +42,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
+from .description_limits import UrdfError, check_urdf, run_with_stack
 from .serial_arm import SerialArm
 
 __all__ = ['UrdfError', 'UrdfDescription', 'UrdfArm', 'load_urdf', 'options_path',
@@ -54,10 +55,6 @@ OPTIONS = ('name', 'description', 'base_link', 'tip_link', 'end_point', 'gravity
 MOVABLE = ('revolute', 'continuous', 'prismatic')
 JOINT_TYPES = MOVABLE + ('fixed', 'floating', 'planar')
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
-
-
-class UrdfError(ValueError):
-    """A URDF (or its options) gravbal cannot use; the message names the cause."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +83,7 @@ class UrdfDescription:
     path: str = ''                   # the URDF file, or the topic it came from
     options_path: str = ''           # the options file read, if any
     kind: str = 'urdf'
+    warnings: tuple = ()             # what the checks report without refusing (inertias)
 
     def joint_index(self, name: str) -> int:
         try:
@@ -119,66 +117,34 @@ def options_path(urdf_path) -> Path:
     return p.with_name(p.stem + OPTIONS_SUFFIX)
 
 
-def _parse(text: str, source: str):
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise UrdfError(f'{source}: not a URDF (XML error: {exc})') from exc
-    if root.tag != 'robot':
-        raise UrdfError(f'{source}: not a URDF (the root element is <{root.tag}>, not <robot>)')
-    links = {}
-    for el in root.findall('link'):
-        links[el.get('name')] = el
+def _parse(text, source: str):
+    """The checked URDF (models.description_limits: size, encoding, no DTD, counts, names,
+    numbers, inertias, the tree and its depth) and its joints."""
+    checked = check_urdf(text, source)
     joints = []
-    for el in root.findall('joint'):         # direct children only (not ros2_control's)
+    for el in checked.joints:                # direct children only (not ros2_control's)
         t = el.get('type', '')
-        parent, child = el.find('parent'), el.find('child')
-        name = el.get('name', '?')
+        name = el.get('name')
         if t not in JOINT_TYPES:
             raise UrdfError(f'{source}: joint {name} has an unknown type {t!r}')
-        if parent is None or child is None:
-            raise UrdfError(f'{source}: joint {name} needs <parent> and <child>')
         lim = el.find('limit')
-        joints.append(_Joint(name, t, parent.get('link'), child.get('link'),
+        joints.append(_Joint(name, t, el.find('parent').get('link'),
+                             el.find('child').get('link'),
                              dict(lim.attrib) if lim is not None else {},
                              el.find('mimic') is not None))
-    if not links:
-        raise UrdfError(f'{source}: the URDF has no <link>')
-    return root, links, joints
+    return checked, joints
 
 
-def _tree(links, joints, source):
-    """parent joint of every link; the root link. Rejects floating bases and closed chains."""
+def _tree(checked, joints, source):
+    """parent joint of every link; the root link. Rejects floating bases (the checks refused
+    closed chains, links with two parents and undefined links)."""
     floating = [j.name for j in joints if j.type in ('floating', 'planar')]
     if floating:
         raise UrdfError(f'{source}: floating base: joint {", ".join(floating)} is floating or '
                         'planar; gravbal needs a fixed-base arm (revolute, continuous, '
                         'prismatic and fixed joints)')
-    parent_of = {}
-    for j in joints:
-        for ln in (j.parent, j.child):
-            if ln not in links:
-                raise UrdfError(f'{source}: joint {j.name} refers to a link {ln!r} that the '
-                                'URDF does not define')
-        if j.child in parent_of:
-            raise UrdfError(f'{source}: closed chain: link {j.child} is the child of joints '
-                            f'{parent_of[j.child].name} and {j.name}; gravbal needs a tree')
-        parent_of[j.child] = j
-    roots = [ln for ln in links if ln not in parent_of]
-    if len(roots) != 1:
-        raise UrdfError(f'{source}: closed chain: no root link (the joints form a loop)'
-                        if not roots else
-                        f'{source}: links {", ".join(roots)} are not connected (several roots)')
-    root = roots[0]
-    for ln in links:                           # every link must reach the root
-        seen, cur = set(), ln
-        while cur != root:
-            if cur in seen:
-                raise UrdfError(f'{source}: closed chain: links {", ".join(sorted(seen))} '
-                                'form a loop')
-            seen.add(cur)
-            cur = parent_of[cur].parent
-    return parent_of, root
+    by_child = {j.child: j for j in joints}
+    return {c: by_child[c] for c in checked.parent_of}, checked.root_link
 
 
 def _default_tip(base, joints, source):
@@ -250,12 +216,13 @@ def load_urdf(source: str, text: str | None = None, options_file=None,
         p = Path(source)
         if not p.is_file():
             raise FileNotFoundError(f'no URDF file {p}')
-        text = p.read_text(encoding='utf-8')
+        text = p.read_bytes()            # checked (size, UTF-8) by models.description_limits
         if options_file is None:
             options_file = options_path(p)
     opts, opts_path = _read_options(options_file, options, source)
-    xml_root, links, joints = _parse(text, source)
-    parent_of, root = _tree(links, joints, source)
+    checked, joints = _parse(text, source)
+    xml_root, links, text = checked.root, checked.links, checked.text
+    parent_of, root = _tree(checked, joints, source)
     base = str(opts.get('base_link') or root)
     if base not in links:
         raise UrdfError(f'{source}: base_link {base!r} is not a link of the URDF')
@@ -337,7 +304,7 @@ def load_urdf(source: str, text: str | None = None, options_file=None,
         end_carried=tuple(carried),
         gravity=gravity, balancing=balancing, error_model=dict(opts.get('error_model') or {}),
         analysis_region=dict(opts.get('analysis_region') or {}), path=str(source),
-        options_path=opts_path)
+        options_path=opts_path, warnings=checked.warnings)
 
 
 def _pinocchio_xml(text: str) -> str:
@@ -358,9 +325,11 @@ def _pinocchio_xml(text: str) -> str:
 
 
 def _nominal_model(desc: UrdfDescription):
-    """Pinocchio model of the chain (other movable joints held at 0) and its end frame id."""
+    """Pinocchio model of the chain (other movable joints held at 0) and its end frame id.
+    Pinocchio's parser recurses once per chain level: it runs on a thread with a big stack
+    (models.description_limits.run_with_stack; the chain depth was checked)."""
     try:
-        full = pin.buildModelFromXML(_pinocchio_xml(desc.urdf))
+        full = run_with_stack(pin.buildModelFromXML, _pinocchio_xml(desc.urdf))
     except Exception as exc:  # noqa: BLE001 - Pinocchio's parser raises plain RuntimeError
         raise UrdfError(f'{desc.path}: Pinocchio cannot build the model: {exc}') from exc
     held = [full.getJointId(n) for n in desc.held_joints if full.existJointName(n)]

@@ -13,10 +13,17 @@ Robot through the core's :func:`robots.loader.robot_from_urdf`; this module only
   ``failed``, and the node keeps serving the others.
 * ``load_robot(entry)``: ``robots.loader.load_robot`` that also takes a topic entry, for the
   balancer: it waits (``DESCRIPTION_TIMEOUT`` s) for the URDF on the topic.
+
+Both subscribe with ``raw=True`` and take the string's bytes out of the CDR themselves
+(``string_bytes``): rclpy would replace bytes that are not UTF-8 by U+FFFD, and the checks of
+:mod:`models.description_limits` (size, UTF-8, no DTD, counts, depth, names, numbers, the tree)
+must see the document as sent. A refused description is logged (a warning naming the limit or
+the defect) and the robots already served stay.
 """
 from __future__ import annotations
 
 import os
+import struct
 import time
 
 from rclpy.executors import SingleThreadedExecutor
@@ -27,7 +34,7 @@ from ..core.errors import RequestError
 from ..robots import loader
 
 __all__ = ['DESCRIPTION_QOS', 'DESCRIPTION_TIMEOUT', 'is_topic', 'split_entry',
-           'subscribe_descriptions', 'load_robot', 'wait_for_description']
+           'subscribe_descriptions', 'load_robot', 'wait_for_description', 'string_bytes']
 
 #: robot_state_publisher's QoS for /robot_description
 DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -47,7 +54,19 @@ def split_entry(entry: str) -> tuple:
     return topic, options or None
 
 
-def _robot(text: str, entry: str):
+def string_bytes(cdr: bytes) -> bytes:
+    """The bytes of a serialised std_msgs/String (CDR: a 4-byte encapsulation header, a uint32
+    length counting the terminating NUL, the bytes, the NUL), as sent (not decoded)."""
+    cdr = bytes(cdr)
+    if len(cdr) < 8 or cdr[0] != 0:
+        raise RequestError(f'not a serialised std_msgs/String ({len(cdr)} bytes)')
+    n, = struct.unpack('<I' if cdr[1] & 1 else '>I', cdr[4:8])
+    if n < 1 or 8 + n > len(cdr):
+        raise RequestError(f'not a serialised std_msgs/String (length {n} in {len(cdr)} bytes)')
+    return cdr[8:8 + n - 1]
+
+
+def _robot(text, entry: str):
     topic, options = split_entry(entry)
     return loader.robot_from_urdf(text, source=topic, options_file=options)
 
@@ -62,28 +81,32 @@ def subscribe_descriptions(node, topics, analyzers, make) -> list:
     subs = []
     for entry in topics:
         def on_description(msg, entry=entry):
-            names = []
+            built = []
 
             def build(e):
-                robot = _robot(msg.data, e)
-                names.append(robot.name)
+                robot = _robot(string_bytes(msg), e)
+                built.append(robot)
                 return make(robot)
             err = analyzers().load(entry, build)
             if err:
                 log.warning(f'URDF on {split_entry(entry)[0]} not served: {err}')
             else:
-                log.info(f'serving {names[0]} from {split_entry(entry)[0]}')
+                log.info(f'serving {built[0].name} from {split_entry(entry)[0]}')
+                for w in getattr(built[0].desc, 'warnings', ()):
+                    log.warning(f'{built[0].name} from {split_entry(entry)[0]}: {w}')
         subs.append(node.create_subscription(String, split_entry(entry)[0], on_description,
-                                             DESCRIPTION_QOS))
+                                             DESCRIPTION_QOS, raw=True))
     return subs
 
 
-def wait_for_description(topic: str, timeout: float = DESCRIPTION_TIMEOUT) -> str:
-    """The URDF text published on ``topic`` (a temporary node waits up to ``timeout`` s)."""
+def wait_for_description(topic: str, timeout: float = DESCRIPTION_TIMEOUT) -> bytes:
+    """The URDF published on ``topic``, as bytes (a temporary node waits up to ``timeout``
+    s)."""
     import rclpy
     node = rclpy.create_node('gravbal_robot_description_' + str(os.getpid()))
     got = []
-    node.create_subscription(String, topic, lambda m: got.append(m.data), DESCRIPTION_QOS)
+    node.create_subscription(String, topic, lambda m: got.append(string_bytes(m)),
+                             DESCRIPTION_QOS, raw=True)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     deadline = time.monotonic() + timeout

@@ -13,6 +13,7 @@ import yaml
 
 from ..core.errors import RequestError, echo
 from ..models.description import data_dir, load_description
+from ..models.description_limits import check_document
 from ..models.urdf import OPTIONS as URDF_OPTIONS, load_urdf
 from .base import Robot
 from .delta import DeltaRobot
@@ -54,9 +55,18 @@ def robot_name(entry: str) -> str:
         return entry
 
 
-def robot_from_urdf(text: str, source: str = '/robot_description', **options) -> Robot:
-    """The robot of URDF text (what robot_state_publisher publishes on /robot_description);
-    ``options`` as for a URDF file (base_link, tip_link, end_point, ...; models.urdf)."""
+def robot_from_urdf(text, source: str = '/robot_description', **options) -> Robot:
+    """The robot of URDF text or bytes (what robot_state_publisher publishes on
+    /robot_description); ``options`` as for a URDF file (base_link, tip_link, end_point, ...;
+    models.urdf). Whatever the document is, it is checked as a URDF
+    (models.description_limits) and refused with a RequestError naming the limit or defect."""
+    try:
+        text = check_document(text, source)
+    except ValueError as exc:
+        raise RequestError(str(exc)) from exc
+    if not text.lstrip().startswith('<'):
+        raise RequestError(f'{source}: not a URDF (XML expected, the text begins with '
+                           f'{echo(text[:40])})')
     return load_robot(text, _source=source, **options)
 
 
