@@ -123,9 +123,10 @@ def test_max_joints():
 
 
 def test_max_chain_depth():
-    assert check_urdf(chain(LIMITS.max_chain_depth), 'test').chain_depth == 500
+    assert check_urdf(chain(LIMITS.max_chain_depth), 'test').chain_depth == 256
     refused(chain(LIMITS.max_chain_depth + 1),
-            r'501 joints of chain depth \(or more\) > the limit of 500 \(max_chain_depth\)')
+            r'257 joints of chain depth \(or more\) > the limit of 256 \(max_chain_depth\)')
+    refused(chain(999), r'257 joints of chain depth .*\(max_chain_depth\)')   # 1,000 links
 
 
 def test_max_name_length():
@@ -274,7 +275,7 @@ def _parse_in_child(n, stack):
 
 
 def test_a_deep_chain_kills_a_small_stack_and_parses_on_the_big_one():
-    """A 2,000-level chain (4x the limit) kills a process whose parsing thread has a 1 MiB stack
+    """A 2,000-level chain (8x the limit) kills a process whose parsing thread has a 1 MiB stack
     (SIGSEGV: Pinocchio recurses once per level, ~2.2 KiB each, measured crash at ~460
     levels) and parses on run_with_stack's; the deepest chain the limits allow parses too."""
     small = _parse_in_child(2000, 1024 * 1024)
@@ -286,6 +287,17 @@ def test_a_deep_chain_kills_a_small_stack_and_parses_on_the_big_one():
 
 def test_run_with_stack_returns_and_raises_in_the_caller():
     import pinocchio as pin
-    assert run_with_stack(pin.buildModelFromXML, chain(LIMITS.max_chain_depth)).njoints == 501
+    assert run_with_stack(pin.buildModelFromXML, chain(LIMITS.max_chain_depth)).njoints == 257
     with pytest.raises(ZeroDivisionError):
         run_with_stack(lambda: 1 / 0)
+
+
+def test_the_limits_table_is_in_the_readme_and_docs():
+    """README and docs/urdf.md show LIMITS as they are (limits_table)."""
+    from pathlib import Path
+    from gravbal_analysis.models.description_limits import limits_table
+    root = Path(__file__).resolve().parents[3]
+    table = limits_table()
+    assert table in (root / 'docs/urdf.md').read_text()
+    assert '\n'.join('  ' + line for line in table.splitlines()) in (
+        root / 'README.md').read_text()

@@ -4,7 +4,7 @@ sees it: from a file, a parameter or the ``/robot_description`` topic.
 ``check_urdf(data, source)`` takes the document (bytes or str) and returns a
 :class:`CheckedUrdf` (the parsed tree, its links and joints, the tree's parents and root, the
 chain depth), or raises :class:`DescriptionRefused` whose message names the limit or the
-defect, e.g. ``robot description refused: 5000 links > the limit of 1000 (max_links)``. In
+defect, e.g. ``robot description refused: 5,000 links > the limit of 1,000 (max_links)``. In
 order, cheapest first, each before anything that a hostile document could make expensive:
 
 1. size: at most ``max_bytes`` bytes (a longer str is refused before it is encoded);
@@ -35,15 +35,25 @@ order, cheapest first, each before anything that a hostile document could make e
 Why these limits (:data:`LIMITS`). The largest of the 139 URDFs of example-robot-data 6.0.0
 (Tiago dual arm): 211 kB, 3,851 elements, nesting 7, 130 links, 129 joints, chain depth 21;
 every one has names of printable characters without white space (``/``, ``.``, ``-`` occur)
-and none has a DTD. The limits are 20x (4 MiB), 26x (100,000 elements), 9x (depth 64), 7.7x
-(1,000 links and joints) and 24x (chain depth 500) above that. The chain depth is the one that
-protects the process: Pinocchio's URDF parser (libpinocchio_parsers, Pinocchio 4.1.0) recurses
-once per level and uses ~2.2 KiB of stack per level (measured: the main thread's default 8 MiB
-stack crashes with SIGSEGV between 3,753 and 3,772 levels, a 1 MiB thread stack between 448 and
-467). gravbal therefore parses on a thread with a 64 MiB stack (``PARSE_STACK_BYTES``,
-:func:`run_with_stack`: ~29,000 levels, measured, 58x the limit; the stack is reserved address
-space, only the pages used are memory), so a 500-deep chain is safe whatever the calling
-thread's stack (``ulimit -s``) is.
+and none has a DTD (all pass but romeo_laas_small.urdf, whose link ``body`` has a principal
+moment of -0.021 kg m^2, and ur3.urdf, a stub without links). The limits are 20x (4 MiB), 26x
+(100,000 elements), 9x (nesting 64), 7.7x (1,000 links and joints) and 12x (chain depth 256)
+above that. The chain depth is what Pinocchio and gravbal pay for:
+
+* Pinocchio's URDF parser (libpinocchio_parsers, Pinocchio 4.1.0) recurses once per level,
+  ~2.2 KiB of stack each (measured with a chain of revolute joints, SIGSEGV between the
+  levels given: a thread stack of 1 MiB 448-467, 4 MiB 1,867-1,887, 8 MiB (the main thread's
+  default) 3,753-3,772, 16 MiB 7,523-7,542; the 5,000-link chain of issue 26 crashed the
+  analyser). gravbal therefore checks the depth first and parses on a thread with a 64 MiB
+  stack (``PARSE_STACK_BYTES``, :func:`run_with_stack`): 20,000 levels parse on it (measured;
+  the crash depths above extrapolate to ~30,000), 78x the limit, whatever the calling thread's
+  stack (``ulimit -s``) is. The stack is reserved
+  address space: only the pages used become memory.
+* Pinocchio's model grows with the square of the depth (peak RSS of the parse over the 77 MB of
+  an interpreter with Pinocchio: +11 MB at 500 levels, +290 MB at 3,000, over 13 GB at
+  30,000), and gravbal's set-up of a serial arm with it (model, joint-space inertia check,
+  balancer candidates) takes 0.6 s for a 128-joint chain, 4.4 s for 256 and 42 s for 500
+  (measured): at 256 a description loads in seconds.
 """
 from __future__ import annotations
 
@@ -78,7 +88,7 @@ class DescriptionLimits:
     max_depth: int = 64                     # XML nesting depth (the root is 1)
     max_links: int = 1000                   # <link> elements
     max_joints: int = 1000                  # <joint> elements
-    max_chain_depth: int = 500              # joints from the root link to the deepest link
+    max_chain_depth: int = 256              # joints from the root link to the deepest link
     max_name_length: int = 256              # characters of a robot, link or joint name
     inertia_tolerance: float = 1e-6         # kg m^2 (and this fraction of the largest moment)
 
