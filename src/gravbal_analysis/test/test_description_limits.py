@@ -140,8 +140,8 @@ def test_max_name_length():
 
 # -- defects --------------------------------------------------------------------------------
 
-BILLION_LAUGHS = ('<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lol">'
-                  + ''.join(f'<!ENTITY lol{i} "{("&lol" + (str(i - 1) if i > 1 else "") + ";") * 10}">'
+BILLION_LAUGHS = ('<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol0 "lol">'
+                  + ''.join(f'<!ENTITY lol{i} "{("&lol" + str(i - 1) + ";") * 10}">'
                             for i in range(1, 10))
                   + ']><robot name="&lol9;"><link name="a"/></robot>')
 

@@ -299,7 +299,7 @@ def check_urdf(data, source: str, limits: DescriptionLimits = LIMITS) -> Checked
     links, warnings = {}, []
     for el in link_els:
         name = el.get('name')
-        _check_name(source, f'a link (number {len(links) + 1})' if not name else f'link',
+        _check_name(source, f'a link (number {len(links) + 1})' if not name else 'link',
                     name, limits)
         if name in links:
             _refuse(source, f'duplicate link name {name!r}')

@@ -25,11 +25,15 @@ and from ``load_urdf``'s keyword arguments, which win: ``name``, ``base_link``, 
 ``analysis_region`` and ``error_model`` (as in data/puma560.yaml; a URDF has neither).
 docs/urdf.md documents them.
 
-A URDF gravbal cannot use raises :class:`UrdfError` naming the cause: not XML or not a
-``<robot>``, a floating or planar joint (a floating base), a link with two parents or a loop (a
-closed chain), no movable joint on the chain, a chain link without ``<inertial>``, a joint
-without a positive effort limit, a mimic joint on the chain, a joint-space inertia that is
-singular (a joint that moves no mass or inertia).
+Every URDF first passes the checks of :mod:`models.description_limits` (size, UTF-8, no DTD
+or entity, element count and nesting, link and joint counts, names, finite numbers, masses and
+inertias, the tree and its depth), which refuse it with a message naming the limit or the
+defect; Pinocchio's first parse of it runs on a thread with a big stack (its parser recurses
+once per chain level). A URDF gravbal cannot use raises :class:`UrdfError` naming the cause:
+not XML or not a ``<robot>``, a floating or planar joint (a floating base), a link with two
+parents or a loop (a closed chain), no movable joint on the chain, a chain link without
+``<inertial>``, a joint without a positive effort limit, a mimic joint on the chain, a
+joint-space inertia that is singular (a joint that moves no mass or inertia).
 """
 from __future__ import annotations
 

@@ -84,9 +84,15 @@ def subscribe_descriptions(node, topics, analyzers, make) -> list:
             built = []
 
             def build(e):
-                robot = _robot(string_bytes(msg), e)
-                built.append(robot)
-                return make(robot)
+                try:
+                    robot = _robot(string_bytes(msg), e)
+                    built.append(robot)
+                    return make(robot)
+                except RequestError:
+                    raise
+                except Exception as exc:  # noqa: BLE001 - a description never kills the node
+                    raise RequestError(f'{split_entry(e)[0]}: {type(exc).__name__}: '
+                                       f'{str(exc)[:500]}') from exc
             err = analyzers().load(entry, build)
             if err:
                 log.warning(f'URDF on {split_entry(entry)[0]} not served: {err}')
