@@ -108,7 +108,7 @@ def test_the_springs_torque_is_minus_the_gradient_of_their_energy(rng):
     # the live path's rotations are joint_rotations' own
     R = bal.arm.batch_dynamics(Q, None, True)[3]
     assert np.array_equal(R, bal.arm.joint_rotations(Q))
-    assert np.array_equal(pg.SpringTorque(bal.arm, bal.design.springs)(R), tau)
+    assert np.array_equal(pg.SpringTorque(bal.arm, bal.design.springs)(Q, R), tau)
 
 
 @pytest.mark.parametrize('mechanism', ['none', 'counterweight', 'parallelogram'])

@@ -29,6 +29,7 @@ import numpy as np
 from ..core.acceleration_radius import BOUNDS, SCALAR_ROWS
 from ..core.errors import RequestError
 from ..core.memo import ObjectCache
+from ..mechanisms import registry
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, rate, request_errors, sign_vectors)
@@ -234,8 +235,9 @@ class Analyzer:
     def wear_ratios(self, mechanism: str) -> list:
         """Joint-wear ratio of each wearing link against the unbalanced arm (Archard, eq. 58).
 
-        Override if given; else the thesis parallelograms take Table 1's implied ratios (no
-        joint-force model reproduces them), and everything else the joint-force model of
+        Override if given; else the mechanism's input ratios if it has any (the thesis
+        parallelograms take Table 1's implied ratios, which no joint-force model reproduces:
+        ``Parallelogram.input_wear_ratios``), and everything else the joint-force model of
         :mod:`wear` averaged over the default analysis region.
         """
         self.require_error_model('wear ratios')
@@ -244,9 +246,9 @@ class Analyzer:
         wl = self.robot.error_model['wear']
         if mechanism == 'none':
             return [1.0] * len(wl['links'])
-        if mechanism == 'parallelogram' and self.design == 'thesis':
-            return [float(x) for x in wl['table1_parallelogram_ratio']]
-        return self.model_wear_ratios(mechanism)
+        mech = registry.find(mechanism)     # a serial arm's mechanism
+        given = mech.input_wear_ratios(wl, self.design) if mech is not None else None
+        return given if given is not None else self.model_wear_ratios(mechanism)
 
     def _stacked_error_model(self, mechanism: str, years: float, payload: float):
         """(AgeingState, perturbed balanced robot) of a single request with ``years`` of

@@ -202,7 +202,7 @@ def evaluate_balanced(an: Analyzer, mechanism: str, bal, years: float,
     tau = bal.residual_torque(ctx.Q)
     rms = float(np.sqrt(np.sum(tau ** 2) / len(tau)))
     mx = float(np.max(np.abs(tau)))
-    mass = float(sum(m.mass for m in getattr(bal.design, 'counterweights', ())))
+    mass = float(sum(m.mass for e in getattr(bal.design, 'elements', ()) for m in e.masses))
     nan = float('nan')
 
     def as_built():

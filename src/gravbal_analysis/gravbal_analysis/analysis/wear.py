@@ -11,16 +11,16 @@ Joint normal force model (documented in docs/service_life.md):
 * weights: the joint carries the weight of everything from it on, counterweights included. With
   the thesis's counterweights this gives (23.45 + 70.62 + 18.45) / 23.45 = 4.80 at the shoulder
   and (6.05 + 18.45) / 6.05 = 4.05 at the elbow, which are Table 1's ratios.
-* springs (parallelograms): the spring of joint i pulls link i towards the top of the vertical
-  auxiliary link standing on joint i, so the joint's pin carries |W + F_s| from the link and
-  |F_s| from the auxiliary link, averaged over the analysis region.
+* the mechanism's elements (:meth:`mechanisms.element.Element.joint_normal_force`) may load
+  the pin beyond the weight: the springs (parallelograms) pull link i towards the top of the
+  vertical auxiliary link standing on joint i, so the joint's pin carries |W + F_s| from the
+  link and |F_s| from the auxiliary link, averaged over the analysis region.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..mechanisms.balancer import BalancedArm
-from ..mechanisms.parallelogram import attachment_directions
 
 __all__ = ['joint_normal_force', 'wear_ratio', 'length_error']
 
@@ -32,10 +32,10 @@ def joint_normal_force(bal: BalancedArm, Q, joint: str) -> np.ndarray:
     mass, _ = arm.subtree_first_moment(joint)
     W = mass * np.asarray(arm.desc.gravity, float)            # weight of the subtree
     force = np.full(len(Q), np.linalg.norm(W))
-    springs = [s for s in bal.design.springs if s.joint == joint]
-    for s, w, _ in attachment_directions(arm, springs, Q):
-        F = s.stiffness * (s.lp * arm.up[None, :] - s.lc * w)  # spring force on link i
-        force = np.linalg.norm(W[None, :] + F, axis=1) + np.linalg.norm(F, axis=1)
+    for e in bal.design.elements:                             # an element loading the pin
+        f = e.joint_normal_force(arm, Q, joint, W)
+        if f is not None:
+            force = f
     return force
 
 

@@ -16,10 +16,13 @@ import sys
 import time
 from pathlib import Path
 
+from ..mechanisms import registry
+
 __all__ = ['main']
 
 POSTURES = [(0.0, -0.5, 3.0), (0.0, -1.0, 2.5), (0.0, -1.4, 2.0), (0.0, 0.0, 0.0)]
-MECHANISMS = ('none', 'counterweight', 'parallelogram')
+#: the serial arms' mechanisms ('none' first), from the registry
+MECHANISMS = registry.names()
 
 
 def _env():
@@ -32,7 +35,7 @@ def _env():
 
 def _print_design(caller, srv):
     print('\n== /design_balancer (robot puma560) ==')
-    for mech in ('counterweight', 'parallelogram'):
+    for mech in MECHANISMS[1:]:
         r = caller.call(srv, 'design_balancer', robot='puma560', mechanism=mech)
         if not r.success:
             print(f'  {mech}: FAILED: {r.message}')
@@ -92,7 +95,7 @@ def _print_service_life(caller, ns, out_dir):
     chart = plot_run_chart(out_dir / f'service_life_{design}.png', series,
                            f'PUMA 560, {design} design: DR_w per year (Cheng Fig. 31)')
     print(f'run chart: {chart}')
-    for mech in ('counterweight', 'parallelogram'):
+    for mech in MECHANISMS[1:]:
         r = caller.call(EvaluateWorkspace, f'{ns}/evaluate_workspace', robot='puma560',
                         mechanism=mech, service_years=12.0,
                         plot_path=f'workspace_{design}_{mech}.png')

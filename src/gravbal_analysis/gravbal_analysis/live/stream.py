@@ -126,12 +126,13 @@ class _SameBatch:
 
 
 def _serial_plan(robot, bal):
-    """(arm, balanced arm or None when its model is the arm's own, SpringTorque or None) when
-    the robot and its balanced robot are serial arms evaluated through the default interface
-    (Robot.terms -> SerialArm.terms; BalancedArm.terms), whose floats
-    ``BalanceStream._serial_terms`` gives with fewer calls; else None (the Delta, ...)."""
+    """(arm, balanced arm or None when its model is the arm's own, the elements' summed
+    generalised force or None) when the robot and its balanced robot are serial arms evaluated
+    through the default interface (Robot.terms -> SerialArm.terms; BalancedArm.terms), whose
+    floats ``BalanceStream._serial_terms`` gives with fewer calls; else None (the Delta, ...).
+    The force is the balanced arm's own (``BalancedArm.element_force``): every element of its
+    design, whatever its mechanism."""
     from ..mechanisms.balancer import BalancedArm
-    from ..mechanisms.parallelogram import SpringTorque
     from ..models.serial_arm import SerialArm
     from ..robots.base import Robot
     base = getattr(robot, 'model', None)
@@ -141,8 +142,7 @@ def _serial_plan(robot, bal):
             or not all(isinstance(a, SerialArm) and type(a).terms is SerialArm.terms
                        and 'terms' not in vars(a) for a in (base, arm))):
         return None
-    springs = SpringTorque(arm, bal.design.springs) if bal.design.springs else None
-    return base, (None if arm is base else arm), springs
+    return base, (None if arm is base else arm), bal.element_force
 
 
 class BalanceStream:
@@ -200,16 +200,17 @@ class BalanceStream:
         """(M, c + g, g) of the robot and (M_b, c_b + residual, residual) of the balanced robot
         for a serial arm (see _serial_plan): the floats of ``robot.terms`` and ``bal.terms``
         (BalancedArm.terms, residual_torque, DynamicTerms.with_static), with one Pinocchio pass
-        per row when the balanced arm's dynamics are the arm's own, the springs' torque from the
-        joint rotations of that pass."""
-        base, arm, springs = self._serial
-        M, H, G, R = base.batch_dynamics(Q, V, springs is not None and arm is None)
+        per row when the balanced arm's dynamics are the arm's own, the elements' force from the
+        joint rotations of that pass (for any element whose force needs them)."""
+        base, arm, force = self._serial
+        rot = force is not None and force.rotations
+        M, H, G, R = base.batch_dynamics(Q, V, rot and arm is None)
         if arm is None:
             Mb, Hb, S = M, H, G
         else:
-            Mb, Hb, S, R = arm.batch_dynamics(Q, V, springs is not None)
-        if springs is not None:
-            static = S - springs(R)                # residual_torque: g_b - tau_spring
+            Mb, Hb, S, R = arm.batch_dynamics(Q, V, rot)
+        if force is not None:
+            static = S - force(Q, R)               # residual_torque: g_b - tau_elements
             Hb = Hb - S + static                   # with_static: c_b + residual
             S = static
         return M, H, G, Mb, Hb, S

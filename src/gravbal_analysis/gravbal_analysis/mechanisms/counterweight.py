@@ -24,9 +24,11 @@ import numpy as np
 
 from ..models.serial_arm import ExtraMass, SerialArm
 from .decoupling import ON_AXIS, TipInward
+from .element import Element, SerialMechanism, Size
+from .registry import register
 
 __all__ = ['physical_counterweights', 'thesis_counterweights', 'eq3_counterweight_masses',
-           'link_direction']
+           'link_direction', 'thesis_reading', 'thesis_eq3', 'Counterweights', 'Counterweight']
 
 
 def link_direction(arm: SerialArm, joint: str) -> np.ndarray:
@@ -100,3 +102,79 @@ def eq3_counterweight_masses(masses, moments, lengths, distances):
         distal = sum(cm[j] + masses[j] for j in range(i + 1, n))
         cm[i] = (moments[i] + lengths[i] * distal) / distances[i]
     return cm
+
+
+def thesis_reading(arm: SerialArm) -> tuple:
+    """(masses, m, c, lengths, wrist, reading) of the thesis's own reading of Tables 3-4 (the
+    data file's ``thesis_reading``): the balanced links' masses m_i, with the wrist lumped into
+    the last (masses), c_i = |r_z|, l_1 = a_2, l_2 = d_4."""
+    desc = arm.desc
+    tr, bal = desc.thesis_reading, desc.balancing
+    idx = [desc.joint_index(j) for j in bal['joints']]
+    m = [desc.joints[i].mass for i in idx]
+    wrist = sum(p.mass for p in desc.point_masses)
+    return [m[0], m[1] + wrist], m, tr['com_distance'], tr['link_length'], wrist, tr
+
+
+def thesis_eq3(arm: SerialArm) -> list:
+    """Eq. 3 with the thesis's reading (the wrist at d_4): [cm_1, cm_2] (kg)."""
+    masses, m, c, lengths, wrist, tr = thesis_reading(arm)
+    return eq3_counterweight_masses(
+        masses, [m[0] * c[0], m[1] * c[1] + wrist * tr['wrist_distance_eq3']], lengths,
+        arm.desc.balancing['counterweight']['distance'])
+
+
+class Counterweights(Element):
+    """Point counterweights (``masses``: ExtraMass) fixed to their joints' frames: they join the
+    arm's model (gravity, inertia, energy: the model's), with no generalised force of their own;
+    a joint's pin carries the weight of everything from it on (:mod:`analysis.wear`)."""
+
+    mechanism = 'counterweight'
+
+    def __init__(self, masses):
+        self.masses = tuple(masses)
+        self.joints = tuple(dict.fromkeys(m.joint for m in self.masses))
+
+
+@register
+class Counterweight(SerialMechanism):
+    """Counterweights (module doc): physical (eq. 3 from the model) and thesis (Table 5)."""
+
+    name = 'counterweight'
+    description = 'point counterweights behind the balanced joints (Cheng eqs. 1-3, Table 5)'
+    sizes = (Size('distance', 0.2, 'counterweight distance',
+                  'counterweight distance wc from the joint axis'),)
+    fraction = 'mass_fraction'
+
+    @classmethod
+    def physical(cls, arm, joints, sizes, close, fraction=None):
+        return physical_counterweights(arm, joints, sizes['distance'], close=close,
+                                       fraction=fraction)
+
+    @classmethod
+    def element(cls, items):
+        return Counterweights(items)
+
+    @classmethod
+    def parameters(cls, prefix, joints, masses, sizes=None) -> list:
+        """Per balanced joint i: mass, distance from the joint axis, position in the joint
+        frame."""
+        out = []
+        for i, j in enumerate(joints, 1):
+            m = masses.get(j)
+            p = np.zeros(3) if m is None else np.asarray(m.position, float)
+            out += [(f'{prefix}.counterweight_mass_{i}', 0.0 if m is None else m.mass, 'kg'),
+                    (f'{prefix}.counterweight_distance_{i}', float(np.linalg.norm(p)), 'm'),
+                    (f'{prefix}.counterweight_x_{i}', float(p[0]) + 0.0, 'm'),
+                    (f'{prefix}.counterweight_y_{i}', float(p[1]) + 0.0, 'm'),
+                    (f'{prefix}.counterweight_z_{i}', float(p[2]) + 0.0, 'm')]
+        return out
+
+    @classmethod
+    def thesis(cls, arm, joints, section):
+        masses = thesis_counterweights(arm, joints, section['distance'],
+                                       section['thesis_mass'])
+        eq3 = thesis_eq3(arm)
+        params = cls.parameters('thesis', joints, dict(zip(joints, masses))) + [
+            (f'thesis.eq3_counterweight_mass_{i}', v, 'kg') for i, v in enumerate(eq3, 1)]
+        return Counterweights(masses), params

@@ -33,11 +33,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..models.serial_arm import SerialArm
-from .counterweight import link_direction
+from .counterweight import link_direction, thesis_reading
 from .decoupling import ON_AXIS, TipInward
+from .element import Element, Force, SerialMechanism, Size
+from .registry import register
 
 __all__ = ['Spring', 'SpringTorque', 'spring_torque', 'spring_energy', 'physical_springs',
-           'thesis_springs', 'eq9_eq10_stiffness', 'own_first_moment']
+           'thesis_springs', 'eq9_eq10_stiffness', 'thesis_eq9_10', 'own_first_moment', 'Springs',
+           'Parallelogram']
 
 
 @dataclass(frozen=True)
@@ -58,10 +61,13 @@ def attachment_directions(arm: SerialArm, springs, Q):
         yield s, R[:, k] @ np.asarray(s.direction, float), axes[:, :k + 1]
 
 
-class SpringTorque:
+class SpringTorque(Force):
     """:func:`spring_torque` of one arm's springs with its constants prepared once: called with
-    the arm's joint rotations R (N, n, 3, 3) (:meth:`SerialArm.joint_rotations`, or those of the
-    live balancer's own pass, :meth:`SerialArm.batch_dynamics`), the same floats."""
+    postures Q and the arm's joint rotations R (N, n, 3, 3) (:meth:`SerialArm.joint_rotations`,
+    or those of the live balancer's own pass, :meth:`SerialArm.batch_dynamics`; None: from Q),
+    the same floats."""
+
+    rotations = True
 
     def __init__(self, arm: SerialArm, springs):
         self.arm = arm
@@ -72,7 +78,9 @@ class SpringTorque:
         self.springs = [(arm.joint_ids[s.joint] - 1, np.asarray(s.direction, float),
                          s.stiffness * s.lc * s.lp) for s in springs]
 
-    def __call__(self, R) -> np.ndarray:
+    def __call__(self, Q, R=None) -> np.ndarray:
+        if R is None:
+            R = self.arm.joint_rotations(Q)
         axes = self.arm.joint_axes(None, R)                          # (N, n, 3)
         out = np.zeros((len(R), self.arm.nq))
         zx, einsum = self.zx, np.einsum
@@ -84,7 +92,7 @@ class SpringTorque:
 
 def spring_torque(arm: SerialArm, springs, Q) -> np.ndarray:
     """Generalised force (N m) the springs supply at every joint, (N, n)."""
-    return SpringTorque(arm, springs)(arm.joint_rotations(Q))
+    return SpringTorque(arm, springs)(None, arm.joint_rotations(Q))
 
 
 def spring_energy(arm: SerialArm, springs, Q) -> np.ndarray:
@@ -169,3 +177,99 @@ def eq9_eq10_stiffness(masses, moments, lengths, lp, lc, g):
     n = len(masses)
     return [(moments[i] + lengths[i] * sum(masses[i + 1:])) * g / (lp[i] * lc[i])
             for i in range(n)]
+
+
+def thesis_eq9_10(arm: SerialArm) -> list:
+    """Eqs. 9-10 with the thesis's reading (the wrist at its r_z): [k_1, k_2] (N/m)."""
+    masses, m, c, lengths, wrist, tr = thesis_reading(arm)
+    g = float(np.linalg.norm(arm.desc.gravity))
+    par = arm.desc.balancing['parallelogram']
+    return eq9_eq10_stiffness(
+        masses, [m[0] * c[0], m[1] * c[1] + wrist * tr['wrist_distance_eq10']], lengths,
+        par['lp'], par['lc'], g)
+
+
+def spring_joint_force(arm: SerialArm, springs, Q, weight) -> np.ndarray:
+    """Normal force (N) on the pin of the springs' joint, (N,): the spring of joint i pulls link
+    i towards the top of the vertical auxiliary link standing on joint i, so the pin carries
+    |W + F_s| from the link and |F_s| from the auxiliary link (``weight``: W, (3,))."""
+    force = None
+    for s, w, _ in attachment_directions(arm, springs, Q):
+        F = s.stiffness * (s.lp * arm.up[None, :] - s.lc * w)  # spring force on link i
+        force = np.linalg.norm(weight[None, :] + F, axis=1) + np.linalg.norm(F, axis=1)
+    return force
+
+
+class Springs(Element):
+    """Zero-free-length springs on massless auxiliary parallelograms (module doc): no mass, a
+    generalised force (eqs. 55-57) with its elastic energy, and the pins of their joints loaded
+    by the spring force."""
+
+    mechanism = 'parallelogram'
+
+    def __init__(self, springs):
+        self.springs = tuple(springs)
+        self.joints = tuple(s.joint for s in self.springs)
+
+    def prepare(self, arm) -> SpringTorque:
+        return SpringTorque(arm, self.springs)
+
+    def potential_energy(self, arm, Q) -> np.ndarray:
+        return spring_energy(arm, self.springs, Q)
+
+    def joint_normal_force(self, arm, Q, joint, weight):
+        return spring_joint_force(arm, [s for s in self.springs if s.joint == joint], Q, weight)
+
+
+@register
+class Parallelogram(SerialMechanism):
+    """Springs with auxiliary parallelograms (module doc): physical (from the model) and thesis
+    (Table 6); the thesis design's wear ratios are Table 1's (input)."""
+
+    name = 'parallelogram'
+    description = 'zero-free-length springs on auxiliary parallelograms (Cheng eqs. 9-11, Table 6)'
+    sizes = (Size('lp', 0.2, 'parallelogram lp', 'auxiliary link height lp'),
+             Size('lc', 0.2, 'parallelogram lc', 'spring attachment distance lc'))
+    fraction = 'stiffness_fraction'
+
+    @classmethod
+    def physical(cls, arm, joints, sizes, close, fraction=None):
+        return physical_springs(arm, joints, sizes['lp'], sizes['lc'], close=close,
+                                fraction=fraction)
+
+    @classmethod
+    def element(cls, items):
+        return Springs(items)
+
+    @classmethod
+    def parameters(cls, prefix, joints, springs, sizes) -> list:
+        out = []
+        lp, lc = sizes['lp'], sizes['lc']
+        for i, j in enumerate(joints, 1):
+            s = springs.get(j)
+            u = np.zeros(3) if s is None else np.asarray(s.direction, float)
+            out += [(f'{prefix}.spring_stiffness_{i}', 0.0 if s is None else s.stiffness, 'N/m'),
+                    (f'{prefix}.spring_lp_{i}', lp(j) if s is None else s.lp, 'm'),
+                    (f'{prefix}.spring_lc_{i}', lc(j) if s is None else s.lc, 'm'),
+                    (f'{prefix}.spring_direction_x_{i}', float(u[0]), '1'),
+                    (f'{prefix}.spring_direction_y_{i}', float(u[1]), '1'),
+                    (f'{prefix}.spring_direction_z_{i}', float(u[2]), '1')]
+        return out
+
+    @classmethod
+    def thesis(cls, arm, joints, section):
+        springs = thesis_springs(arm, joints, section['lp'], section['lc'],
+                                 section['thesis_stiffness'])
+        k = thesis_eq9_10(arm)
+        params = cls.parameters('thesis', joints, dict(zip(joints, springs)),
+                                {'lp': None, 'lc': None}) + [
+            (f'thesis.eq9_10_spring_stiffness_{i}', v, 'N/m') for i, v in enumerate(k, 1)]
+        return Springs(springs), params
+
+    @classmethod
+    def input_wear_ratios(cls, wear, design):
+        """The thesis springs take Table 1's implied ratios (no joint-force model reproduces
+        them, docs/service_life.md)."""
+        if design == 'thesis':
+            return [float(x) for x in wear['table1_parallelogram_ratio']]
+        return None

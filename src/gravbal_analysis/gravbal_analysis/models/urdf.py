@@ -325,8 +325,9 @@ def load_urdf(source: str, text: str | None = None, options_file=None,
     if end_link in parent_of and parent_of[end_link].type == 'fixed':
         carried.append(parent_of[end_link].name)     # the end link's own inertia
     balancing = dict(opts.get('balancing') or {})
-    for key in ('counterweight', 'parallelogram'):
-        balancing[key] = dict(balancing.get(key) or {})
+    for key, section in balancing.items():      # each mechanism's section, a copy
+        if isinstance(section, dict):
+            balancing[key] = dict(section)
     return UrdfDescription(
         name=str(opts.get('name') or xml_root.get('name') or Path(source).stem),
         description=str(opts.get('description') or f'URDF arm from {source}'), urdf=text,

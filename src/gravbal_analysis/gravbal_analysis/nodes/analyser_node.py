@@ -36,6 +36,7 @@ from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace
 from ..analysis.deterioration import METHODS, SIGN_MODES
 from ..analysis.engine import INPROCESS, Engine
 from ..analysis.jobs import Jobs
+from ..mechanisms import registry
 from ..analysis.limits import check_reply
 from ..analysis.analyzer import Analyzer
 from ..analysis.requests import Analyzers, balanced_joints, design_parameters, evaluate_posture
@@ -52,7 +53,9 @@ from .service_thread import ServiceThread
 
 __all__ = ['AnalyserNode', 'PARAMETERS', 'main']
 
-WEAR_MECHANISMS = ('counterweight', 'parallelogram')
+#: the serial arms' mechanisms (the registry's when this module is imported): a
+#: ``<mechanism>_wear_ratio`` parameter each
+WEAR_MECHANISMS = registry.sized()
 
 
 def _check_robots(robots):

@@ -64,7 +64,7 @@ from gravbal_msgs.msg import BalanceTorque
 
 from ..live.cdr import Float64ArrayEncoder
 from ..live.stream import ACCELERATION_SOURCES, BalanceStream, effort_order
-from ..mechanisms.balancer import DESIGNS
+from ..mechanisms.balancer import DESIGNS, mechanisms
 from .parameters import Param, Parameters
 from .rclpy_compat import take_raw, wait_for_subscription, wait_set
 from .robot_description import load_robot
@@ -88,7 +88,7 @@ PARAMETERS = [
     Param('robot', 'puma560', "robot description: a name of the package's data/, a YAML or URDF "
           "path, or a topic whose URDF to use ('/robot_description')",
           check=_path_like),
-    Param('mechanism', 'parallelogram', "mechanism fitted: none, counterweight, parallelogram "
+    Param('mechanism', 'parallelogram', f"mechanism fitted: {', '.join(mechanisms())} "
           "(serial arms) or pantograph (the Delta)"),
     Param('design', 'physical', 'balancer design (see docs/puma560.md)', choices=DESIGNS),
     Param('acceleration', 'effort', "qdd for the residual: 'effort' (forward dynamics of the "

@@ -180,10 +180,15 @@ class Robot:
         cached: one per design of a sweep)."""
         raise RequestError(f'{self.name}: no design parameters to sweep for {mechanism}')
 
+    def designs_of(self, mechanism: str) -> tuple:
+        """The designs of this robot ``mechanism`` has (physical first)."""
+        return self.designs
+
     def design_parameters(self, mechanism: str) -> list:
-        """(name, value, unit) of both designs of ``mechanism`` (physical first)."""
+        """(name, value, unit) of every design of ``mechanism`` (physical first)."""
         self.check_mechanism(mechanism)
-        return [p for d in self.designs for p in self.balanced(mechanism, d).design.parameters]
+        return [p for d in self.designs_of(mechanism)
+                for p in self.balanced(mechanism, d).design.parameters]
 
     # -- checked inputs ------------------------------------------------------------------------
     def check_values(self, values, what: str, allow_empty: bool = False):

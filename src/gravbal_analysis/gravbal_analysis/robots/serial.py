@@ -9,8 +9,9 @@ import math
 import numpy as np
 
 from ..core.errors import RequestError
-from ..mechanisms.balancer import (MECHANISMS, BalancedArm, design_balancer, design_variant,
-                                   sweep_parameters)
+from ..core.errors import check_mechanism
+from ..mechanisms import registry
+from ..mechanisms.balancer import BalancedArm, design_balancer, design_variant, sweep_parameters
 from ..mechanisms.decoupling import candidate_joints
 from ..models.serial_arm import ArmModel, ExtraMass
 from ..models.urdf import UrdfArm
@@ -24,9 +25,17 @@ class SerialRobot(Robot):
     per balanced joint of the description, or one for all."""
 
     kind = 'serial'
-    mechanisms = MECHANISMS
+
+    @property
+    def mechanisms(self) -> tuple:
+        """'none' and every registered mechanism (:mod:`mechanisms.registry`)."""
+        return registry.names()
 
     def __init__(self, desc, counterweight_distances=None, model=None):
+        for key in desc.balancing or {}:     # a section of a mechanism nobody registered
+            if key != 'joints':
+                check_mechanism(key, registry.sized(),
+                                f'{desc.name} (its description\'s balancing section)')
         if counterweight_distances:
             d = [float(x) for x in counterweight_distances]
             n = len(desc.balancing.get('joints') or ())
@@ -51,6 +60,10 @@ class SerialRobot(Robot):
     @property
     def supply_hint(self) -> str:
         return f'its description ({self.desc.path})'
+
+    def designs_of(self, mechanism: str) -> tuple:
+        mech = registry.find(mechanism)
+        return tuple(d for d in self.designs if mech is None or d in mech.designs)
 
     def _balance(self, mechanism: str, design: str) -> BalancedArm:
         return BalancedArm(self.model, design_balancer(self.model, mechanism, design))

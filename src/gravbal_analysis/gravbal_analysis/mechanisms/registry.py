@@ -1,0 +1,65 @@
+"""The serial-arm mechanisms by name: the one mapping every list of mechanism names comes from.
+
+``register(cls)`` adds a :class:`.element.Mechanism` subclass under its ``name`` (a class
+decorator; counterweight and parallelogram register themselves), ``unregister(name)`` removes
+one, ``get(name)`` returns it (RequestError naming the known ones for any other name),
+``names()`` is ('none', every registered name in registration order) and ``sized()`` the same
+without 'none'. The Delta's pantograph and Mahjoub's arms have their own mechanisms
+(:mod:`.pantograph`, :mod:`.parallel_drive`).
+"""
+from __future__ import annotations
+
+from ..core.errors import check_mechanism
+
+__all__ = ['NONE', 'register', 'unregister', 'get', 'find', 'names', 'sized']
+
+#: the mechanism name of the arm without a mechanism
+NONE = 'none'
+
+_REGISTRY: dict = {}
+#: the built-in mechanisms (registered when the package :mod:`gravbal_analysis.mechanisms` is
+#: imported), first in every list of names, in this order
+BUILTIN = ('counterweight', 'parallelogram')
+
+
+def register(cls):
+    """Register ``cls`` (a Mechanism subclass with a ``name``) and return it; ValueError for
+    a name already taken by another class, 'none', or an empty name."""
+    name = getattr(cls, 'name', '')
+    if not isinstance(name, str) or not name or name == NONE or ',' in name or ':' in name:
+        raise ValueError(f'a mechanism needs a name other than {NONE!r} without "," or ":", '
+                         f'got {name!r}')
+    if _REGISTRY.get(name, cls) is not cls:
+        raise ValueError(f'mechanism {name!r} is already registered ({_REGISTRY[name]!r})')
+    _REGISTRY[name] = cls
+    return cls
+
+
+def unregister(name: str):
+    """Remove the mechanism ``name`` (KeyError if it is not registered)."""
+    del _REGISTRY[name]
+
+
+def names() -> tuple:
+    """('none', the registered mechanisms' names)."""
+    return (NONE,) + sized()
+
+
+def sized() -> tuple:
+    """The registered mechanisms' names (those that have a design to size)."""
+    return (tuple(n for n in BUILTIN if n in _REGISTRY)
+            + tuple(n for n in _REGISTRY if n not in BUILTIN))
+
+
+def find(name: str):
+    """The registered mechanism class ``name``, or None."""
+    return _REGISTRY.get(name)
+
+
+def get(name: str, robot: str = 'a serial arm'):
+    """The registered mechanism class ``name``; RequestError naming the known ones (with
+    'none') for any other name."""
+    check_mechanism(name, names(), robot)
+    if name == NONE:
+        raise ValueError(f'{robot}: mechanism {NONE} has no design to size')
+    return _REGISTRY[name]
