@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..mechanisms import registry
+
 __all__ = ['main', 'parse_param']
 
 
@@ -190,7 +192,7 @@ def run_node(args, out=sys.stdout) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='gravbal sweep', description=__doc__.splitlines()[0])
     ap.add_argument('robot', help='description name or file (puma560, delta, a URDF)')
-    ap.add_argument('mechanism', help='counterweight | parallelogram | pantograph')
+    ap.add_argument('mechanism', help=' | '.join(registry.sized() + ('pantograph',)))
     ap.add_argument('--param', action='append', default=[], type=parse_param,
                     metavar='NAME=LO:HI:STEPS', help='sweep this parameter (repeatable); the '
                     'others keep their physical values; none: the default grid')

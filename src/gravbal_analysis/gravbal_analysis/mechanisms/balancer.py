@@ -45,8 +45,6 @@ class _Sum:
         self.rotations = any(f.rotations for f in forces)
 
     def __call__(self, Q, R=None):
-        if len(self.forces) == 1:
-            return self.forces[0](Q, R)
         total = None
         for f in self.forces:
             t = f(Q, R)
@@ -79,7 +77,8 @@ class BalancedArm:
         self.limits = self.arm.limits
         # the elements' generalised forces, prepared once (e.g. eqs. 55-57: SpringTorque)
         forces = [f for f in (e.prepare(self.arm) for e in design.elements) if f is not None]
-        self.element_force = _Sum(forces) if forces else None
+        self.element_force = (None if not forces else forces[0] if len(forces) == 1
+                              else _Sum(forces))
 
     def compensation_torque(self, Q) -> np.ndarray:
         """Torque the mechanism supplies at each joint, (N, n): g_unbalanced - residual."""

@@ -20,8 +20,9 @@ What is taken from the URDF:
 Options come from a small YAML file beside the URDF, ``<stem>.gravbal.yaml`` (``OPTIONS_SUFFIX``),
 and from ``load_urdf``'s keyword arguments, which win: ``name``, ``base_link``, ``tip_link``,
 ``end_point``, ``gravity``, ``torque_limits`` ({joint: N m}, replacing ``<limit effort>``),
-``balancing`` (``joints``: the balanced joints; ``counterweight: {distance}``,
-``parallelogram: {lp, lc}``: a number for every balanced joint, a list, or {joint: value}),
+``balancing`` (``joints``: the balanced joints; a section per mechanism, by its registered
+name (:mod:`mechanisms.registry`), e.g. ``counterweight: {distance}``, ``parallelogram: {lp,
+lc}``: a number for every balanced joint, a list, or {joint: value}),
 ``analysis_region`` and ``error_model`` (as in data/puma560.yaml; a URDF has neither).
 docs/urdf.md documents them.
 
