@@ -3,15 +3,18 @@
 ``register(cls)`` adds a :class:`.element.Mechanism` subclass under its ``name`` (a class
 decorator; counterweight and parallelogram register themselves), ``unregister(name)`` removes
 one, ``get(name)`` returns it (RequestError naming the known ones for any other name),
-``names()`` is ('none', every registered name in registration order) and ``sized()`` the same
-without 'none'. The Delta's pantograph and Mahjoub's arms have their own mechanisms
+```names()`` is ('none', every registered name in registration order) and ``sized()`` the same
+without 'none'. ``import_modules(modules)`` imports a user's modules that register mechanisms
+(the nodes' ``mechanism_modules`` parameter). The Delta's pantograph and Mahjoub's arms have their own mechanisms
 (:mod:`.pantograph`, :mod:`.parallel_drive`).
 """
 from __future__ import annotations
 
-from ..core.errors import check_mechanism
+import importlib
 
-__all__ = ['NONE', 'register', 'unregister', 'get', 'find', 'names', 'sized']
+from ..core.errors import check_mechanism, echo
+
+__all__ = ['NONE', 'register', 'unregister', 'get', 'find', 'names', 'sized', 'import_modules']
 
 #: the mechanism name of the arm without a mechanism
 NONE = 'none'
@@ -63,3 +66,14 @@ def get(name: str, robot: str = 'a serial arm'):
     if name == NONE:
         raise ValueError(f'{robot}: mechanism {NONE} has no design to size')
     return _REGISTRY[name]
+
+
+def import_modules(modules) -> str | None:
+    """Import every module of ``modules`` (dotted names on the Python path; each registers its
+    mechanisms when imported); None, or why one could not be imported (nothing is undone)."""
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except Exception as exc:        # noqa: BLE001: any failure of a user's module is its reason
+            return f'cannot import {echo(name)}: {type(exc).__name__}: {str(exc)[:300]}'
+    return None

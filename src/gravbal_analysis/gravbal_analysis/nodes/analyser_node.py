@@ -86,6 +86,10 @@ PARAMETERS = (
           'docs/urdf.md); at least one', check=_check_robots),
     Param('design', 'physical', 'balancer design the evaluations use: physical (sized to balance '
           'the modelled arm) or thesis (Cheng Tables 5-6)', choices=DESIGNS),
+    Param('mechanism_modules', [], 'Python modules imported at start, each registering '
+          'serial-arm mechanisms (mechanisms.registry.register; docs/architecture.md, "A '
+          'mechanism"); [] = the built-in ones', type='string_array', read_only=True,
+          check=registry.import_modules),
     Param('counterweight_distances', [], 'counterweight distance wc_i behind each balanced joint '
           '(serial arms: one per balanced joint, 2 for the PUMA); [] = the data file (Table 5: '
           '0.2, 0.05 m)', type='double_array',

@@ -64,6 +64,7 @@ from gravbal_msgs.msg import BalanceTorque
 
 from ..live.cdr import Float64ArrayEncoder
 from ..live.stream import ACCELERATION_SOURCES, BalanceStream, effort_order
+from ..mechanisms import registry
 from ..mechanisms.balancer import DESIGNS, mechanisms
 from .parameters import Param, Parameters
 from .rclpy_compat import take_raw, wait_for_subscription, wait_set
@@ -90,6 +91,10 @@ PARAMETERS = [
           check=_path_like),
     Param('mechanism', 'parallelogram', f"mechanism fitted: {', '.join(mechanisms())} "
           "(serial arms) or pantograph (the Delta)"),
+    Param('mechanism_modules', [], 'Python modules imported at start, each registering '
+          'serial-arm mechanisms (mechanisms.registry.register; docs/architecture.md, "A '
+          'mechanism"); [] = the built-in ones', type='string_array', read_only=True,
+          check=registry.import_modules),
     Param('design', 'physical', 'balancer design (see docs/puma560.md)', choices=DESIGNS),
     Param('acceleration', 'effort', "qdd for the residual: 'effort' (forward dynamics of the "
           "JointState's effort) or 'none' (standing residual only)", choices=ACCELERATION_SOURCES),
