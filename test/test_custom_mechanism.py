@@ -8,6 +8,7 @@ the balancer's /balance_torque its residual equals g(q) + k (q_j - q0) = g(q) - 
 of g, with g(q) from this test's own Pinocchio computeGeneralizedGravity calls.
 """
 import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,7 @@ from gravbal_msgs.msg import BalanceTorque
 from gravbal_msgs.srv import DesignBalancer, EvaluatePosture, ProjectServiceLife
 
 from gravbal_analysis.analysis import sweep as sw
-from gravbal_analysis.nodes.client import ActionCaller
+from gravbal_analysis.nodes.client import ActionCaller, executable
 from gravbal_analysis.robots.loader import load_robot
 
 from waiting import wait_for
@@ -150,3 +151,13 @@ def test_balance_torque_of_the_balancer(nodes, caller, ros_node):
     for m, q in zip(got, POSTURES):
         assert np.max(np.abs(np.array(m.residual_torque) - expected(q, k)[0])) <= 1e-9 * SCALE
         assert np.max(np.abs(np.array(m.gravity_torque) - gravity(q)[0])) <= 1e-9 * SCALE
+
+
+@pytest.mark.parametrize('node', ['analyser', 'balancer'])
+def test_a_module_that_does_not_import_stops_the_node_with_the_reason(node):
+    cmd = executable('gravbal_analysis', node) + [
+        '--ros-args', '-p', 'mechanism_modules:=[no_such_mechanism_module]']
+    p = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert "cannot import 'no_such_mechanism_module': ModuleNotFoundError" in p.stderr, p.stderr
+    assert 'Traceback' not in p.stderr
