@@ -3,8 +3,9 @@
 The torsion spring of src/gravbal_analysis/test/torsion_mechanism.py (tau_j = -k (q_j - q0) at
 the PUMA's elbow, k = -dg_j/dq_j at q_j = q0) is given to an analyser and a balancer as a plugin
 (``mechanism_modules: [torsion_plugin]``, its directory on PYTHONPATH); no file of the package
-knows it. Through /design_balancer, /evaluate_posture, /project_service_life, /sweep_designs and
-the balancer's /balance_torque its residual equals g(q) + k (q_j - q0) = g(q) - tau(q) to 1e-9
+knows it. Through /design_balancer, /evaluate_posture, /project_service_life, /sweep_designs (on
+the analyser's embedded Dask cluster: its worker process imports the plugin too) and the
+balancer's /balance_torque its residual equals g(q) + k (q_j - q0) = g(q) - tau(q) to 1e-9
 of g, with g(q) from this test's own Pinocchio computeGeneralizedGravity calls.
 """
 import os
@@ -43,7 +44,7 @@ def nodes(processes, caller, tmp_path_factory):
     try:
         analyser = processes('gravbal_analysis', 'analyser', ns=NS, params={
             'robots': ['puma560'], 'mechanism_modules': ['torsion_plugin'],
-            'dask_scheduler': 'inprocess',
+            'dask_workers': 1,            # the sweep runs on an embedded cluster's worker
             'output_dir': str(tmp_path_factory.mktemp('custom_mech'))})
         balancer = processes('gravbal_analysis', 'balancer', ns=NS, params={
             'robot': 'puma560', 'mechanism': NAME, 'mechanism_modules': ['torsion_plugin'],

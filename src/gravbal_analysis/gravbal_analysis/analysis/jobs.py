@@ -30,6 +30,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 from ..core.errors import RequestError, echo
+from ..mechanisms import registry
 from .analyzer import Analyzer
 from .deterioration import sign_vectors
 from .engine import Engine, INPROCESS, JobCancelled, chunked
@@ -50,7 +51,9 @@ BYTES_PER_SIGN = 24
 @dataclass(frozen=True)
 class AnalyzerSpec:
     """How a worker rebuilds an analyser: the robot's description (name or file), the
-    counterweight distances and the Analyzer options."""
+    counterweight distances, the Analyzer options and the modules that registered the
+    process's own mechanisms (``mechanisms.registry.import_modules``; a worker imports them
+    from its Python path)."""
 
     source: str
     counterweight_distances: tuple = ()
@@ -58,6 +61,7 @@ class AnalyzerSpec:
     error_signs: object = 'positive'
     deterioration_method: str = 'exact'
     wear_ratio_override: tuple = ()          # ((mechanism, (ratios...)), ...)
+    mechanism_modules: tuple = ()
 
     @classmethod
     def of(cls, an: Analyzer, counterweight_distances=()):
@@ -68,10 +72,14 @@ class AnalyzerSpec:
         signs = an.error_signs if isinstance(an.error_signs, str) else tuple(an.error_signs)
         return cls(src, tuple(float(x) for x in counterweight_distances), an.design, signs,
                    an.deterioration_method,
-                   tuple((m, tuple(r)) for m, r in sorted(an.wear_ratio_override.items())))
+                   tuple((m, tuple(r)) for m, r in sorted(an.wear_ratio_override.items())),
+                   registry.modules())
 
     def build(self) -> Analyzer:
         from .requests import make_analyzer
+        why = registry.import_modules(self.mechanism_modules)
+        if why:
+            raise RequestError(f'a worker process: {why}')
         return make_analyzer(self.source, self.design,
                              counterweight_distances=list(self.counterweight_distances) or None,
                              error_signs=self.error_signs,

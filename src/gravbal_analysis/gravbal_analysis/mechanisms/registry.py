@@ -14,7 +14,8 @@ import importlib
 
 from ..core.errors import check_mechanism, echo
 
-__all__ = ['NONE', 'register', 'unregister', 'get', 'find', 'names', 'sized', 'import_modules']
+__all__ = ['NONE', 'register', 'unregister', 'get', 'find', 'names', 'sized', 'import_modules',
+           'modules']
 
 #: the mechanism name of the arm without a mechanism
 NONE = 'none'
@@ -23,6 +24,7 @@ _REGISTRY: dict = {}
 #: the built-in mechanisms (registered when the package :mod:`gravbal_analysis.mechanisms` is
 #: imported), first in every list of names, in this order
 BUILTIN = ('counterweight', 'parallelogram')
+_MODULES: list = []              # the modules import_modules imported, in order
 
 
 def register(cls):
@@ -76,4 +78,12 @@ def import_modules(modules) -> str | None:
             importlib.import_module(name)
         except Exception as exc:        # noqa: BLE001: any failure of a user's module is its reason
             return f'cannot import {echo(name)}: {type(exc).__name__}: {str(exc)[:300]}'
+        if name not in _MODULES:
+            _MODULES.append(name)
     return None
+
+
+def modules() -> tuple:
+    """The modules :func:`import_modules` imported in this process (what a worker process
+    imports to know the same mechanisms: analysis.jobs.AnalyzerSpec)."""
+    return tuple(_MODULES)
