@@ -153,7 +153,7 @@ def test_one_posture_paths_are_the_batch_rows(analyzers, rng):
             bal = an.balanced(mech)
             arm = bal.arm
             t, R, P, S = (bal.terms(Q), arm.joint_rotations(Q), arm.end_position(Q),
-                          bal.spring_torque(Q))
+                          bal.element_torque(Q))
             for k in range(len(Q)):
                 q = Q[k:k + 1]
                 t1 = bal.terms(q)
@@ -162,7 +162,7 @@ def test_one_posture_paths_are_the_batch_rows(analyzers, rng):
                     assert getattr(t1, f).flags.c_contiguous, (mech, f)
                 assert np.array_equal(arm.joint_rotations(q), R[k:k + 1])
                 assert np.array_equal(arm.end_position(q), P[k:k + 1])
-                assert np.array_equal(bal.spring_torque(q), S[k:k + 1])
+                assert np.array_equal(bal.element_torque(q), S[k:k + 1])
             if bal.design.springs:
                 from gravbal_analysis.mechanisms.parallelogram import spring_torque
                 assert np.array_equal(S, spring_torque(arm, bal.design.springs, Q))

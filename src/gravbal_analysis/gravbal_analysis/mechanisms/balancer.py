@@ -92,7 +92,6 @@ class BalancedArm:
             return np.zeros((len(Q), self.arm.nq))
         return self.element_force(Q, None)
 
-    spring_torque = element_torque
 
     def residual_torque(self, Q, gravity=None) -> np.ndarray:
         """Actuator torque that holds the balanced arm standing still, (N, n), N m.
