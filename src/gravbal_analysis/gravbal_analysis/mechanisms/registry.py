@@ -3,10 +3,10 @@
 ``register(cls)`` adds a :class:`.element.Mechanism` subclass under its ``name`` (a class
 decorator; counterweight and parallelogram register themselves), ``unregister(name)`` removes
 one, ``get(name)`` returns it (RequestError naming the known ones for any other name),
-```names()`` is ('none', every registered name in registration order) and ``sized()`` the same
-without 'none'. ``import_modules(modules)`` imports a user's modules that register mechanisms
-(the nodes' ``mechanism_modules`` parameter). The Delta's pantograph and Mahjoub's arms have their own mechanisms
-(:mod:`.pantograph`, :mod:`.parallel_drive`).
+``names()`` is ('none', the built-in names, then the others in registration order) and
+``sized()`` the same without 'none'. ``import_modules(modules)`` imports a user's modules that
+register mechanisms (the nodes' ``mechanism_modules`` parameter). The Delta's pantograph and
+Mahjoub's arms have their own mechanisms (:mod:`.pantograph`, :mod:`.parallel_drive`).
 """
 from __future__ import annotations
 
