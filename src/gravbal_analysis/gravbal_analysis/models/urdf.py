@@ -20,8 +20,9 @@ What is taken from the URDF:
 Options come from a small YAML file beside the URDF, ``<stem>.gravbal.yaml`` (``OPTIONS_SUFFIX``),
 and from ``load_urdf``'s keyword arguments, which win: ``name``, ``base_link``, ``tip_link``,
 ``end_point``, ``gravity``, ``torque_limits`` ({joint: N m}, replacing ``<limit effort>``),
-``balancing`` (``joints``: the balanced joints; ``counterweight: {distance}``,
-``parallelogram: {lp, lc}``: a number for every balanced joint, a list, or {joint: value}),
+``balancing`` (``joints``: the balanced joints; a section per mechanism, by its registered
+name (:mod:`mechanisms.registry`), e.g. ``counterweight: {distance}``, ``parallelogram: {lp,
+lc}``: a number for every balanced joint, a list, or {joint: value}),
 ``analysis_region`` and ``error_model`` (as in data/puma560.yaml; a URDF has neither).
 docs/urdf.md documents them.
 
@@ -296,8 +297,9 @@ def load_urdf(source: str, text: str | None = None, options_file=None,
     if end_link in parent_of and parent_of[end_link].type == 'fixed':
         carried.append(parent_of[end_link].name)     # the end link's own inertia
     balancing = dict(opts.get('balancing') or {})
-    for key in ('counterweight', 'parallelogram'):
-        balancing[key] = dict(balancing.get(key) or {})
+    for key, section in balancing.items():      # each mechanism's section, a copy
+        if isinstance(section, dict):
+            balancing[key] = dict(section)
     return UrdfDescription(
         name=str(opts.get('name') or xml_root.get('name') or Path(source).stem),
         description=str(opts.get('description') or f'URDF arm from {source}'), urdf=text,

@@ -36,6 +36,7 @@ from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace
 from ..analysis.deterioration import METHODS, SIGN_MODES
 from ..analysis.engine import INPROCESS, Engine
 from ..analysis.jobs import Jobs
+from ..mechanisms import registry
 from ..analysis.limits import check_reply
 from ..analysis.analyzer import Analyzer
 from ..analysis.requests import Analyzers, balanced_joints, design_parameters, evaluate_posture
@@ -52,7 +53,9 @@ from .service_thread import ServiceThread
 
 __all__ = ['AnalyserNode', 'PARAMETERS', 'main']
 
-WEAR_MECHANISMS = ('counterweight', 'parallelogram')
+#: the serial arms' mechanisms (the registry's when this module is imported): a
+#: ``<mechanism>_wear_ratio`` parameter each
+WEAR_MECHANISMS = registry.sized()
 
 
 def _check_robots(robots):
@@ -83,6 +86,10 @@ PARAMETERS = (
           'docs/urdf.md); at least one', check=_check_robots),
     Param('design', 'physical', 'balancer design the evaluations use: physical (sized to balance '
           'the modelled arm) or thesis (Cheng Tables 5-6)', choices=DESIGNS),
+    Param('mechanism_modules', [], 'Python modules imported at start, each registering '
+          'serial-arm mechanisms (mechanisms.registry.register; docs/architecture.md, "A '
+          'mechanism"); [] = the built-in ones', type='string_array', read_only=True,
+          check=registry.import_modules),
     Param('counterweight_distances', [], 'counterweight distance wc_i behind each balanced joint '
           '(serial arms: one per balanced joint, 2 for the PUMA); [] = the data file (Table 5: '
           '0.2, 0.05 m)', type='double_array',

@@ -64,7 +64,8 @@ from gravbal_msgs.msg import BalanceTorque
 
 from ..live.cdr import Float64ArrayEncoder
 from ..live.stream import ACCELERATION_SOURCES, BalanceStream, effort_order
-from ..mechanisms.balancer import DESIGNS
+from ..mechanisms import registry
+from ..mechanisms.balancer import DESIGNS, mechanisms
 from .parameters import Param, Parameters
 from .rclpy_compat import take_raw, wait_for_subscription, wait_set
 from .robot_description import load_robot
@@ -88,8 +89,12 @@ PARAMETERS = [
     Param('robot', 'puma560', "robot description: a name of the package's data/, a YAML or URDF "
           "path, or a topic whose URDF to use ('/robot_description')",
           check=_path_like),
-    Param('mechanism', 'parallelogram', "mechanism fitted: none, counterweight, parallelogram "
+    Param('mechanism', 'parallelogram', f"mechanism fitted: {', '.join(mechanisms())} "
           "(serial arms) or pantograph (the Delta)"),
+    Param('mechanism_modules', [], 'Python modules imported at start, each registering '
+          'serial-arm mechanisms (mechanisms.registry.register; docs/architecture.md, "A '
+          'mechanism"); [] = the built-in ones', type='string_array', read_only=True,
+          check=registry.import_modules),
     Param('design', 'physical', 'balancer design (see docs/puma560.md)', choices=DESIGNS),
     Param('acceleration', 'effort', "qdd for the residual: 'effort' (forward dynamics of the "
           "JointState's effort) or 'none' (standing residual only)", choices=ACCELERATION_SOURCES),
