@@ -43,15 +43,81 @@ def analyzers():
     return {'puma560': make_analyzer('puma560'), 'delta': make_analyzer('delta')}
 
 
-@pytest.mark.parametrize('srv', sorted(REPLIES))
-def test_every_numeric_field_has_its_range_in_the_srv_comment(srv):
-    fields = srv_fields(srv)
-    for part, specs in (('request', REQUESTS[srv]), ('reply', REPLIES[srv])):
-        numeric = {n for n, (t, _) in fields[part].items() if NUMERIC.match(t)}
-        assert numeric == set(specs), f'{srv} {part}: fields without a checked range'
-        for name, rng in specs.items():
-            assert rng.text in fields[part][name][1], f'{srv}.{name}: .srv says ' \
-                f'{fields[part][name][1]!r}, the check {rng.text!r}'
+@pytest.mark.parametrize('srv', limits.SERVICES)
+def test_every_numeric_request_field_has_its_range_in_the_srv_comment(srv):
+    fields = srv_fields(srv)['request']
+    numeric = {n for n, (t, _) in fields.items() if NUMERIC.match(t)}
+    assert numeric == set(REQUESTS[srv]), f'{srv} request: fields without a checked range'
+    for name, rng in REQUESTS[srv].items():
+        assert rng.text in fields[name][1], f'{srv}.{name}: .srv says ' \
+            f'{fields[name][1]!r}, the check {rng.text!r}'
+
+
+@pytest.mark.parametrize('srv', limits.SERVICES)
+def test_the_reply_ranges_are_the_installed_srv_comments(srv):
+    # REPLIES reads the installed .srv: the source tree's (else: rebuild, scripts/setup.sh)
+    assert limits.srv_path(srv).read_text() == (SRV_DIR / f'{srv}.srv').read_text()
+    fields = srv_fields(srv)['reply']
+    numeric = [n for n, (t, _) in fields.items() if NUMERIC.match(t)]
+    assert list(REPLIES[srv]) == numeric            # every numeric reply field, in .srv order
+    for name, rng in REPLIES[srv].items():          # the range the comment states, once
+        assert fields[name][1].count(rng.text) == 1, (name, fields[name][1], rng.text)
+
+
+def test_reply_ranges_of_the_srv_files():
+    # read off the .srv comments by hand: each syntax the parser takes, on the real files
+    R = limits.Range
+    assert REPLIES['EvaluatePosture']['acceleration_radius'] == R(0.0, unit='m/s^2')
+    assert REPLIES['EvaluatePosture']['maneuverability_ratio'] == R(-1.0)       # unit 1
+    assert REPLIES['EvaluatePosture']['deterioration_rate'] == R(-1.0, 1.0)
+    assert REPLIES['EvaluatePosture']['gravity_torque'] == R(unit='N*m')        # finite
+    assert REPLIES['EvaluatePosture']['angular_error_deg'] == R(0.0, 180.0, 'deg')
+    assert REPLIES['EvaluatePosture']['elastic_displacement'] == R(unit='m, rad')
+    assert REPLIES['EvaluateWorkspace']['shape'] == R(1, MAX_POINTS)            # no unit
+    assert REPLIES['EvaluateWorkspace']['elastic_displacement_max'] == R(0.0, unit='m, rad')
+    assert REPLIES['ProjectServiceLife']['year'] == R(1.0, 100.0, 'years')
+    assert REPLIES['ProjectServiceLife']['maintenance_interval_years'] == R(
+        0.0, unit='years', open_lo=True)
+    assert REPLIES['DesignBalancer'] == {'parameter_values': R()}
+
+
+def test_reply_ranges_parser():
+    text = """float64 years   # years, horizon; range [1, 100]
+---
+bool success        # false
+float64 a           # m/s^2, r_i: with; range [0, inf)
+float64[] b         # N*m, g(q) of; finite
+uint32[] c          # grid shape, one per axis; range [1, 1e+06]
+float64 d           # 1, eq. 31; range (-1, 1)
+float64[] e         # m, rad: the Delta's; range (0, inf)
+string f            # not numeric, no range
+"""
+    R = limits.Range
+    got = limits.reply_ranges(text)
+    assert got == {'a': R(0.0, unit='m/s^2'), 'b': R(unit='N*m'), 'c': R(1.0, 1e6),
+                   'd': R(-1.0, 1.0, open_lo=True, open_hi=True),
+                   'e': R(0.0, unit='m, rad', open_lo=True)}
+    assert [got[k].text for k in 'acde'] == ['range [0, inf)', 'range [1, 1e+06]',
+                                             'range (-1, 1)', 'range (0, inf)']
+    for bad, says in (('float64 g   # m, no range stated', 'must state its range once'),
+                      ('float64 g   # m; range [0, 1]; finite', 'must state its range once'),
+                      ('float64[] g   # m; range [0, 1] or range [2, 3]', 'once'),
+                      ('float64 g   # m; range [1, 0]', 'empty range'),
+                      ('float64 g   # m; range [0, 1.2.3]', 'not numbers')):
+        with pytest.raises(ValueError, match=says) as exc:
+            limits.reply_ranges(text + bad, 'X.srv')
+        assert 'X.srv: reply field g' in str(exc.value)
+
+
+def test_reply_refusal_message_names_the_range_and_unit():
+    why = check_reply('EvaluatePosture', _posture_reply(acceleration_radius=-1e-9))
+    assert why == ('the reply is not meaningful: acceleration_radius: -1e-09 is outside the '
+                   'allowed range [0, inf) m/s^2')
+    why = check_reply('ProjectServiceLife', SimpleNamespace(
+        year=[1.0], angular_error_deg=[0.0], length_error=[0.0], deterioration_rate_mean=[0.0],
+        failure_year=-1.0, maintenance_interval_years=0.0))
+    assert why == ('the reply is not meaningful: maintenance_interval_years: 0 is outside the '
+                   'allowed range (0, inf) years')
 
 
 def test_range_text_and_checks():

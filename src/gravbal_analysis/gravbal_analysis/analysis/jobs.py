@@ -33,9 +33,11 @@ from ..core.errors import RequestError, echo
 from .analyzer import Analyzer
 from .deterioration import sign_vectors
 from .engine import Engine, INPROCESS, JobCancelled, chunked
+from .report import ServiceLifeReport, WorkspaceReport
 from .requests import _analyzer
 from .service_life import project_service_life
-from .workspace import combine_region, default_region, region_points, region_postures
+from .workspace import (combine_region, default_region, plot_region, region_points,
+                        region_postures)
 
 __all__ = ['AnalyzerSpec', 'Jobs', 'BYTES_PER_POSTURE', 'region_chunk', 'life_chunk',
            'JobCancelled']
@@ -235,6 +237,21 @@ class Jobs:
             parts = self.wait(job, watch)
         return region, combine_region(region, parts, an.name)
 
+    def workspace_report(self, analyzers, robot, mechanism, service_years=0.0,
+                         torque_bound='', lower=(), upper=(), samples=(), payload=0.0,
+                         plot=None, watch=None) -> WorkspaceReport:
+        """The /evaluate_workspace answer: :meth:`evaluate_workspace`'s, and with ``plot`` (a
+        resolved PNG path) its maps written there (``workspace.plot_region``; the message
+        names the files)."""
+        region, r = self.evaluate_workspace(analyzers, robot, mechanism, service_years,
+                                            torque_bound, lower, upper, samples, payload, watch)
+        report = WorkspaceReport.of(region, r)
+        if plot is not None:
+            paths = plot_region(plot, analyzers[robot], mechanism, region, r, service_years,
+                                payload)
+            report.message += f'; maps written to {", ".join(map(str, paths))}'
+        return report
+
     # -- the service-life projection ----------------------------------------------------------
     def project_life(self, analyzers, robot, mechanism, years, watch=None):
         """What :func:`requests.project_life` answers, its region evaluations on the engine."""
@@ -253,6 +270,10 @@ class Jobs:
                 return [r for part in self.wait(job, watch) for r in part]
             return project_service_life(an, mechanism, years, region, 'ellipsoid', signs,
                                         method, evaluate)
+
+    def life_report(self, analyzers, robot, mechanism, years, watch=None) -> ServiceLifeReport:
+        """The /project_service_life answer: :meth:`project_life`'s projection."""
+        return ServiceLifeReport.of(self.project_life(analyzers, robot, mechanism, years, watch))
 
     # -- the design sweep ---------------------------------------------------------------------
     def sweep_plan(self, analyzers, robot, mechanism, names=(), lower=(), upper=(), steps=(),

@@ -1,7 +1,10 @@
 """The documented ranges of the four services' numeric fields, and the checks that enforce them.
 
-One place for every request limit and every reply range (the ``.srv`` comments in
-``src/gravbal_msgs/srv`` state the same numbers; a test compares them):
+The reply ranges have one source: the ``.srv`` files' comments (``src/gravbal_msgs/srv``; the
+installed copies under ``share/gravbal_msgs/srv``), parsed by ``reply_ranges`` into
+``REPLIES`` on first use. The request limits are here, in ``REQUESTS`` (the core checks them,
+also where the interface package is not installed); the ``.srv`` comments state the same
+numbers and a test compares them.
 
 * ``check_request(service, **values)`` refuses a request whose numeric field is not finite or
   outside its range (RequestError naming the field and the allowed range). The checks that
@@ -41,17 +44,22 @@ from __future__ import annotations
 
 import array
 import math
+import re
+import threading
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..core.errors import RequestError, echo as shown
+from ..core.share import package_file
 from ..core.vec3 import hadamard_ratio_3
 
 __all__ = ['MAX_YEARS', 'MAX_RELATIVE_LENGTH_ERROR', 'MAX_JOINT_ANGLE', 'MAX_JOINT_SPEED',
            'MAX_PAYLOAD', 'MAX_POINTS', 'NEAR_SINGULAR', 'Range', 'REQUESTS', 'REPLIES',
-           'WORKSPACE_MAPS', 'WORKSPACE_ELASTIC_MAPS', 'check_request',
-           'check_reply', 'hadamard_ratio', 'shown']
+           'SERVICES', 'reply_ranges', 'srv_path', 'WORKSPACE_MAPS', 'WORKSPACE_ELASTIC_MAPS',
+           'check_request', 'check_reply', 'hadamard_ratio', 'shown']
 
 MAX_YEARS = 100.0
 MAX_RELATIVE_LENGTH_ERROR = 0.1
@@ -133,19 +141,8 @@ class Range:
         return f'{name}: {shown(first)} is outside {allowed}'
 
 
-_RADIUS = Range(0.0, unit='m/s^2')
-_TORQUE = Range(unit='N*m')
-_MR = Range(-1.0)
-_DR = Range(-1.0, 1.0)
 _YEARS = Range(0.0, MAX_YEARS, 'years')
-_ANGLE_DEG = Range(0.0, 180.0, 'deg')
-_LENGTH = Range(0.0, unit='m')
 _PAYLOAD = Range(0.0, MAX_PAYLOAD, 'kg')
-_FORCE = Range(0.0, unit='N')
-_MASS = Range(0.0, unit='kg')
-_WEIGHT = Range(unit='N')
-_ELASTIC = Range(unit='m, rad')
-_ELASTIC_MAX = Range(0.0, unit='m, rad')
 
 #: request field -> Range (the numeric fields; strings are checked by the robot and analyser)
 REQUESTS = {
@@ -168,60 +165,101 @@ REQUESTS = {
     'DesignBalancer': {},
 }
 
-#: reply field -> Range, checked on every success reply
-REPLIES = {
-    'EvaluatePosture': {
-        'acceleration_radius': _RADIUS,
-        'acceleration_radius_as_built': _RADIUS,
-        'acceleration_radius_unbalanced': _RADIUS,
-        'maneuverability_ratio': _MR,
-        'deterioration_rate': _DR,
-        'gravity_torque': _TORQUE,
-        'residual_torque': _TORQUE,
-        'compensation_torque': _TORQUE,
-        'angular_error_deg': _ANGLE_DEG,
-        'length_error': _LENGTH,
-        'end_point_position': Range(unit='m'),
-        'generalized_weight': _WEIGHT,
-        'generalized_weight_residual': _WEIGHT,
-        'force_radius': _FORCE,
-        'force_radius_unbalanced': _FORCE,
-        'payload_capacity': _MASS,
-        'payload_capacity_unbalanced': _MASS,
-        'elastic_displacement': _ELASTIC,
-        'elastic_displacement_unbalanced': _ELASTIC,
-    },
-    'EvaluateWorkspace': {
-        'maneuverability_ratio_mean': _MR,
-        'deterioration_rate_mean': _DR,
-        'acceleration_radius': _RADIUS,
-        'acceleration_radius_unbalanced': _RADIUS,
-        'shape': Range(1, MAX_POINTS),
-        'force_radius_mean': _FORCE,
-        'force_radius_unbalanced_mean': _FORCE,
-        'payload_capacity_mean': _MASS,
-        'payload_capacity_unbalanced_mean': _MASS,
-        'force_radius': _FORCE,
-        'force_radius_unbalanced': _FORCE,
-        'payload_capacity': _MASS,
-        'payload_capacity_unbalanced': _MASS,
-        'elastic_displacement': _ELASTIC,
-        'elastic_displacement_unbalanced': _ELASTIC,
-        'elastic_displacement_max': _ELASTIC_MAX,
-        'elastic_displacement_unbalanced_max': _ELASTIC_MAX,
-    },
-    'ProjectServiceLife': {
-        'year': Range(1.0, MAX_YEARS, 'years'),
-        'angular_error_deg': _ANGLE_DEG,
-        'length_error': _LENGTH,
-        'deterioration_rate_mean': _DR,
-        'failure_year': Range(-1.0, MAX_YEARS, 'years'),
-        'maintenance_interval_years': Range(0.0, unit='years', open_lo=True),
-    },
-    'DesignBalancer': {
-        'parameter_values': Range(),
-    },
-}
+#: the services whose replies ``REPLIES`` holds the ranges of
+SERVICES = ('EvaluatePosture', 'DesignBalancer', 'EvaluateWorkspace', 'ProjectServiceLife')
+_SRV_SOURCE = Path(__file__).resolve().parents[3] / 'gravbal_msgs'   # the source tree's
+_NUMERIC = re.compile(r'(float(32|64)|u?int(8|16|32|64))(\[\])?')
+_FIELD = re.compile(r'^(\S+)\s+(\w+)\s*(?:#(.*))?$')
+_UNIT = r'(?:1|[A-Za-z]+(?:\^-?\d+)?(?:[*/][A-Za-z]+(?:\^-?\d+)?)*)'
+_LEADING_UNIT = re.compile(rf'\s*({_UNIT}(?:, {_UNIT})*)(?=[,;:]|$)')
+_NUMBER = r'(-?inf|[-+0-9.e]+)'
+_RANGE = re.compile(rf'\brange ([\[(]){_NUMBER}, {_NUMBER}([\])])')
+_FINITE = re.compile(r'\bfinite\b')
+
+
+def reply_ranges(srv_text: str, name: str = 'the .srv') -> dict:
+    """{field: Range} of the numeric reply fields of a .srv file's text, from their comments.
+
+    The comment of a numeric reply field starts with its unit (``1`` for a ratio; the unit is
+    left out of the Range when the comment starts otherwise, as for a count or a field of mixed
+    units) and states its range once, as ``range [lo, hi]`` (``(`` or ``)`` for an open end,
+    ``inf`` for none) or ``finite``: e.g. ``# m/s^2, r_i: ...; range [0, inf)``. ValueError
+    naming the field when a numeric reply field states none, both, or more than one."""
+    ranges, reply = {}, False
+    for line in srv_text.splitlines():
+        if line.strip() == '---':
+            reply = True
+            continue
+        m = _FIELD.match(line)
+        if not (reply and m and _NUMERIC.fullmatch(m.group(1))):
+            continue
+        field, comment = m.group(2), m.group(3) or ''
+        spans, finite = _RANGE.findall(comment), _FINITE.findall(comment)
+        if len(spans) + len(finite) != 1:
+            raise ValueError(f'{name}: reply field {field}: its comment must state its range '
+                             'once, as "range [lo, hi]" or "finite"; it says '
+                             f'{comment.strip()!r}')
+        unit = _LEADING_UNIT.match(comment)
+        unit = '' if unit is None or unit.group(1) == '1' else unit.group(1)
+        if finite:
+            ranges[field] = Range(unit=unit)
+            continue
+        open_lo, lo, hi, open_hi = spans[0]
+        try:
+            lo, hi = float(lo), float(hi)
+        except ValueError:
+            raise ValueError(f'{name}: reply field {field}: {comment.strip()!r} has a range '
+                             'whose ends are not numbers') from None
+        if not lo < hi:
+            raise ValueError(f'{name}: reply field {field}: an empty range in '
+                             f'{comment.strip()!r}')
+        ranges[field] = Range(lo, hi, unit, open_lo == '(' and math.isfinite(lo),
+                              open_hi == ')' and math.isfinite(hi))
+    return ranges
+
+
+def srv_path(service: str) -> Path:
+    """The installed ``share/gravbal_msgs/srv/<service>.srv`` (else the source tree's)."""
+    return package_file('gravbal_msgs', f'srv/{service}.srv', _SRV_SOURCE)
+
+
+class _Replies(Mapping):
+    """{service: {reply field: Range}}, parsed from the .srv files (``reply_ranges``) on first
+    use: the analyser node, the one user, loads it at start-up (``load``); the core imports
+    this module without the interface package (Dask workers, the command line)."""
+
+    def __init__(self):
+        self._ranges = None
+        self._lock = threading.Lock()
+
+    def load(self) -> dict:
+        with self._lock:
+            if self._ranges is None:
+                ranges = {}
+                for service in SERVICES:
+                    path = srv_path(service)
+                    try:
+                        text = path.read_text(encoding='utf-8')
+                    except OSError as exc:
+                        raise RuntimeError(f'the reply ranges of {service}: cannot read {path} '
+                                           f'({exc}); is gravbal_msgs built and sourced?'
+                                           ) from exc
+                    ranges[service] = reply_ranges(text, str(path))
+                self._ranges = ranges
+            return self._ranges
+
+    def __getitem__(self, service):
+        return (self._ranges or self.load())[service]
+
+    def __iter__(self):
+        return iter(self._ranges or self.load())
+
+    def __len__(self):
+        return len(self._ranges or self.load())
+
+
+#: service -> {reply field: Range}, checked on every success reply: the .srv comments' ranges
+REPLIES = _Replies()
 
 
 #: the workspace reply's arrays with one value per grid point

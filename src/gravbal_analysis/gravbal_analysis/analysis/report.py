@@ -1,8 +1,19 @@
-"""What a posture evaluation returns, and the checks every posture request shares.
+"""What the four services' requests return, and the checks every posture request shares.
 
-``PostureReport`` is the core's answer to one /evaluate_posture request (every robot's analyser
-fills it); ``maneuverability_ratio`` is Cheng 2011 eq. (31); ``check_request`` validates the
-mechanism, torque bound and service years of a request.
+Each service's answer in the core is a report whose attributes carry the reply's field names
+(the node fills the reply from it by name, ``nodes.replies.fill``; a reply field the report
+lacks is an error at the node's start-up):
+
+* ``PostureReport``: /evaluate_posture (``Analyzer.report``; every robot's analyser fills it);
+* ``DesignReport``: /design_balancer (``requests.design_report``);
+* ``WorkspaceReport``: /evaluate_workspace (``WorkspaceReport.of`` a region's evaluation;
+  ``jobs.Jobs.workspace_report``);
+* ``ServiceLifeReport``: /project_service_life (``ServiceLifeReport.of`` a
+  ``service_life.ServiceLife``; ``jobs.Jobs.life_report``).
+
+Arrays may be numpy arrays (the fill converts them). ``maneuverability_ratio`` is Cheng 2011
+eq. (31); ``check_request`` validates the mechanism, torque bound and service years of a
+request.
 """
 from __future__ import annotations
 
@@ -15,7 +26,8 @@ from ..core.errors import RequestError, check_mechanism
 from . import limits
 from .limits import shown
 
-__all__ = ['PostureReport', 'maneuverability_ratio', 'check_request']
+__all__ = ['PostureReport', 'DesignReport', 'WorkspaceReport', 'ServiceLifeReport',
+           'maneuverability_ratio', 'check_request']
 
 
 @dataclass
@@ -47,6 +59,94 @@ class PostureReport:
     payload_capacity_unbalanced: float = 0.0       # kg
     elastic_displacement: list = field(default_factory=list)        # (6,) m, rad: eq. 23
     elastic_displacement_unbalanced: list = field(default_factory=list)   # (6,): eq. 22
+
+
+@dataclass
+class DesignReport:
+    """The sized mechanism: (name, value, unit) of each parameter of both designs, and the
+    joints the numbered parameters belong to."""
+
+    message: str
+    parameter_names: list
+    parameter_values: list
+    parameter_units: list
+    balanced_joints: list
+
+
+@dataclass
+class WorkspaceReport:
+    """A region's evaluation (``workspace.evaluate_region``/``combine_region``): the means
+    (eqs. 32, 51), the maps row-major over the grid, the Delta's elastic maps (6 values per grid
+    point, or none) and their maxima."""
+
+    message: str
+    maneuverability_ratio_mean: float
+    deterioration_rate_mean: float
+    acceleration_radius: object            # (N,) r_e
+    acceleration_radius_unbalanced: object  # (N,) r_o
+    shape: list
+    inside: object                         # (N,) bool
+    force_radius_mean: float
+    force_radius_unbalanced_mean: float
+    payload_capacity_mean: float
+    payload_capacity_unbalanced_mean: float
+    force_radius: object
+    force_radius_unbalanced: object
+    payload_capacity: object
+    payload_capacity_unbalanced: object
+    elastic_displacement: object = ()      # (6 N,) or empty
+    elastic_displacement_unbalanced: object = ()
+    elastic_displacement_max: object = ()  # (6,) or empty
+    elastic_displacement_unbalanced_max: object = ()
+
+    @classmethod
+    def of(cls, region, r: dict) -> 'WorkspaceReport':
+        """The report of ``region``'s evaluation ``r`` (the dict ``evaluate_region`` returns
+        with ``maps=True``)."""
+        elastic = {}
+        for name, key in (('elastic_displacement', 'e_i'),
+                          ('elastic_displacement_unbalanced', 'e_o')):
+            if r[key] is not None:
+                elastic[name] = r[key].ravel()
+                elastic[f'{name}_max'] = r[f'{key}_max']
+        return cls(message=(f'{region.size} postures over {", ".join(region.axes)}, '
+                            f'{int(r["inside"].sum())} in the workspace'),
+                   maneuverability_ratio_mean=r['mr_w'], deterioration_rate_mean=r['dr_w'],
+                   acceleration_radius=r['r_e'], acceleration_radius_unbalanced=r['r_o'],
+                   shape=list(region.shape), inside=r['inside'],
+                   force_radius_mean=r['f_i_w'], force_radius_unbalanced_mean=r['f_o_w'],
+                   payload_capacity_mean=r['p_i_w'], payload_capacity_unbalanced_mean=r['p_o_w'],
+                   force_radius=r['f_i'], force_radius_unbalanced=r['f_o'],
+                   payload_capacity=r['p_i'], payload_capacity_unbalanced=r['p_o'], **elastic)
+
+
+@dataclass
+class ServiceLifeReport:
+    """A service-life projection (``service_life.ServiceLife``) year by year, its length errors
+    row-major (year x wearing link), and the delivery verdict in the message."""
+
+    message: str
+    year: list
+    angular_error_deg: list
+    wearing_links: list
+    length_error: list
+    deterioration_rate_mean: list
+    acceptable: list
+    failure_year: float
+    failure_reason: str
+    maintenance_interval_years: float
+
+    @classmethod
+    def of(cls, life) -> 'ServiceLifeReport':
+        ratios = [round(x, 3) for x in life.wear_ratios]
+        return cls(message=f'{life.design} design, wear ratios {ratios}; {life.delivery_verdict}',
+                   year=life.years, angular_error_deg=life.angular_error_deg,
+                   wearing_links=life.wearing_links,
+                   length_error=[e for row in life.length_error for e in row],
+                   deterioration_rate_mean=life.deterioration_rate_mean,
+                   acceptable=life.acceptable, failure_year=life.failure_year,
+                   failure_reason=life.failure_reason,
+                   maintenance_interval_years=life.maintenance_interval_years)
 
 
 def maneuverability_ratio(r_balanced, r_unbalanced):

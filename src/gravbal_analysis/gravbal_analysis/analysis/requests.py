@@ -2,20 +2,21 @@
 
 ``make_analyzer`` builds the analyser of a robot description (a name, a YAML or URDF file, or
 a loaded Robot such as one from /robot_description); ``Analyzers`` is the {robot name: analyser}
-map a node serves, with the entries that could not be loaded and why. ``evaluate_posture``,
-``design_parameters``, ``balanced_joints``, ``evaluate_workspace`` and ``project_life`` answer
-the four services' requests from that map. Every bad input raises ``RequestError`` with a
-message naming the problem.
+map a node serves, with the entries that could not be loaded and why. ``evaluate_posture``
+(a PostureReport), ``design_report`` (a DesignReport, from ``design_parameters`` and
+``balanced_joints``), ``evaluate_workspace`` and ``project_life`` answer the four services'
+requests from that map (the node's long jobs: ``jobs.Jobs``). Every bad input raises
+``RequestError`` with a message naming the problem.
 """
 from __future__ import annotations
 
 from ..core.errors import RequestError, echo
 from ..robots.loader import load_robot
 from .analyzer import Analyzer
-from .report import PostureReport
+from .report import DesignReport, PostureReport
 
 __all__ = ['make_analyzer', 'Analyzers', 'evaluate_posture', 'design_parameters',
-           'balanced_joints', 'evaluate_workspace', 'project_life']
+           'balanced_joints', 'design_report', 'evaluate_workspace', 'project_life']
 
 
 def make_analyzer(robot, design: str = 'physical', counterweight_distances=None,
@@ -88,6 +89,20 @@ def balanced_joints(analyzers: dict, robot: str, mechanism: str) -> tuple:
     parameters belong to, and why a requested joint is not balanced or an extra one is."""
     d = _analyzer(analyzers, robot).balanced(mechanism).design
     return list(getattr(d, 'balanced_joints', ())), list(getattr(d, 'notes', ()))
+
+
+def design_report(analyzers: dict, robot: str, mechanism: str) -> DesignReport:
+    """The /design_balancer answer: every parameter of both designs of ``mechanism``, the
+    joints they belong to, and the notes on the joints (in the message)."""
+    params = design_parameters(analyzers, robot, mechanism)
+    joints, notes = balanced_joints(analyzers, robot, mechanism)
+    message = (f'{len(params)} parameters; evaluations use the '
+               f'{_analyzer(analyzers, robot).design} design' if params
+               else 'no mechanism, nothing to size')
+    return DesignReport(message=message + ''.join(f'; {n}' for n in notes),
+                        parameter_names=[p[0] for p in params],
+                        parameter_values=[float(p[1]) for p in params],
+                        parameter_units=[p[2] for p in params], balanced_joints=joints)
 
 
 def _analyzer(analyzers, robot):

@@ -12,9 +12,10 @@ applied to every request after it.
 '/topic:options.yaml') whose URDF is served when it arrives (``nodes.robot_description``; a
 bad URDF there is logged and the other robots are served).
 
-Every bad request gets success=false and a message; every reply is checked against the
-documented ranges (``analysis.limits.check_reply``) before it is sent with success=true; the
-node keeps serving.
+Every reply is filled from the core's report by field name (``nodes.replies.fill``). Every bad
+request gets success=false and a message; every reply is checked against the documented ranges
+(``analysis.limits.check_reply``: the ranges the .srv comments state) before it is sent with
+success=true; the node keeps serving.
 """
 from __future__ import annotations
 
@@ -36,15 +37,16 @@ from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace
 from ..analysis.deterioration import METHODS, SIGN_MODES
 from ..analysis.engine import INPROCESS, Engine
 from ..analysis.jobs import Jobs
-from ..analysis.limits import check_reply
+from ..analysis.limits import REPLIES, check_reply
 from ..analysis.analyzer import Analyzer
-from ..analysis.requests import Analyzers, balanced_joints, design_parameters, evaluate_posture
-from ..analysis.workspace import plot_region, resolve_plot_path
+from ..analysis.requests import Analyzers, design_report, evaluate_posture
+from ..analysis.workspace import resolve_plot_path
 from ..core.errors import RequestError, echo
 from ..mechanisms.balancer import DESIGNS
 from ..robots.loader import load_robot
 from .actions import serve_actions
 from .parameters import Param, Parameters
+from .replies import check_all as check_replies, fill
 from .robot_description import is_topic, subscribe_descriptions
 from .runtime import run_node
 from .service_events import INTROSPECTION_STATES, enable_service_introspection
@@ -190,6 +192,8 @@ class AnalyserNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('analyser', **kwargs)
+        check_replies()          # every reply field has its report attribute,
+        REPLIES.load()           # and its range in the .srv comment
         self.params = Parameters(self, PARAMETERS, self._prepare)
         self._robots = {}        # (name, counterweight distances) -> Robot, balancers sized
         self.analyzers = build_analyzers(self.params.values, self._robots)
@@ -262,84 +266,25 @@ class AnalyserNode(Node):
 
     @_answers('EvaluatePosture')
     def on_evaluate_posture(self, req, resp):
-        r = evaluate_posture(self.analyzers, req.robot, req.mechanism, req.position,
-                             req.velocity, req.service_years, req.torque_bound, req.payload)
-        resp.message, resp.design, resp.singular = r.message, r.design, r.singular
-        resp.acceleration_radius = r.acceleration_radius
-        resp.acceleration_radius_as_built = r.acceleration_radius_as_built
-        resp.acceleration_radius_unbalanced = r.acceleration_radius_unbalanced
-        resp.maneuverability_ratio = r.maneuverability_ratio
-        resp.deterioration_rate = r.deterioration_rate
-        resp.gravity_torque = r.gravity_torque
-        resp.residual_torque = r.residual_torque
-        resp.compensation_torque = r.compensation_torque
-        resp.angular_error_deg = r.angular_error_deg
-        resp.length_error = r.length_error
-        resp.end_point_position = r.end_point_position
-        resp.generalized_weight = r.generalized_weight
-        resp.generalized_weight_residual = r.generalized_weight_residual
-        resp.force_radius = r.force_radius
-        resp.force_radius_unbalanced = r.force_radius_unbalanced
-        resp.payload_capacity = r.payload_capacity
-        resp.payload_capacity_unbalanced = r.payload_capacity_unbalanced
-        resp.elastic_displacement = r.elastic_displacement
-        resp.elastic_displacement_unbalanced = r.elastic_displacement_unbalanced
+        fill(resp, evaluate_posture(self.analyzers, req.robot, req.mechanism, req.position,
+                                    req.velocity, req.service_years, req.torque_bound,
+                                    req.payload))
 
     @_answers('DesignBalancer')
     def on_design_balancer(self, req, resp):
-        params = design_parameters(self.analyzers, req.robot, req.mechanism)
-        resp.message = (f'{len(params)} parameters; evaluations use the {self.design} design'
-                        if params else 'no mechanism, nothing to size')
-        resp.parameter_names = [p[0] for p in params]
-        resp.parameter_values = [float(p[1]) for p in params]
-        resp.parameter_units = [p[2] for p in params]
-        resp.balanced_joints, notes = balanced_joints(self.analyzers, req.robot, req.mechanism)
-        resp.message += ''.join(f'; {n}' for n in notes)
+        fill(resp, design_report(self.analyzers, req.robot, req.mechanism))
 
     @_answers('EvaluateWorkspace')
     def on_evaluate_workspace(self, req, resp):
         plot = resolve_plot_path(self.output_dir, req.plot_path) if req.plot_path else None
-        region, r = self.jobs.evaluate_workspace(self.analyzers, req.robot, req.mechanism,
-                                                 req.service_years, req.torque_bound,
-                                                 req.lower, req.upper, req.samples, req.payload,
-                                                 watch=getattr(self._watch, 'fn', None))
-        resp.message = (f'{region.size} postures over {", ".join(region.axes)}, '
-                        f'{int(r["inside"].sum())} in the workspace')
-        if plot is not None:
-            paths = plot_region(plot, self.analyzers[req.robot], req.mechanism, region, r,
-                                req.service_years, req.payload)
-            resp.message += f'; maps written to {", ".join(map(str, paths))}'
-        resp.maneuverability_ratio_mean = r['mr_w']
-        resp.deterioration_rate_mean = r['dr_w']
-        resp.acceleration_radius = r['r_e'].tolist()
-        resp.acceleration_radius_unbalanced = r['r_o'].tolist()
-        resp.shape = list(region.shape)
-        resp.inside = r['inside'].tolist()
-        resp.force_radius_mean, resp.force_radius_unbalanced_mean = r['f_i_w'], r['f_o_w']
-        resp.payload_capacity_mean, resp.payload_capacity_unbalanced_mean = r['p_i_w'], r['p_o_w']
-        resp.force_radius, resp.force_radius_unbalanced = r['f_i'].tolist(), r['f_o'].tolist()
-        resp.payload_capacity = r['p_i'].tolist()
-        resp.payload_capacity_unbalanced = r['p_o'].tolist()
-        for field, key in (('elastic_displacement', 'e_i'),
-                           ('elastic_displacement_unbalanced', 'e_o')):
-            if r[key] is not None:
-                setattr(resp, field, r[key].ravel().tolist())
-                setattr(resp, f'{field}_max', r[f'{key}_max'].tolist())
+        fill(resp, self.jobs.workspace_report(
+            self.analyzers, req.robot, req.mechanism, req.service_years, req.torque_bound,
+            req.lower, req.upper, req.samples, req.payload, plot,
+            watch=getattr(self._watch, 'fn', None)))
 
     @_answers('ProjectServiceLife')
     def on_project_service_life(self, req, resp):
-        life = self.jobs.project_life(self.analyzers, req.robot, req.mechanism, req.years)
-        ratios = [round(x, 3) for x in life.wear_ratios]
-        resp.message = f'{life.design} design, wear ratios {ratios}; {life.delivery_verdict}'
-        resp.year = life.years
-        resp.angular_error_deg = life.angular_error_deg
-        resp.wearing_links = life.wearing_links
-        resp.length_error = [e for row in life.length_error for e in row]
-        resp.deterioration_rate_mean = life.deterioration_rate_mean
-        resp.acceptable = life.acceptable
-        resp.failure_year = float(life.failure_year)
-        resp.failure_reason = life.failure_reason
-        resp.maintenance_interval_years = life.maintenance_interval_years
+        fill(resp, self.jobs.life_report(self.analyzers, req.robot, req.mechanism, req.years))
 
     def destroy_node(self):
         """Stop answering cheap requests, cancel the running jobs' tasks and stop the embedded
