@@ -491,7 +491,7 @@ def test_writer_keeps_metadata_at_the_last_flush_and_schemas_outside_chunks(tmp_
     w.flush()                                # 500 in a completed chunk
     for k in range(500, 700):
         w.write(JS, joint_state_cdr(k), T0 + k * 10 ** 6)
-    w._writer.flush()                        # these reach the file, but no flush() of ours
+    w._complete_chunk()                      # these reach the file, but no flush() of ours
     assert bag_summary(path)[JS][1] == 500
     report = inspect_bag(path)
     assert report.topics[JS][1] == 700 and not report.closed

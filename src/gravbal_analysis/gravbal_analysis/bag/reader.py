@@ -4,6 +4,13 @@ Every file is read with the salvage reader (:mod:`.salvage`): every chunk whose 
 from a file the recorder did not close (killed, full disk) or that is damaged; ``inspect_bag``
 says what the files hold against what metadata.yaml says, and what is wrong with them.
 A bag is a directory (metadata.yaml and .mcap files) or a single .mcap file.
+
+``inspect_bag`` reads a closed file from its summary (``salvage.scan_indexed``: the Statistics
+record's counts per channel, the Schema and Channel records, every chunk's CRC checked without
+walking the messages), and walks the messages only of a file that was not closed or is
+damaged; either way it reports the same. Walking readers (``read_bag``,
+``BagReport.messages_of``: the player, the summaries) decode a channel's topic, type and QoS
+once per channel, not once per message.
 """
 from __future__ import annotations
 
@@ -12,7 +19,7 @@ from pathlib import Path
 
 import yaml
 
-from .salvage import check_regular_file, scan_file
+from .salvage import check_regular_file, scan_file, scan_indexed
 from .schema import BagError
 
 __all__ = ['bag_files', 'BagMessage', 'decode_qos', 'read_bag', 'read_metadata', 'bag_summary',
@@ -75,8 +82,10 @@ def bag_files(path, notes: list | None = None) -> list:
     return files
 
 
-@dataclass
+@dataclass(slots=True)
 class BagMessage:
+    """One message; ``qos`` is its channel's offered QoS profiles (one list shared by the
+    messages of a channel: do not modify it)."""
     topic: str
     type: str
     data: bytes
@@ -95,14 +104,23 @@ def decode_qos(meta: dict) -> list:
     return q if isinstance(q, list) else []
 
 
+def _channel_info(scan, topics=None) -> dict:
+    """{channel id: (topic, type, qos)} of a scan's channels (of ``topics``): the per-channel
+    work, done once per channel."""
+    out = {}
+    for cid, ch in scan.channels.items():
+        if topics is None or ch.topic in topics:
+            schema = scan.schemas.get(ch.schema_id)
+            out[cid] = (ch.topic, schema.name if schema else '', decode_qos(ch.metadata))
+    return out
+
+
 def _messages(scan, topics=None):
+    info = _channel_info(scan, topics)
     for r in scan.messages:
-        ch = scan.channels.get(r.channel_id)
-        if ch is None or (topics is not None and ch.topic not in topics):
-            continue
-        schema = scan.schemas.get(ch.schema_id)
-        yield BagMessage(ch.topic, schema.name if schema else '', r.data, r.log_time,
-                         r.publish_time, r.sequence, decode_qos(ch.metadata))
+        i = info.get(r.channel_id)
+        if i is not None:
+            yield BagMessage(i[0], i[1], r.data, r.log_time, r.publish_time, r.sequence, i[2])
 
 
 def read_bag(path, topics=None):
@@ -140,9 +158,10 @@ class BagReport:
         return sum(n for _, n in self.topics.values())
 
     def messages_of(self, topics=None):
-        """The messages of the files read, file by file in the order they were written."""
+        """The messages of the files read, file by file in the order they were written (a
+        file inspected from its summary is read now)."""
         for scan in self.scans:
-            yield from _messages(scan, topics)
+            yield from _messages(scan.loaded(), topics)
 
     def problems(self) -> list:
         """What is wrong with the bag, one line each (empty for a closed, intact bag)."""
@@ -164,26 +183,30 @@ class BagReport:
     @property
     def orphans(self) -> int:
         """Messages whose channel record is lost (they cannot be attributed to a topic)."""
-        return sum(sum(1 for m in s.messages if m.channel_id not in s.channels)
-                   for s in self.scans)
+        return sum(n for s in self.scans for c, n in s.counts.items() if c not in s.channels)
 
 
 def inspect_bag(path) -> BagReport:
-    """Scan every file of a bag; BagError if it has none that can be read at all."""
+    """What every file of a bag holds: from its summary when it was closed and is intact,
+    else by scanning it (module doc); BagError if it has none that can be read at all."""
     p = Path(path)
     notes = []
     files = bag_files(p, notes)
     scans, topics = [], {}
     for fp in files:
         try:
-            s = scan_file(fp)
+            s = scan_indexed(fp) or scan_file(fp)
         except BagError as exc:
             notes.append(str(exc))
             continue
         scans.append(s)
-        for m in _messages(s):
-            typ, n = topics.get(m.topic, (m.type, 0))
-            topics[m.topic] = (typ, n + 1)
+        # topics in the order of their first message's channel, as the files hold them
+        for cid, n in s.counts.items():
+            ch = s.channels.get(cid)
+            if ch is not None:
+                sch = s.schemas.get(ch.schema_id)
+                typ, m = topics.get(ch.topic, (sch.name if sch else '', 0))
+                topics[ch.topic] = (typ, m + n)
         for ch in s.channels.values():
             if ch.topic not in topics:
                 sch = s.schemas.get(ch.schema_id)

@@ -9,11 +9,18 @@ For each .mcap file of the bag (:func:`reindex_file`):
    alone;
 2. a file that is closed, intact and whose index agrees is kept as it is (``complete``);
 3. otherwise the messages read are written to ``<file>.reindex.tmp`` beside it, indexed and
-   closed; the new file is read back (chunk CRCs checked, every message compared with what was
-   read) and replaces the original only if it holds every message that was readable before
-   (``repaired``). When bytes of the original could not be read (damage, not just a cut-off
-   end), the original is kept beside it as ``<file>.damaged``. Any failure (a full disk, a
-   failed check) removes the ``.tmp`` and leaves the original as it was (``refused``).
+   closed, **in log-time order** (a stable sort by log time, as rosbag2's reindexer writes; a
+   killed recorder's file can step back in log time from one chunk to the next, and messages
+   of one log time keep their order in the file), in chunks of ``CHUNK_SIZE`` bytes with
+   their message indexes, in ``mcap``'s Writer layout; the new file is read back (its summary
+   and Statistics by ``mcap``'s reader, its chunks, CRCs checked, and messages by the salvage
+   reader) and replaces the original only if it holds every message that was readable before
+   (``repaired``). What it wrote and what it recovered are compared as the same multiset of
+   (topic, log time, publish time, sequence, CRC-32 and length of the data): the order they
+   were in before does not matter. When bytes of the original could not be read (damage, not
+   just a cut-off end), the original is kept beside it as ``<file>.damaged``. Any failure (a
+   full disk, a failed check) removes the ``.tmp`` and leaves the original as it was
+   (``refused``).
 
 Then metadata.yaml is rewritten from what the files hold (also through a .tmp that is removed
 on failure).
@@ -21,19 +28,29 @@ on failure).
 from __future__ import annotations
 
 import os
+import struct
 import zlib
+from collections import Counter
 from dataclasses import dataclass, field
+from operator import attrgetter
 from pathlib import Path
 
-from mcap.reader import NonSeekingReader, make_reader
-from mcap.writer import Writer
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.reader import make_reader
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Header, Schema, Statistics,
+                          SummaryOffset)
 
 from .reader import bag_files, decode_qos, read_metadata
+from .salvage import MAGIC as MCAP0_MAGIC
 from .salvage import scan_file
 from .schema import BagError
 from .writer import COMPRESSIONS, TopicInfo, write_metadata
 
 __all__ = ['reindex', 'reindex_file', 'FileResult']
+
+CHUNK_SIZE = 1 << 20        # bytes of messages per chunk of a repaired file (mcap's default)
+_MSG = struct.Struct('<BQHIQQ')   # a Message record's opcode, length and fields before the data
 
 
 @dataclass
@@ -60,48 +77,145 @@ def _key(topic, m):
     return (topic, m.log_time, m.publish_time, m.sequence, zlib.crc32(m.data), len(m.data))
 
 
-def _write(tmp: Path, scan, keep, compression: str):
+def _compress(compression: str, data: bytes) -> tuple:
+    if compression == 'zstd':
+        import zstandard
+        return 'zstd', zstandard.compress(data)
+    if compression == 'lz4':
+        import lz4.frame
+        return 'lz4', lz4.frame.compress(data)
+    return '', data
+
+
+def _write(tmp: Path, scan, keep, compression: str, chunk_size: int = CHUNK_SIZE):
+    """The new file: header, schemas and channels (before the first chunk and in the summary),
+    the messages in log-time order in chunks of about ``chunk_size`` bytes, each followed by
+    its message indexes, then DataEnd, the summary (schemas, channels, statistics, chunk
+    indexes, summary offsets) and the footer with the summary's CRC: the layout of ``mcap``'s
+    own Writer (whose records this uses for everything but the messages and their indexes,
+    which are packed here: mcap's per-message writing costs more than the rest of a repair).
+    """
+    sids, cids, schemas, channels = {}, {}, [], []
+    used = sorted({m.channel_id for m in keep})
+    for cid in used + [c for c in scan.channels if c not in set(used)]:   # empty ones too
+        c = scan.channels[cid]
+        if c.schema_id not in sids:
+            sch = scan.schemas.get(c.schema_id)
+            sids[c.schema_id] = len(schemas) + 1 if sch is not None else 0
+            if sch is not None:
+                schemas.append(Schema(id=sids[c.schema_id], name=sch.name,
+                                      encoding=sch.encoding, data=sch.data))
+        cids[cid] = len(channels)
+        channels.append(Channel(id=len(channels), schema_id=sids[c.schema_id], topic=c.topic,
+                                message_encoding=c.message_encoding, metadata=c.metadata))
+    out = RecordBuilder()
+    Header(profile='ros2', library='gravbal bag reindex').write(out)
+    for r in schemas + channels:
+        r.write(out)
     with open(tmp, 'wb') as f:
-        w = Writer(f, compression=COMPRESSIONS[compression])
-        w.start(profile='ros2', library='gravbal bag reindex')
-        sids, cids = {}, {}
-        for ch in sorted({m.channel_id for m in keep}):
-            c = scan.channels[ch]
-            if c.schema_id not in sids:
-                s = scan.schemas.get(c.schema_id)
-                sids[c.schema_id] = (w.register_schema(s.name, s.encoding, s.data)
-                                     if s is not None else 0)
-            cids[ch] = w.register_channel(c.topic, c.message_encoding, sids[c.schema_id],
-                                          c.metadata)
-        for c in scan.channels.values():       # channels without messages: keep them too
-            if c.id not in cids:
-                s = scan.schemas.get(c.schema_id)
-                if c.schema_id not in sids:
-                    sids[c.schema_id] = (w.register_schema(s.name, s.encoding, s.data)
-                                         if s is not None else 0)
-                cids[c.id] = w.register_channel(c.topic, c.message_encoding,
-                                                sids[c.schema_id], c.metadata)
-        for m in keep:
-            w.add_message(cids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
-        w.finish()
+        f.write(MCAP0_MAGIC)
+        pos = len(MCAP0_MAGIC) + out.count
+        f.write(out.end())
+        chunk_indexes, counts = [], {}
+        lo_all = hi_all = None
+        ordered = sorted(keep, key=attrgetter('log_time'))     # stable: ties keep file order
+        i, n = 0, len(ordered)
+        pack_msg = _MSG.pack
+        while i < n:
+            body, index, size = [], {}, 0
+            lo = ordered[i].log_time
+            while i < n and size < chunk_size:
+                m = ordered[i]
+                c = cids[m.channel_id]
+                rec = pack_msg(5, len(m.data) + 22, c, m.sequence, m.log_time, m.publish_time)
+                index.setdefault(c, []).extend((m.log_time, size))
+                body.append(rec)
+                body.append(m.data)
+                size += 31 + len(m.data)
+                i += 1
+            hi = ordered[i - 1].log_time
+            records = b''.join(body)
+            name, data = _compress(compression, records)
+            chunk = RecordBuilder()
+            Chunk(compression=name, data=data, message_start_time=lo, message_end_time=hi,
+                  uncompressed_crc=zlib.crc32(records), uncompressed_size=len(records)
+                  ).write(chunk)
+            chunk_bytes = chunk.end()
+            chunk_start = pos
+            f.write(chunk_bytes)
+            pos += len(chunk_bytes)
+            offsets, idx_start = {}, pos
+            for c, entries in sorted(index.items()):
+                counts[c] = counts.get(c, 0) + len(entries) // 2
+                payload = struct.pack(f'<{len(entries)}Q', *entries)
+                rec = struct.pack('<BQHI', 7, 6 + len(payload), c, len(payload)) + payload
+                offsets[c] = pos
+                f.write(rec)
+                pos += len(rec)
+            chunk_indexes.append(ChunkIndex(
+                message_start_time=lo, message_end_time=hi, chunk_start_offset=chunk_start,
+                chunk_length=len(chunk_bytes), message_index_offsets=offsets,
+                message_index_length=pos - idx_start, compression=name,
+                compressed_size=len(data), uncompressed_size=len(records)))
+            lo_all = lo if lo_all is None else min(lo_all, lo)
+            hi_all = hi if hi_all is None else max(hi_all, hi)
+        end = RecordBuilder()
+        DataEnd(data_section_crc=0).write(end)
+        f.write(end.end())
+        pos += 13
+        summary_start = pos
+        summary, offsets = RecordBuilder(), RecordBuilder()
+        stats = Statistics(message_count=n, schema_count=len(schemas),
+                           channel_count=len(channels), attachment_count=0, metadata_count=0,
+                           chunk_count=len(chunk_indexes), message_start_time=lo_all or 0,
+                           message_end_time=hi_all or 0,
+                           channel_message_counts={c: counts[c] for c in sorted(counts)})
+        for op, group in ((Opcode.SCHEMA, schemas), (Opcode.CHANNEL, channels),
+                          (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, chunk_indexes)):
+            if group:
+                g0 = summary.count
+                for r in group:
+                    r.write(summary)
+                SummaryOffset(group_opcode=op, group_start=summary_start + g0,
+                              group_length=summary.count - g0).write(offsets)
+        summary_offset_start = summary_start + summary.count
+        tail = summary.end() + offsets.end()
+        footer = struct.pack('<BQQQ', Opcode.FOOTER, 20, summary_start, summary_offset_start)
+        crc = zlib.crc32(tail + footer)
+        f.write(tail + footer + struct.pack('<I', crc) + MCAP0_MAGIC)
         f.flush()
         os.fsync(f.fileno())
 
 
-def _verify(tmp: Path, expected: list) -> str | None:
-    """None if the new file is closed, indexed, CRC-valid and holds exactly ``expected``."""
+def _verify(tmp: Path, expected: Counter) -> str | None:
+    """None if the new file is closed, indexed, CRC-valid and holds exactly the messages of
+    ``expected`` (a multiset of ``_key``: in any order).
+
+    Two readers: ``mcap``'s (the summary, its CRC, the Statistics record: messages per topic)
+    and the salvage reader (every chunk's CRC, every message read back and compared)."""
     with open(tmp, 'rb') as f:
         summary = make_reader(f, validate_crcs=True).get_summary()
     if summary is None or summary.statistics is None:
         return 'the new file has no summary'
-    if summary.statistics.message_count != len(expected):
+    per_topic = Counter()
+    for k, n in expected.items():
+        per_topic[k[0]] += n
+    indexed = Counter()
+    for c, n in summary.statistics.channel_message_counts.items():
+        indexed[summary.channels[c].topic if c in summary.channels else None] += n
+    total = sum(expected.values())
+    if summary.statistics.message_count != total or +indexed != +per_topic:
         return (f'the new file indexes {summary.statistics.message_count} messages, '
-                f'not {len(expected)}')
-    with open(tmp, 'rb') as f:
-        got = [_key(ch.topic, m)
-               for _, ch, m in NonSeekingReader(f, validate_crcs=True).iter_messages()]
+                f'not {total}')
+    back = scan_file(tmp)
+    if not back.closed or back.summary_messages != total:
+        return 'the new file does not read back closed and intact: ' + back.describe()
+    topic = {c: ch.topic for c, ch in back.channels.items()}
+    got = Counter(_key(topic.get(m.channel_id), m) for m in back.messages)
     if got != expected:
-        return 'the messages read back differ from the ones recovered'
+        missing, extra = expected - got, got - expected
+        return (f'the messages read back differ from the ones recovered ({sum(missing.values())}'
+                f' missing, {sum(extra.values())} not recovered)')
     return None
 
 
@@ -128,7 +242,8 @@ def reindex_file(fp, compression: str = 'zstd') -> FileResult:
         return res
     res.notes.append(scan.describe())
     tmp = fp.with_name(fp.name + '.reindex.tmp')
-    expected = [_key(scan.channels[m.channel_id].topic, m) for m in keep]
+    topic = {c: ch.topic for c, ch in scan.channels.items()}
+    expected = Counter(_key(topic[m.channel_id], m) for m in keep)
     try:
         _write(tmp, scan, keep, compression)
         problem = _verify(tmp, expected)
@@ -169,10 +284,8 @@ def reindex(path, compression: str = 'zstd') -> dict:
     topics: dict[str, TopicInfo] = {}
     entries = []
     for fp in files:
-        r = results[fp.name]
-        try:
-            scan = scan_file(fp) if r.state != 'complete' else r.scan
-        except BagError:
+        scan = results[fp.name].scan      # what the file holds now: a repaired file holds the
+        if scan is None:                  # messages of the scan that have a channel
             continue                      # refused and unreadable: not part of the bag
         times = []
         for ch in scan.channels.values():

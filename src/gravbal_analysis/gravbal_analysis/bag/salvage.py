@@ -17,10 +17,21 @@ CRC are valid; it only adds Schemas and Channels (messages are counted from the 
 
 The result says what the file holds and what was lost: damaged regions (offset, bytes,
 reason), a cut-off tail, whether the header and the footer/summary are intact.
+
+``scan_indexed`` is the fast way for a file that was closed: it reads the summary (its CRC
+checked; the Statistics record's message counts per channel, the Schema and Channel records)
+and checks the data section without parsing a message: every top-level record from the
+header to DataEnd is where the one before says, every chunk's CRC holds (decompressed in C,
+its records not walked), and the Schema and Channel records outside the chunks equal the
+summary's. When any of that fails (or the file has no summary, no Statistics or chunks
+without CRCs) it returns None and ``scan_file`` reads the file as above, so a damaged file
+is described the same way whichever reads it first. Its result has ``counts`` but no
+``messages`` (``from_summary``); ``loaded()`` reads them.
 """
 from __future__ import annotations
 
 import io
+import mmap
 import os
 import stat
 import struct
@@ -29,11 +40,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.data_stream import ReadDataStream
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Message, Schema, Statistics
 
 from .schema import BagError
 
-__all__ = ['MAGIC', 'FileScan', 'scan_file', 'check_regular_file']
+__all__ = ['MAGIC', 'FileScan', 'scan_file', 'scan_indexed', 'check_regular_file']
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
@@ -43,6 +54,8 @@ _FOOTER_LEN = 1 + 8 + 20 + len(MAGIC)      # opcode, length, body, magic
 #: a record length beyond this is damage, not data (chunks are ~1 MiB; 4 GiB is generous)
 _MAX_RECORD = 1 << 32
 _COMPRESSIONS = ('', 'zstd', 'lz4')
+_HEAD = struct.Struct('<BQ')           # a record's opcode and length
+_MSG = struct.Struct('<HIQQ')          # a Message's channel id, sequence, log and publish time
 
 
 def check_regular_file(path) -> Path:
@@ -76,6 +89,17 @@ class FileScan:
     damaged: list = field(default_factory=list)     # (offset, bytes, reason) skipped
     truncated_at: int | None = None   # offset of a record the file ends in
     data_end: bool = False            # the DataEnd record was reached (the recorder closed it)
+    counts: dict = field(default_factory=dict)      # channel id -> messages in the file
+    statistics: object = None         # the summary's Statistics record, when footer_ok
+    from_summary: bool = False        # scan_indexed: counts from the summary, no messages read
+
+    @property
+    def message_count(self) -> int:
+        return sum(self.counts.values()) if self.from_summary else len(self.messages)
+
+    def loaded(self) -> 'FileScan':
+        """This scan with its messages (a scan of ``scan_indexed`` reads them now)."""
+        return scan_file(self.path) if self.from_summary else self
 
     @property
     def closed(self) -> bool:
@@ -88,7 +112,7 @@ class FileScan:
 
     def describe(self) -> str:
         """One line: what the file holds and what is wrong with it."""
-        parts = [f'{len(self.messages)} messages in {self.chunks} intact chunks']
+        parts = [f'{self.message_count} messages in {self.chunks} intact chunks']
         if not self.header_ok:
             parts.append('header damaged')
         if self.damaged:
@@ -181,17 +205,29 @@ class _Scanner:
             s.messages.append(Message.read(ReadDataStream(io.BytesIO(body)), len(body)))
 
     def chunk(self, body: bytes) -> None:
-        """Take the records of an intact chunk (ValueError if it is not)."""
+        """Take the records of an intact chunk (ValueError if it is not). Its structure is
+        checked first, so a chunk adds all its records or none; messages are parsed here in
+        one loop (the chunks hold nearly every record of a file)."""
         records = _chunk_records(body)
-        found, p = [], 0
-        while p < len(records):
-            rec = _record_at(records, p, len(records))
-            if rec is None or rec[2] > len(records):
+        n, p, found = len(records), 0, []
+        unpack = _HEAD.unpack_from
+        while p < n:
+            if p + 9 > n:
                 raise ValueError('malformed records inside the chunk')
-            found.append((rec[0], records[rec[1]:rec[2]]))
-            p = rec[2]
-        for op, b in found:
-            self.take(op, b, True)
+            op, length = unpack(records, p)
+            e = p + 9 + length
+            if op not in _KNOWN_OPS or e > n or (op == OP_MESSAGE and length < 22):
+                raise ValueError('malformed records inside the chunk')
+            found.append((op, p + 9, e))
+            p = e
+        out, msg = self.s.messages.append, _MSG.unpack_from
+        for op, b0, b1 in found:
+            if op == OP_MESSAGE:
+                cid, seq, log_time, pub = msg(records, b0)
+                out(Message(channel_id=cid, log_time=log_time, data=records[b0 + 22:b1],
+                            publish_time=pub, sequence=seq))
+            elif op in (OP_SCHEMA, OP_CHANNEL):
+                self.take(op, records[b0:b1], True)
         self.s.chunks += 1
 
     def next_chunk(self, start: int, end: int):
@@ -295,11 +331,12 @@ def _read_summary(scan: FileScan, data: bytes):
                 r = _parse(Channel, body)
                 scan.channels.setdefault(r.id, r)
             elif op == OP_STATISTICS:
-                stats = struct.unpack_from('<Q', body, 0)[0]
+                stats = _parse(Statistics, body)
     except Exception:      # noqa: BLE001 - a summary that does not parse is not intact
         return None
     scan.footer_ok = True
-    scan.summary_messages = stats
+    scan.statistics = stats
+    scan.summary_messages = stats.message_count if stats is not None else None
     return summary_start
 
 
@@ -343,4 +380,75 @@ def scan_file(path) -> FileScan:
             verified.setdefault(k, r)
     if not (magic or scan.chunks or scan.messages or scan.footer_ok):
         raise BagError(f'{p}: not an MCAP file (no MCAP magic and no intact record)')
+    counts = scan.counts
+    for m in scan.messages:
+        counts[m.channel_id] = counts.get(m.channel_id, 0) + 1
     return scan
+
+
+def _library(data, end: int) -> str:
+    rec = _record_at(data, len(MAGIC), end)
+    rs = ReadDataStream(io.BytesIO(data[rec[1]:rec[2]]))
+    rs.read_prefixed_string()
+    return rs.read_prefixed_string()
+
+
+def _indexed(p: Path, data) -> FileScan | None:
+    """``scan_indexed`` on the file's bytes (module doc)."""
+    scan = FileScan(p, len(data))
+    end = _read_summary(scan, data)
+    stats = scan.statistics
+    if end is None or stats is None or data[:len(MAGIC)] != MAGIC or not _header_ok(data, end):
+        return None
+    scan.header_ok = True
+    scan.library = _library(data, end)
+    summary = (dict(scan.schemas), dict(scan.channels))
+    pos, chunks = len(MAGIC), 0
+    while pos < end:
+        rec = _record_at(data, pos, end)
+        if rec is None or rec[2] > end:
+            return None
+        op, b0, b1 = rec
+        try:
+            if op == OP_CHUNK:
+                if b1 - b0 < 28 or not struct.unpack_from('<I', data, b0 + 24)[0]:
+                    return None               # no CRC: nothing proves it intact
+                _chunk_records(data[b0:b1])
+                chunks += 1
+            elif op in (OP_SCHEMA, OP_CHANNEL):
+                r = _parse(Schema if op == OP_SCHEMA else Channel, data[b0:b1])
+                if summary[op == OP_CHANNEL].get(r.id) != r:
+                    return None
+            elif op == OP_MESSAGE and b1 - b0 < 22:
+                return None
+            elif op == OP_DATA_END:
+                if b1 != end:
+                    return None
+                scan.data_end = True
+            elif op == OP_HEADER and pos != len(MAGIC):
+                return None
+        except Exception:      # noqa: BLE001 - anything that does not read: scan_file decides
+            return None
+        pos = b1
+    counts = dict(stats.channel_message_counts)
+    if (not scan.data_end or chunks != stats.chunk_count
+            or sum(counts.values()) != stats.message_count
+            or any(c not in scan.channels for c in counts)):
+        return None
+    scan.chunks, scan.counts, scan.from_summary = chunks, counts, True
+    return scan
+
+
+def scan_indexed(path) -> FileScan | None:
+    """What a closed, intact file holds, from its summary (module doc); None when that cannot
+    be shown (``scan_file`` then reads it). BagError if it is not a regular file."""
+    p = check_regular_file(path)
+    try:
+        with open(p, 'rb') as f:
+            data = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    except (OSError, ValueError):         # empty, or cannot be mapped: scan_file says why
+        return None
+    try:
+        return _indexed(p, data)
+    finally:
+        data.close()

@@ -14,7 +14,10 @@ A bag is a directory holding ``metadata.yaml`` (rosbag2 version 9) and ``<bag>_<
   Jazzy's form) and ``topic_type_hash`` (RIHS01, from the type's .json; rosbag2 always writes
   the key), the same hash as ``type_description_hash`` in metadata.yaml;
 * messages as the CDR bytes received, log time = reception, publish time = the source timestamp,
-  sequence = the publisher's sequence number;
+  sequence = the publisher's sequence number; each chunk holds its messages in log-time order
+  (a stable sort when the chunk is completed: the recorder takes one subscription after the
+  other, so a take of one topic can end after the next take of another began), so log times
+  step back only from one chunk to the next, never inside a chunk;
 * zstd (or lz4) compressed chunks. ``BagWriter.flush`` completes the chunk in progress and hands
   it to the operating system, so after an abrupt end (SIGKILL) every completed chunk is on disk;
   metadata.yaml is rewritten after every flush with what the completed chunks hold, so it is
@@ -30,6 +33,7 @@ from __future__ import annotations
 import datetime as _dt
 import os
 from dataclasses import dataclass
+from operator import itemgetter
 from pathlib import Path
 
 import yaml
@@ -91,6 +95,7 @@ class BagWriter:
         self.files: list[_File] = []
         self.failed: OSError | None = None    # the write error that stopped the writer
         self._pending = 0              # bytes in the chunk in progress
+        self._chunk = []               # its messages: (log_time, channel, data, publish, seq)
         self._definitions = {}         # type -> (encoding, text)
         self._durable = None           # (topic counts, file entries) at the last flush
         self._open_file()
@@ -110,9 +115,19 @@ class BagWriter:
         self._stream.flush()
         self._mark_durable()
 
+    def _complete_chunk(self):
+        """Write the chunk in progress to the file, its messages in log-time order (stable:
+        messages of one log time keep the order they were written in)."""
+        msgs, self._chunk = self._chunk, []
+        msgs.sort(key=itemgetter(0))
+        add = self._writer.add_message
+        for log_time, channel, data, publish_time, sequence in msgs:
+            add(channel, log_time, data, publish_time, sequence)
+        self._writer.flush()
+
     def _register(self, t: TopicInfo):
         """Schema (once per type) and channel of a topic, outside the chunks and in them."""
-        self._writer.flush()           # complete the chunk in progress: records go after it
+        self._complete_chunk()         # complete the chunk in progress: records go after it
         if t.type not in self._definitions:
             self._definitions[t.type] = schema_for(t.type)
         encoding, text = self._definitions[t.type]
@@ -145,8 +160,8 @@ class BagWriter:
         if f.count and self._should_split(f, log_time):
             self._guard(self.split)
             f = self.files[-1]
-        self._writer.add_message(self._channels[topic], log_time, bytes(data),
-                                 publish_time or log_time, sequence & 0xFFFFFFFF)
+        self._chunk.append((log_time, self._channels[topic], bytes(data),
+                            publish_time or log_time, sequence & 0xFFFFFFFF))
         t = self.topics[topic]
         t.count += 1
         f.count += 1
@@ -165,11 +180,11 @@ class BagWriter:
                 self.write(*m)
             return
         self._check()
-        add, channels = self._writer.add_message, self._channels
+        add, channels = self._chunk.append, self._channels
         counts, lo, hi, pending, limit = {}, None, None, self._pending, self.chunk_size
         for topic, data, log_time, publish_time, sequence in messages:
-            add(channels[topic], log_time, bytes(data), publish_time or log_time,
-                sequence & 0xFFFFFFFF)
+            add((log_time, channels[topic], bytes(data), publish_time or log_time,
+                 sequence & 0xFFFFFFFF))
             counts[topic] = counts.get(topic, 0) + 1
             if lo is None:
                 lo = hi = log_time
@@ -183,6 +198,7 @@ class BagWriter:
                 self._account(counts, lo, hi)
                 counts, lo, hi = {}, None, None
                 self.flush()
+                add = self._chunk.append
                 pending = 0
         self._pending = pending
         self._account(counts, lo, hi)
@@ -218,7 +234,7 @@ class BagWriter:
         """Complete the chunk in progress and pass it to the OS (survives the process's end);
         then metadata.yaml says what the completed chunks hold."""
         self._check()
-        self._guard(self._writer.flush)
+        self._guard(self._complete_chunk)
         self._pending = 0
         self._mark_durable()
 
@@ -232,6 +248,7 @@ class BagWriter:
         self._open_file()
 
     def _close_file(self):
+        self._complete_chunk()
         self._writer.finish()
         self._stream.close()
 

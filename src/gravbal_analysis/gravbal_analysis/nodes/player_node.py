@@ -21,6 +21,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from operator import attrgetter
 
 import rclpy
 from rclpy.duration import Duration
@@ -33,7 +34,7 @@ from .parameters import Param, Parameters
 from .recorder_node import message_class
 from .runtime import run_node
 
-__all__ = ['PlayerNode', 'PARAMETERS', 'main', 'playback_schedule']
+__all__ = ['PlayerNode', 'PARAMETERS', 'main', 'playback_schedule', 'load_messages']
 
 PARAMETERS = (
     Param('bag', '', 'the bag to play: a bag directory or one .mcap file (required)',
@@ -64,6 +65,29 @@ def playback_schedule(log_times, rate: float):
     return [0.0 if rate == 0 else (t - t0) * 1e-9 / rate for t in log_times]
 
 
+def load_messages(bag: str, topics, rate: float):
+    """(report, messages, schedule) of a bag: what the player reads before it publishes.
+
+    ``report`` is ``bag.reader.inspect_bag``'s; the messages of ``topics`` (empty: every topic
+    but the service events) in the order of their recorded reception (a stable sort by log
+    time: a topic keeps its own order); their due times at ``rate``. ValueError (the player's
+    start-up error) with the reason for a bag that cannot be read, a topic it does not hold or
+    nothing to play. The per-channel work (topic, type, QoS) is done once per channel."""
+    try:
+        report = inspect_bag(bag)
+    except (OSError, BagError) as exc:
+        raise ValueError(f'cannot read bag {bag}: {exc}') from exc
+    missing = set(topics) - set(report.topics)
+    if missing:
+        raise ValueError(f'topics not in the bag: {", ".join(sorted(missing))}')
+    play = set(topics) or {t for t in report.topics if not t.endswith('/_service_event')}
+    messages = sorted(report.messages_of(play), key=attrgetter('log_time'))
+    if not messages:
+        raise ValueError(f'nothing to play: the bag {bag} holds no messages on '
+                         + (', '.join(sorted(play)) or 'any topic'))
+    return report, messages, playback_schedule([m.log_time for m in messages], rate)
+
+
 class PlayerNode(Node):
 
     def __init__(self, **kwargs):
@@ -72,26 +96,13 @@ class PlayerNode(Node):
         p = dict(self.params.values)
         rate = float(p['rate'])
         topics = [t for t in p['topics'] if t]
-        try:
-            report = inspect_bag(p['bag'])
-        except (OSError, BagError) as exc:
-            raise ValueError(f'cannot read bag {p["bag"]}: {exc}') from exc
-        missing = set(topics) - set(report.topics)
-        if missing:
-            raise ValueError(f'topics not in the bag: {", ".join(sorted(missing))}')
-        play = set(topics) or {t for t in report.topics if not t.endswith('/_service_event')}
-        # in order of reception, as recorded (stable: a topic keeps its own order)
-        self.messages = sorted(report.messages_of(play), key=lambda m: m.log_time)
-        if not self.messages:
-            raise ValueError(f'nothing to play: the bag {p["bag"]} holds no messages on '
-                             + (', '.join(sorted(play)) or 'any topic'))
+        report, self.messages, self.schedule = load_messages(p['bag'], topics, rate)
         for line in report.problems():
             self.get_logger().warning(line)
         if not report.closed:
             self.get_logger().warning(
                 f'{p["bag"]} was not closed or is damaged: playing the {len(self.messages)} '
                 f'messages of its intact chunks; `gravbal bag reindex {p["bag"]}` finalises it')
-        self.schedule = playback_schedule([m.log_time for m in self.messages], rate)
         self.pubs = {}
         for m in self.messages:
             if m.topic not in self.pubs:
