@@ -11,15 +11,16 @@
 //     service events) with @foxglove/ros2idl-parser; then @foxglove/rosmsg2-serialization's
 //     MessageReader reads every message.
 //
-//   node foxglove/decode_bag.mjs [--every N] FILE.mcap...
+//   node foxglove/decode_bag.mjs [--every N] [--keys] FILE.mcap...
 //
 // Prints one JSON object: per file, whether the indexed reader opened it (and why not), and per
 // topic the schema, the messages read, how many decoded, how many left trailing bytes and the
 // most bytes left (more than CDR's 0-3 bytes of padding: schema and payload disagree), the
 // first error, a per-topic sum over every numeric leaf of every decoded message (in field
 // order), and every N-th decoded message (index 0, N, 2N, ... and
-// the last) as JSON, for a comparison with the Python readers. Exit code 0 when the output was
-// written, whatever it says; 2 on bad arguments.
+// the last) as JSON, for a comparison with the Python readers. With --keys also, per topic, the
+// [log time (a decimal string: nanoseconds), CRC-32 of the data] of every message read, in the
+// order read. Exit code 0 when the output was written, whatever it says; 2 on bad arguments.
 import { open } from "node:fs/promises";
 
 import { parseRos2idl } from "@foxglove/ros2idl-parser";
@@ -76,9 +77,27 @@ function leafSum(value) {
   return 0;
 }
 
+const CRC_TABLE = Array.from({ length: 256 }, (_, n) => {
+  let c = n;
+  for (let k = 0; k < 8; k++) {
+    c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
+  }
+  return c >>> 0;
+});
+
+function crc32(bytes) {
+  // zlib's CRC-32 (Python's zlib.crc32)
+  let c = 0xffffffff;
+  for (let i = 0; i < bytes.length; i++) {
+    c = CRC_TABLE[(c ^ bytes[i]) & 0xff] ^ (c >>> 8);
+  }
+  return (c ^ 0xffffffff) >>> 0;
+}
+
 class Topics {
-  constructor(every) {
+  constructor(every, keys = false) {
     this.every = every;
+    this.keys = keys;
     this.byTopic = {};
     this.readers = new Map(); // channel id -> {reader} | {error}
   }
@@ -96,6 +115,7 @@ class Topics {
       sum: 0,
       samples: [],
       last: null,
+      ...(this.keys ? { keys: [] } : {}),
     });
     if (this.readers.has(channel.id)) {
       return;
@@ -119,10 +139,13 @@ class Topics {
     }
   }
 
-  message(channel, data) {
+  message(channel, data, logTime) {
     const t = this.byTopic[channel.topic];
     const r = this.readers.get(channel.id);
     t.messages += 1;
+    if (this.keys) {
+      t.keys.push([String(logTime), crc32(data)]);
+    }
     if (r.error !== undefined) {
       return;
     }
@@ -164,7 +187,7 @@ async function readIndexed(path, handle, topics) {
     topics.channel(ch, reader.schemasById.get(ch.schemaId));
   }
   for await (const m of reader.readMessages()) {
-    topics.message(reader.channelsById.get(m.channelId), m.data);
+    topics.message(reader.channelsById.get(m.channelId), m.data, m.logTime);
   }
 }
 
@@ -188,7 +211,7 @@ async function readStream(handle, topics) {
           channels.set(rec.id, rec);
           topics.channel(rec, schemas.get(rec.schemaId));
         } else if (rec.type === "Message") {
-          topics.message(channels.get(rec.channelId), rec.data);
+          topics.message(channels.get(rec.channelId), rec.data, rec.logTime);
         }
       }
     } catch (err) {
@@ -202,9 +225,9 @@ async function readStream(handle, topics) {
   return error;
 }
 
-async function decodeFile(path, every) {
+async function decodeFile(path, every, keys) {
   const out = { path, indexed: false, indexed_error: null, stream_error: null, topics: {} };
-  let topics = new Topics(every);
+  let topics = new Topics(every, keys);
   let handle = await open(path, "r");
   try {
     await readIndexed(path, handle, topics);
@@ -213,7 +236,7 @@ async function decodeFile(path, every) {
     out.indexed_error = err.message;
     await handle.close();
     handle = await open(path, "r");
-    topics = new Topics(every);
+    topics = new Topics(every, keys);
     out.stream_error = await readStream(handle, topics);
   } finally {
     await handle.close();
@@ -230,21 +253,24 @@ async function decodeFile(path, every) {
 
 async function main(argv) {
   let every = 1000;
+  let keys = false;
   const files = [];
   for (let i = 0; i < argv.length; i++) {
     if (argv[i] === "--every") {
       every = Number(argv[++i]);
+    } else if (argv[i] === "--keys") {
+      keys = true;
     } else {
       files.push(argv[i]);
     }
   }
   if (files.length === 0 || !(every >= 1)) {
-    process.stderr.write("usage: node foxglove/decode_bag.mjs [--every N] FILE.mcap...\n");
+    process.stderr.write("usage: node foxglove/decode_bag.mjs [--every N] [--keys] FILE.mcap...\n");
     return 2;
   }
   const result = { files: [] };
   for (const f of files) {
-    result.files.push(await decodeFile(f, every));
+    result.files.push(await decodeFile(f, every, keys));
   }
   process.stdout.write(JSON.stringify(result) + "\n");
   return 0;

@@ -438,6 +438,74 @@ def test_cut_file_is_repaired_up_to_its_last_complete_chunk(closed_bag):
     assert not inspect_bag(path).notes
 
 
+def test_killed_file_whose_log_times_step_back_is_repaired_in_log_time_order(tmp_path):
+    """A recorder that takes one subscription, then the next, and writes each take as it came
+    (mcap's own Writer here, not gravbal's): log times step back inside and between chunks,
+    some messages share a log time. The file is cut in a chunk (killed). What survives is what
+    mcap's stream reader reads before the cut; reindex keeps all of it (the same multiset of
+    topic, log time, sequence and data) and writes it in log-time order, ties in file order."""
+    from mcap.exceptions import McapError
+    from mcap.writer import Writer
+    path = tmp_path / 'bag'
+    path.mkdir()
+    fp = path / 'bag_0.mcap'
+    note = STORE.types['std_msgs/msg/String']
+    with open(fp, 'wb') as f:
+        w = Writer(f, chunk_size=4000)
+        w.start(profile='ros2', library='test')
+        js = w.register_channel(JS, 'cdr', w.register_schema(
+            'sensor_msgs/msg/JointState', 'ros2msg',
+            message_definition('sensor_msgs/msg/JointState').encode()))
+        nt = w.register_channel('/note', 'cdr', w.register_schema(
+            'std_msgs/msg/String', 'ros2msg', message_definition('std_msgs/msg/String').encode()))
+        k = 0
+        for take in range(60):                     # a take: 10 JointStates, then 10 notes
+            t = T0 + take * 10 ** 7
+            for j in range(10):
+                w.add_message(js, t + j * 10 ** 6, joint_state_cdr(k), t, k + 1)
+                k += 1
+            for j in range(10):                    # every third at a JointState's log time
+                w.add_message(nt, t + j * 10 ** 6 + (0 if j % 3 == 0 else 500_000),
+                              STORE.serialize_cdr(note(data=f'n{take}.{j}'),
+                                                  'std_msgs/msg/String'), t, take * 10 + j + 1)
+        w.finish()
+    with open(fp, 'rb') as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) > 8
+    cut = chunks[len(chunks) // 2]
+    fp.write_bytes(fp.read_bytes()[:cut.chunk_start_offset + cut.chunk_length // 2])
+    before = []
+    with open(fp, 'rb') as f:
+        try:
+            for _, ch, m in NonSeekingReader(f, validate_crcs=True).iter_messages(
+                    log_time_order=False):
+                before.append((ch.topic, m.log_time, m.sequence, m.data))
+        except McapError:
+            pass                                   # the cut
+    times = [t for _, t, _, _ in before]
+    assert len(before) > 200 and any(b < a for a, b in zip(times, times[1:]))
+    assert len(set(times)) < len(times)            # ties
+    (res,) = reindex(path).values()
+    assert (res.state, res.before, res.after) == ('repaired', len(before), len(before))
+    with open(fp, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert reader.get_summary().statistics.message_count == len(before)
+        got = sorted((ch.topic, m.log_time, m.sequence, m.data)
+                     for _, ch, m in reader.iter_messages())
+    assert got == sorted(before)
+    with open(fp, 'rb') as f:                      # the file order: stable by log time
+        order = [(ch.topic, m.log_time, m.sequence, m.data) for _, ch, m in
+                 NonSeekingReader(f, validate_crcs=True).iter_messages(log_time_order=False)]
+    assert order == sorted(before, key=lambda x: x[1])
+    with AnyReader([path]) as r:
+        assert sorted((c.topic, t, raw.tobytes() if hasattr(raw, 'tobytes') else bytes(raw))
+                      for c, t, raw in r.messages()) == sorted(
+            (tp, t, d) for tp, t, _, d in before)
+    assert {t: n for t, (_, n) in bag_summary(path).items()} == {
+        JS: sum(1 for x in before if x[0] == JS), '/note': sum(1 for x in before if x[0] != JS)}
+    assert reindex(path)[fp.name].state == 'complete'
+
+
 def test_files_it_cannot_read_are_refused_and_left_alone(tmp_path):
     bag = tmp_path / 'bag'
     bag.mkdir()

@@ -18,6 +18,13 @@ analyser's plots in DIR.
 ``start`` is what ``launch/gravbal.launch.py`` runs beside the nodes it starts (the same nodes,
 from the same ``cli.bringup`` plan): the start step of ``up`` and, when the launch ends, the
 stop of ``up`` (producers first) on the node processes it finds.
+
+``bag info`` says what a bag holds per topic and whether it was closed: a closed file from its
+MCAP summary (Statistics, channel and schema records; every chunk's CRC checked, no message
+walked), a file that was not closed or is damaged by reading every intact chunk, and then what
+is wrong and how to finish it. ``bag reindex`` finishes or repairs every file (in log-time
+order; the original is replaced only by a file read back with every message it had), rewrites
+metadata.yaml, then prints the same.
 """
 from __future__ import annotations
 
@@ -249,7 +256,11 @@ def main(argv=None) -> int:
                        '(0: as up, the longer of 120 s and the group\'s stop_timeout + 10 s)')
     sub.add_parser('demo', help='the demo (gravbal demo --help)')
     sub.add_parser('sweep', help='a design sweep (gravbal sweep --help)')
-    bag = sub.add_parser('bag', help='inspect or repair a bag')
+    bag = sub.add_parser('bag', help='inspect or repair a bag', description=(
+        'info: messages per topic and whether the bag was closed (a closed file is read from '
+        'its MCAP summary, its chunk CRCs checked; an unclosed or damaged one chunk by chunk). '
+        'reindex: finish or repair every file (written in log-time order, replaced only when '
+        'the new file reads back with every message), rewrite metadata.yaml, then info.'))
     bag.add_argument('action', choices=('info', 'reindex'))
     bag.add_argument('bag', help='bag directory (or one .mcap file)')
     args = ap.parse_args(argv)

@@ -4,9 +4,10 @@ Messages go out in the order they were recorded, spaced by their recorded recept
 divided by ``rate`` (or back to back with ``rate`` = 0: as fast as possible), from a thread of
 their own so that timing does not depend on the executor.
 
-The bag is read with the salvage reader: a bag that was not closed (the recorder was killed or
-its disk filled up) or that is damaged plays every message of its intact chunks, and the node
-logs what it recovered and that ``gravbal bag reindex`` finalises the bag. A bag that cannot be
+The bag is read with the salvage reader (``load_messages``; the per-channel work, topic, type
+and QoS, once per channel): a bag that was not closed (the recorder was killed or its disk
+filled up) or that is damaged plays every message of its intact chunks, and the node logs what
+it recovered and that ``gravbal bag reindex`` finalises the bag. A bag that cannot be
 read at all (not MCAP, a FIFO, a directory that is no bag), an unknown topic or nothing to play
 is a start-up error (exit code 2) with the reason.
 

@@ -10,7 +10,10 @@ How it keeps every message (the balancer's way, ``nodes.balancer_node``): a thre
 takes the raw messages off every subscription in bulk (the executor never runs them:
 ``runtime.NotExecuted``) at most every ``batch_period`` seconds and hands them to the writer as
 one batch, in reception order (``BagWriter.write_batch``); it also completes a chunk every
-``flush_interval``. The executor serves only graph discovery and the parameter services, so no
+``flush_interval``. A take of one subscription can end after the next take of another began, so
+batches overlap in reception time; the writer orders each chunk's messages by log time when it
+completes the chunk (a stable sort), so a file steps back in log time at most from one chunk to
+the next. The executor serves only graph discovery and the parameter services, so no
 message pays an executor round, and under load the batches grow instead of the queues. The
 subscriptions are reliable when every publisher offers it (as rosbag2 does) and keep-last
 ``qos_depth`` deep: what may arrive between two takes.
