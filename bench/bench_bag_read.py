@@ -23,9 +23,10 @@ Timed in one run, each the best of ``--repeat``:
   cost, not the bag's);
 * ``reindex`` of the killed copy (scan, write in log-time order, read back and compare).
 
-Ratios: mcap's raw iteration time of the same file / the walk's time (>= 0.5: at most twice as
-slow as mcap); the walk over the closed file is compared with the faster of mcap's two
-iterations of it.
+Wall and CPU time (this process's and its children's: the machine is shared, CPU time is the
+steadier of the two). Ratios: mcap's raw iteration time of the same file / the walk's time
+(>= 0.5: at most twice as slow as mcap), in wall and in CPU time; the walk over the closed file
+is compared with the faster of mcap's two iterations of it.
 
     source scripts/env.sh && python bench/bench_bag_read.py [--messages 1000000] [--repeat 2]
 """
@@ -36,6 +37,7 @@ import contextlib
 import datetime as dt
 import io
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -125,14 +127,22 @@ def kill_copy(src: Path, dst: Path) -> int:
                           for c in chunks[:len(chunks) // 2]))
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its waited-for children."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(
+        resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def best(fn, repeat: int):
-    """(best wall time, result) over repeat calls."""
-    times, out = [], None
+    """((best wall time, best CPU time), result) over repeat calls."""
+    walls, cpus, out = [], [], None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = _cpu(), time.perf_counter()
         out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+        walls.append(time.perf_counter() - t0)
+        cpus.append(_cpu() - c0)
+    return (min(walls), min(cpus)), out
 
 
 def mcap_indexed(fp: Path) -> int:
@@ -205,7 +215,8 @@ def main(argv=None) -> int:
             t, n = best(fn, args.repeat)
             assert n == n_expected, (name, n, n_expected)
             rows[name] = (t, n, base)
-            print(f'{name:<44s} {t:8.3f} s  {n:8d} messages', flush=True)
+            print(f'{name:<44s} {t[0]:8.3f} s wall {t[1]:8.3f} s CPU  {n:8d} messages',
+                  flush=True)
 
         n = args.messages
         run('mcap make_reader.iter_messages (closed)', lambda: mcap_indexed(fc), n)
@@ -213,7 +224,7 @@ def main(argv=None) -> int:
         run('mcap NonSeekingReader, CRCs (killed)', lambda: mcap_stream(fk), intact)
         run('rosbags AnyReader.messages (closed)', lambda: rosbags_read(closed), n)
         base_closed = min(rows['mcap make_reader.iter_messages (closed)'][0],
-                          rows['mcap NonSeekingReader, CRCs (closed)'][0])
+                          rows['mcap NonSeekingReader, CRCs (closed)'][0])    # (wall, CPU)
         base_killed = rows['mcap NonSeekingReader, CRCs (killed)'][0]
         run('gravbal bag info, closed (in process)', lambda: info_inproc(closed), n)
         run('gravbal bag info, killed (in process)', lambda: info_inproc(killed), intact,
@@ -221,11 +232,13 @@ def main(argv=None) -> int:
         t, out = best(lambda: info_command(closed), args.repeat)
         assert 'NOT CLOSED' not in out and str(n // 2) in out, out
         rows['gravbal bag info, closed (command)'] = (t, n, None)
-        print(f'{"gravbal bag info, closed (command)":<44s} {t:8.3f} s', flush=True)
+        print(f'{"gravbal bag info, closed (command)":<44s} {t[0]:8.3f} s wall {t[1]:8.3f} s '
+              'CPU', flush=True)
         t, out = best(lambda: info_command(killed), args.repeat)
         assert 'NOT CLOSED' in out, out
         rows['gravbal bag info, killed (command)'] = (t, intact, None)
-        print(f'{"gravbal bag info, killed (command)":<44s} {t:8.3f} s', flush=True)
+        print(f'{"gravbal bag info, killed (command)":<44s} {t[0]:8.3f} s wall {t[1]:8.3f} s '
+              'CPU', flush=True)
         run('player read path, closed (rate 0)', lambda: player_read(closed), n, base_closed)
         run('player read path, killed (rate 0)', lambda: player_read(killed), intact,
             base_killed)
@@ -236,26 +249,30 @@ def main(argv=None) -> int:
             if work.exists():
                 shutil.rmtree(work)
             shutil.copytree(killed, work)
-            t0 = time.perf_counter()
+            c0, t0 = _cpu(), time.perf_counter()
             (r,) = reindex(work).values()
-            t = time.perf_counter() - t0
+            t = (time.perf_counter() - t0, _cpu() - c0)
             assert r.state == 'repaired', r.line()
             return t, r.after
         ts = [reindex_copy() for _ in range(args.repeat)]
-        t = min(x for x, _ in ts)
+        t = (min(x[0] for x, _ in ts), min(x[1] for x, _ in ts))
         assert ts[0][1] == intact
         rows['reindex, killed'] = (t, intact, base_killed)
-        print(f'{"reindex, killed":<44s} {t:8.3f} s  {intact:8d} messages', flush=True)
+        print(f'{"reindex, killed":<44s} {t[0]:8.3f} s wall {t[1]:8.3f} s CPU  {intact:8d} '
+              'messages', flush=True)
         cpu = next((ln.split(':', 1)[1].strip() for ln in
                     Path('/proc/cpuinfo').read_text().splitlines()
                     if ln.startswith('model name')), '?')
         print(f'\n{dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC, nproc {os.cpu_count()}, '
               f'{cpu}, load average {os.getloadavg()[0]:.2f}; best of {args.repeat}')
-        print('| what | messages | time (s) | messages/s | mcap raw iteration / this |')
-        print('|---|---:|---:|---:|---:|')
-        for name, (t, n_, base) in rows.items():
-            ratio = f'{base / t:.2f}' if base else ''
-            print(f'| {name} | {n_} | {t:.3f} | {n_ / t:,.0f} | {ratio} |')
+        print('| what | messages | wall (s) | CPU (s) | messages per CPU s | mcap raw iteration '
+              '/ this, wall | same, CPU |')
+        print('|---|---:|---:|---:|---:|---:|---:|')
+        for name, ((wall, cpu), n_, base) in rows.items():
+            rw = f'{base[0] / wall:.2f}' if base else ''
+            rc = f'{base[1] / cpu:.2f}' if base else ''
+            print(f'| {name} | {n_:,} | {wall:.3f} | {cpu:.3f} | {n_ / cpu:,.0f} | {rw} | '
+                  f'{rc} |')
         if args.keep:
             print(f'bags kept in {tmp}')
     finally:

@@ -4,8 +4,11 @@
 the recorder) beside one CPU-burning process per core (test_live_load's ``burners``). Once the
 recorder's metadata.yaml (rewritten at every completed chunk) lists a few seconds of messages,
 the recorder gets SIGKILL; ``gravbal up`` notices and stops the rest. The recorder takes one
-subscription after the other, so the killed file's log times are not monotonic from one chunk
-to the next: the file the issue found that reindex refused.
+subscription after the other, so its takes overlap in reception time: before issue 26 its file
+stepped back in log time inside chunks (the file reindex refused). Its writer now orders each
+chunk by log time, so the killed file can step back only from one chunk to the next (the test
+prints how often it did); reindex of a file that steps back inside and between chunks, with
+ties, is test_bag.py's ``test_killed_file_whose_log_times_step_back_...``.
 
 What must survive is every message of every intact chunk: the salvage scan of the killed file,
 taken before reindex, as a multiset of (topic, log time, CRC-32 of the data); the number of

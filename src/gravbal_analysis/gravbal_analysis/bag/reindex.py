@@ -43,7 +43,7 @@ from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Header, Schema, S
 
 from .reader import bag_files, decode_qos, read_metadata
 from .salvage import MAGIC as MCAP0_MAGIC
-from .salvage import scan_file
+from .salvage import bulk, scan_file
 from .schema import BagError
 from .writer import COMPRESSIONS, TopicInfo, write_metadata
 
@@ -221,6 +221,11 @@ def _verify(tmp: Path, expected: Counter) -> str | None:
 
 def reindex_file(fp, compression: str = 'zstd') -> FileResult:
     """Finish or repair one .mcap file (module doc); never raises for a bad file."""
+    with bulk():
+        return _reindex_file(fp, compression)
+
+
+def _reindex_file(fp, compression: str) -> FileResult:
     fp = Path(fp)
     res = FileResult(fp.name, 'refused')
     try:

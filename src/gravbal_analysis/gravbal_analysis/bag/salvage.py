@@ -30,21 +30,25 @@ is described the same way whichever reads it first. Its result has ``counts`` bu
 """
 from __future__ import annotations
 
+import gc
 import io
 import mmap
 import os
 import stat
 import struct
 import zlib
+from collections import namedtuple
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.data_stream import ReadDataStream
-from mcap.records import Channel, Message, Schema, Statistics
+from mcap.records import Channel, Schema, Statistics
 
 from .schema import BagError
 
-__all__ = ['MAGIC', 'FileScan', 'scan_file', 'scan_indexed', 'check_regular_file']
+__all__ = ['MAGIC', 'FileScan', 'MessageRecord', 'scan_file', 'scan_indexed',
+           'check_regular_file', 'bulk']
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
@@ -56,6 +60,30 @@ _MAX_RECORD = 1 << 32
 _COMPRESSIONS = ('', 'zstd', 'lz4')
 _HEAD = struct.Struct('<BQ')           # a record's opcode and length
 _MSG = struct.Struct('<HIQQ')          # a Message's channel id, sequence, log and publish time
+
+
+@contextmanager
+def bulk():
+    """The cyclic garbage collector paused while a walk makes 10^5-10^7 acyclic objects (it
+    would traverse all of them again and again: a third to a half of a scan's time), and
+    restored as it was afterwards."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+#: a Message record of a chunk: the fields of ``mcap.records.Message``, as a named tuple (made
+#: in C by ``_record``: a walk makes one per message)
+MessageRecord = namedtuple('MessageRecord', 'channel_id sequence log_time publish_time data')
+_new_tuple = tuple.__new__
+
+
+def _record(fields: tuple, data: bytes) -> MessageRecord:
+    return _new_tuple(MessageRecord, fields + (data,))
 
 
 def check_regular_file(path) -> Path:
@@ -202,32 +230,34 @@ class _Scanner:
         elif op == OP_MESSAGE:
             if len(body) < 22:
                 raise ValueError('message record too short')
-            s.messages.append(Message.read(ReadDataStream(io.BytesIO(body)), len(body)))
+            s.messages.append(_record(_MSG.unpack_from(body, 0), body[22:]))
 
     def chunk(self, body: bytes) -> None:
-        """Take the records of an intact chunk (ValueError if it is not). Its structure is
-        checked first, so a chunk adds all its records or none; messages are parsed here in
-        one loop (the chunks hold nearly every record of a file)."""
+        """Take the records of an intact chunk (ValueError if it is not): all of them or, when
+        one is malformed, none. Messages are parsed here in one loop (the chunks hold nearly
+        every record of a file)."""
         records = _chunk_records(body)
-        n, p, found = len(records), 0, []
-        unpack = _HEAD.unpack_from
+        n, p, msgs, others = len(records), 0, [], []
+        head, msg, new, add = _HEAD.unpack_from, _MSG.unpack_from, _new_tuple, msgs.append
         while p < n:
             if p + 9 > n:
                 raise ValueError('malformed records inside the chunk')
-            op, length = unpack(records, p)
-            e = p + 9 + length
-            if op not in _KNOWN_OPS or e > n or (op == OP_MESSAGE and length < 22):
+            op, length = head(records, p)
+            b0 = p + 9
+            p = b0 + length
+            if p > n:
                 raise ValueError('malformed records inside the chunk')
-            found.append((op, p + 9, e))
-            p = e
-        out, msg = self.s.messages.append, _MSG.unpack_from
-        for op, b0, b1 in found:
             if op == OP_MESSAGE:
-                cid, seq, log_time, pub = msg(records, b0)
-                out(Message(channel_id=cid, log_time=log_time, data=records[b0 + 22:b1],
-                            publish_time=pub, sequence=seq))
+                if length < 22:
+                    raise ValueError('malformed records inside the chunk')
+                add(new(MessageRecord, msg(records, b0) + (records[b0 + 22:p],)))
+            elif op not in _KNOWN_OPS:
+                raise ValueError('malformed records inside the chunk')
             elif op in (OP_SCHEMA, OP_CHANNEL):
-                self.take(op, records[b0:b1], True)
+                others.append((op, records[b0:p]))
+        for op, b in others:
+            self.take(op, b, True)
+        self.s.messages.extend(msgs)
         self.s.chunks += 1
 
     def next_chunk(self, start: int, end: int):
@@ -355,6 +385,11 @@ def _header_ok(data: bytes, end: int) -> bool:
 def scan_file(path) -> FileScan:
     """Everything intact in an MCAP file (module doc). BagError if it is not a regular file or
     holds nothing recognisable as MCAP."""
+    with bulk():
+        return _scan_file(path)
+
+
+def _scan_file(path) -> FileScan:
     p = check_regular_file(path)
     try:
         data = p.read_bytes()

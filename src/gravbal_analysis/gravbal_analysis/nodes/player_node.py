@@ -30,6 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ..bag.reader import inspect_bag
+from ..bag.salvage import bulk
 from ..bag.schema import BagError
 from .parameters import Param, Parameters
 from .recorder_node import message_class
@@ -82,7 +83,8 @@ def load_messages(bag: str, topics, rate: float):
     if missing:
         raise ValueError(f'topics not in the bag: {", ".join(sorted(missing))}')
     play = set(topics) or {t for t in report.topics if not t.endswith('/_service_event')}
-    messages = sorted(report.messages_of(play), key=attrgetter('log_time'))
+    with bulk():
+        messages = sorted(report.messages_of(play), key=attrgetter('log_time'))
     if not messages:
         raise ValueError(f'nothing to play: the bag {bag} holds no messages on '
                          + (', '.join(sorted(play)) or 'any topic'))
