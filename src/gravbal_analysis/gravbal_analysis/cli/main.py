@@ -35,8 +35,6 @@ import sys
 import time
 from pathlib import Path
 
-from .suite import (NodeProcess, Suite, die_with_parent, find_node_processes, start_step,
-                    stop_in_order)
 from .summary import print_recorded
 
 __all__ = ['main']
@@ -45,6 +43,7 @@ __all__ = ['main']
 def cmd_up(args) -> int:
     """Bring the suite up; SIGINT/SIGTERM at any time, even during the start, stops it (the
     nodes producers first, see cli.suite) within the nodes' own stop times."""
+    from .suite import Suite
     stop = {'now': False, 'count': 0}
 
     def on_signal(signum, frame):
@@ -131,6 +130,7 @@ def cmd_start(args, ros_args) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from .bringup import bring_up
+    from .suite import NodeProcess, die_with_parent, find_node_processes, start_step, stop_in_order
     parent = os.getppid()
     stop = {'now': False, 'forced': False, 'orphaned': False}
 
