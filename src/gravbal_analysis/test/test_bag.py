@@ -506,6 +506,44 @@ def test_killed_file_whose_log_times_step_back_is_repaired_in_log_time_order(tmp
     assert reindex(path)[fp.name].state == 'complete'
 
 
+def test_closed_file_is_inspected_from_its_summary_and_a_damaged_one_by_its_chunks(closed_bag):
+    """inspect_bag reads a closed, intact file from its summary (scan_indexed: no message
+    read) and reports what the full scan reports; one damaged byte anywhere (header, a chunk's
+    records, a Schema copy outside the chunks, the summary) or a cut makes scan_indexed give
+    way to the full scan, so the damage is reported as before."""
+    from gravbal_analysis.bag.salvage import scan_indexed
+    path, fp, layout, _ = closed_bag
+    quick = scan_indexed(fp)
+    assert quick is not None and quick.from_summary and quick.messages == []
+    full = scan_file(fp)
+    (cid,) = full.channels
+    assert quick.counts == full.counts == {cid: 1200}
+    assert quick.chunks == full.chunks == len(layout)
+    assert (quick.closed, quick.describe()) == (full.closed, full.describe())
+    assert {k: v for k, v in quick.channels.items()} == full.channels
+    report = inspect_bag(path)
+    assert report.scans[0].from_summary and report.closed and report.problems() == []
+    assert report.topics == {JS: ('sensor_msgs/msg/JointState', 1200)}
+    assert [m.sequence for m in report.messages_of()] == list(range(1, 1201))
+    data = fp.read_bytes()
+    schema_at = 8 + 9 + struct.unpack_from('<Q', data, 9)[0]
+    footer = len(data) - 8 - 29
+    summary_at = struct.unpack_from('<Q', data, footer + 9)[0]
+    start, length, lost = layout[3]
+    for where in (9, schema_at + 200, start + length // 2, (summary_at + footer) // 2, 'cut'):
+        fp.write_bytes(data[:start + length // 2] if where == 'cut' else
+                       data[:where] + bytes([data[where] ^ 0xFF]) + data[where + 1:])
+        assert scan_indexed(fp) is None, where
+        report = inspect_bag(path)
+        full = scan_file(fp)
+        assert not report.closed and not report.scans[0].from_summary, where
+        assert report.problems() == [f'{fp.name}: {full.describe()}'] + (
+            [f'metadata.yaml lists {JS} 1200 (files: {report.messages})']
+            if report.messages != 1200 else []), where
+    fp.write_bytes(data)
+    assert scan_indexed(fp) is not None
+
+
 def test_files_it_cannot_read_are_refused_and_left_alone(tmp_path):
     bag = tmp_path / 'bag'
     bag.mkdir()
