@@ -631,3 +631,34 @@ def test_full_disk_leaves_no_tmp(tmp_path, monkeypatch):
     assert res.state == 'refused' and 'No space left' in res.notes[-1]
     assert fp.read_bytes() == before
     assert sorted(x.name for x in path.iterdir()) == sorted([fp.name, 'metadata.yaml'])
+
+
+@pytest.mark.parametrize('fault', ['one message less', 'one byte of data', 'one log time'])
+def test_a_new_file_that_does_not_hold_every_message_replaces_nothing(tmp_path, monkeypatch,
+                                                                      fault):
+    """The read-back check itself: a writer that loses a message or changes one byte of one
+    message's data or its log time (same count, same CRCs of its own chunks) is caught, the
+    original stays as it was and no .tmp is left."""
+    import gravbal_analysis.bag.reindex as ri
+    path = tmp_path / 'bag'
+    write_bag(path, n=300, chunk_size=3000).close()
+    (fp,) = path.glob('*.mcap')
+    fp.write_bytes(fp.read_bytes()[:-200])            # not closed: reindex rewrites it
+    before = fp.read_bytes()
+    real = ri._write
+
+    def faulty(tmp, scan, keep, compression, **kw):
+        keep = list(keep)
+        m = keep[150]
+        if fault == 'one message less':
+            del keep[150]
+        elif fault == 'one byte of data':
+            keep[150] = m._replace(data=m.data[:-1] + bytes([m.data[-1] ^ 1]))
+        else:
+            keep[150] = m._replace(log_time=m.log_time + 1)
+        real(tmp, scan, keep, compression, **kw)
+    monkeypatch.setattr(ri, '_write', faulty)
+    res = reindex(path)[fp.name]
+    assert res.state == 'refused' and 'not replaced' in res.notes[-1], res.line()
+    assert fp.read_bytes() == before
+    assert sorted(x.name for x in path.iterdir()) == sorted([fp.name, 'metadata.yaml'])

@@ -15,9 +15,10 @@ For each .mcap file of the bag (:func:`reindex_file`):
    their message indexes, in ``mcap``'s Writer layout; the new file is read back (its summary
    and Statistics by ``mcap``'s reader, its chunks, CRCs checked, and messages by the salvage
    reader) and replaces the original only if it holds every message that was readable before
-   (``repaired``). What it wrote and what it recovered are compared as the same multiset of
-   (topic, log time, publish time, sequence, CRC-32 and length of the data): the order they
-   were in before does not matter. When bytes of the original could not be read (damage, not
+   (``repaired``). What it reads back is compared, message by message, with what it wrote
+   (topic, channel and schema records, log time, publish time, sequence, the data's bytes), and
+   what it wrote is the recovered messages sorted: the same messages as recovered, whatever
+   order they were in before. When bytes of the original could not be read (damage, not
    just a cut-off end), the original is kept beside it as ``<file>.damaged``. Any failure (a
    full disk, a failed check) removes the ``.tmp`` and leaves the original as it was
    (``refused``).
@@ -73,10 +74,6 @@ class FileResult:
         return text + ''.join(f'; {n}' for n in self.notes)
 
 
-def _key(topic, m):
-    return (topic, m.log_time, m.publish_time, m.sequence, zlib.crc32(m.data), len(m.data))
-
-
 def _compress(compression: str, data: bytes) -> tuple:
     if compression == 'zstd':
         import zstandard
@@ -89,7 +86,7 @@ def _compress(compression: str, data: bytes) -> tuple:
 
 def _write(tmp: Path, scan, keep, compression: str, chunk_size: int = CHUNK_SIZE):
     """The new file: header, schemas and channels (before the first chunk and in the summary),
-    the messages in log-time order in chunks of about ``chunk_size`` bytes, each followed by
+    the messages of ``keep`` in their order in chunks of about ``chunk_size`` bytes, each followed by
     its message indexes, then DataEnd, the summary (schemas, channels, statistics, chunk
     indexes, summary offsets) and the footer with the summary's CRC: the layout of ``mcap``'s
     own Writer (whose records this uses for everything but the messages and their indexes,
@@ -118,7 +115,7 @@ def _write(tmp: Path, scan, keep, compression: str, chunk_size: int = CHUNK_SIZE
         f.write(out.end())
         chunk_indexes, counts = [], {}
         lo_all = hi_all = None
-        ordered = sorted(keep, key=attrgetter('log_time'))     # stable: ties keep file order
+        ordered = keep                  # in the order given (reindex_file: by log time)
         i, n = 0, len(ordered)
         pack_msg = _MSG.pack
         while i < n:
@@ -187,35 +184,49 @@ def _write(tmp: Path, scan, keep, compression: str, chunk_size: int = CHUNK_SIZE
         os.fsync(f.fileno())
 
 
-def _verify(tmp: Path, expected: Counter) -> str | None:
-    """None if the new file is closed, indexed, CRC-valid and holds exactly the messages of
-    ``expected`` (a multiset of ``_key``: in any order).
+def _channel_identity(scan, cid):
+    c = scan.channels.get(cid)
+    if c is None:
+        return None
+    sch = scan.schemas.get(c.schema_id)
+    return (c.topic, c.message_encoding, dict(c.metadata),
+            (sch.name, sch.encoding, sch.data) if sch is not None else None)
+
+
+def _verify(tmp: Path, scan, written: list) -> str | None:
+    """None if the new file is closed, indexed, CRC-valid and holds exactly ``written``: the
+    recovered messages in the order they were written (a stable sort of them by log time: a
+    permutation, so the same messages as recovered whatever their order before).
 
     Two readers: ``mcap``'s (the summary, its CRC, the Statistics record: messages per topic)
-    and the salvage reader (every chunk's CRC, every message read back and compared)."""
+    and the salvage reader (every chunk's CRC; every message read back and compared with the
+    one written: topic, channel and schema records, log time, publish time, sequence and the
+    data's bytes)."""
     with open(tmp, 'rb') as f:
         summary = make_reader(f, validate_crcs=True).get_summary()
     if summary is None or summary.statistics is None:
         return 'the new file has no summary'
-    per_topic = Counter()
-    for k, n in expected.items():
-        per_topic[k[0]] += n
+    topic = {c: ch.topic for c, ch in scan.channels.items()}
+    per_topic = Counter(topic[m.channel_id] for m in written)
     indexed = Counter()
     for c, n in summary.statistics.channel_message_counts.items():
         indexed[summary.channels[c].topic if c in summary.channels else None] += n
-    total = sum(expected.values())
+    total = len(written)
     if summary.statistics.message_count != total or +indexed != +per_topic:
         return (f'the new file indexes {summary.statistics.message_count} messages, '
                 f'not {total}')
     back = scan_file(tmp)
-    if not back.closed or back.summary_messages != total:
+    if not back.closed or back.summary_messages != total or len(back.messages) != total:
         return 'the new file does not read back closed and intact: ' + back.describe()
-    topic = {c: ch.topic for c, ch in back.channels.items()}
-    got = Counter(_key(topic.get(m.channel_id), m) for m in back.messages)
-    if got != expected:
-        missing, extra = expected - got, got - expected
-        return (f'the messages read back differ from the ones recovered ({sum(missing.values())}'
-                f' missing, {sum(extra.values())} not recovered)')
+    same = {}                      # (old channel, new channel) -> records equal
+    for k, (a, b) in enumerate(zip(written, back.messages)):
+        pair = (a.channel_id, b.channel_id)
+        if pair not in same:
+            same[pair] = _channel_identity(scan, pair[0]) == _channel_identity(back, pair[1])
+        if not (same[pair] and a.log_time == b.log_time and a.data == b.data
+                and a.sequence == b.sequence and a.publish_time == b.publish_time):
+            return (f'the messages read back differ from the ones recovered (message {k} of '
+                    f'{total}, {topic[a.channel_id]} at log time {a.log_time})')
     return None
 
 
@@ -247,11 +258,10 @@ def _reindex_file(fp, compression: str) -> FileResult:
         return res
     res.notes.append(scan.describe())
     tmp = fp.with_name(fp.name + '.reindex.tmp')
-    topic = {c: ch.topic for c, ch in scan.channels.items()}
-    expected = Counter(_key(topic[m.channel_id], m) for m in keep)
+    written = sorted(keep, key=attrgetter('log_time'))     # stable: ties keep file order
     try:
-        _write(tmp, scan, keep, compression)
-        problem = _verify(tmp, expected)
+        _write(tmp, scan, written, compression)
+        problem = _verify(tmp, scan, written)
         if problem:
             res.notes.append(f'not replaced: {problem}')
             return res
