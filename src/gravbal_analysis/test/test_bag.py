@@ -438,6 +438,112 @@ def test_cut_file_is_repaired_up_to_its_last_complete_chunk(closed_bag):
     assert not inspect_bag(path).notes
 
 
+def test_killed_file_whose_log_times_step_back_is_repaired_in_log_time_order(tmp_path):
+    """A recorder that takes one subscription, then the next, and writes each take as it came
+    (mcap's own Writer here, not gravbal's): log times step back inside and between chunks,
+    some messages share a log time. The file is cut in a chunk (killed). What survives is what
+    mcap's stream reader reads before the cut; reindex keeps all of it (the same multiset of
+    topic, log time, sequence and data) and writes it in log-time order, ties in file order."""
+    from mcap.exceptions import McapError
+    from mcap.writer import Writer
+    path = tmp_path / 'bag'
+    path.mkdir()
+    fp = path / 'bag_0.mcap'
+    note = STORE.types['std_msgs/msg/String']
+    with open(fp, 'wb') as f:
+        w = Writer(f, chunk_size=4000)
+        w.start(profile='ros2', library='test')
+        js = w.register_channel(JS, 'cdr', w.register_schema(
+            'sensor_msgs/msg/JointState', 'ros2msg',
+            message_definition('sensor_msgs/msg/JointState').encode()))
+        nt = w.register_channel('/note', 'cdr', w.register_schema(
+            'std_msgs/msg/String', 'ros2msg', message_definition('std_msgs/msg/String').encode()))
+        k = 0
+        for take in range(60):                     # a take: 10 JointStates, then 10 notes
+            t = T0 + take * 10 ** 7
+            for j in range(10):
+                w.add_message(js, t + j * 10 ** 6, joint_state_cdr(k), t, k + 1)
+                k += 1
+            for j in range(10):                    # every third at a JointState's log time
+                w.add_message(nt, t + j * 10 ** 6 + (0 if j % 3 == 0 else 500_000),
+                              STORE.serialize_cdr(note(data=f'n{take}.{j}'),
+                                                  'std_msgs/msg/String'), t, take * 10 + j + 1)
+        w.finish()
+    with open(fp, 'rb') as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) > 8
+    cut = chunks[len(chunks) // 2]
+    fp.write_bytes(fp.read_bytes()[:cut.chunk_start_offset + cut.chunk_length // 2])
+    before = []
+    with open(fp, 'rb') as f:
+        try:
+            for _, ch, m in NonSeekingReader(f, validate_crcs=True).iter_messages(
+                    log_time_order=False):
+                before.append((ch.topic, m.log_time, m.sequence, m.data))
+        except McapError:
+            pass                                   # the cut
+    times = [t for _, t, _, _ in before]
+    assert len(before) > 200 and any(b < a for a, b in zip(times, times[1:]))
+    assert len(set(times)) < len(times)            # ties
+    (res,) = reindex(path).values()
+    assert (res.state, res.before, res.after) == ('repaired', len(before), len(before))
+    with open(fp, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert reader.get_summary().statistics.message_count == len(before)
+        got = sorted((ch.topic, m.log_time, m.sequence, m.data)
+                     for _, ch, m in reader.iter_messages())
+    assert got == sorted(before)
+    with open(fp, 'rb') as f:                      # the file order: stable by log time
+        order = [(ch.topic, m.log_time, m.sequence, m.data) for _, ch, m in
+                 NonSeekingReader(f, validate_crcs=True).iter_messages(log_time_order=False)]
+    assert order == sorted(before, key=lambda x: x[1])
+    with AnyReader([path]) as r:
+        assert sorted((c.topic, t, raw.tobytes() if hasattr(raw, 'tobytes') else bytes(raw))
+                      for c, t, raw in r.messages()) == sorted(
+            (tp, t, d) for tp, t, _, d in before)
+    assert {t: n for t, (_, n) in bag_summary(path).items()} == {
+        JS: sum(1 for x in before if x[0] == JS), '/note': sum(1 for x in before if x[0] != JS)}
+    assert reindex(path)[fp.name].state == 'complete'
+
+
+def test_closed_file_is_inspected_from_its_summary_and_a_damaged_one_by_its_chunks(closed_bag):
+    """inspect_bag reads a closed, intact file from its summary (scan_indexed: no message
+    read) and reports what the full scan reports; one damaged byte anywhere (header, a chunk's
+    records, a Schema copy outside the chunks, the summary) or a cut makes scan_indexed give
+    way to the full scan, so the damage is reported as before."""
+    from gravbal_analysis.bag.salvage import scan_indexed
+    path, fp, layout, _ = closed_bag
+    quick = scan_indexed(fp)
+    assert quick is not None and quick.from_summary and quick.messages == []
+    full = scan_file(fp)
+    (cid,) = full.channels
+    assert quick.counts == full.counts == {cid: 1200}
+    assert quick.chunks == full.chunks == len(layout)
+    assert (quick.closed, quick.describe()) == (full.closed, full.describe())
+    assert {k: v for k, v in quick.channels.items()} == full.channels
+    report = inspect_bag(path)
+    assert report.scans[0].from_summary and report.closed and report.problems() == []
+    assert report.topics == {JS: ('sensor_msgs/msg/JointState', 1200)}
+    assert [m.sequence for m in report.messages_of()] == list(range(1, 1201))
+    data = fp.read_bytes()
+    schema_at = 8 + 9 + struct.unpack_from('<Q', data, 9)[0]
+    footer = len(data) - 8 - 29
+    summary_at = struct.unpack_from('<Q', data, footer + 9)[0]
+    start, length, lost = layout[3]
+    for where in (9, schema_at + 200, start + length // 2, (summary_at + footer) // 2, 'cut'):
+        fp.write_bytes(data[:start + length // 2] if where == 'cut' else
+                       data[:where] + bytes([data[where] ^ 0xFF]) + data[where + 1:])
+        assert scan_indexed(fp) is None, where
+        report = inspect_bag(path)
+        full = scan_file(fp)
+        assert not report.closed and not report.scans[0].from_summary, where
+        assert report.problems() == [f'{fp.name}: {full.describe()}'] + (
+            [f'metadata.yaml lists {JS} 1200 (files: {report.messages})']
+            if report.messages != 1200 else []), where
+    fp.write_bytes(data)
+    assert scan_indexed(fp) is not None
+
+
 def test_files_it_cannot_read_are_refused_and_left_alone(tmp_path):
     bag = tmp_path / 'bag'
     bag.mkdir()
@@ -491,7 +597,7 @@ def test_writer_keeps_metadata_at_the_last_flush_and_schemas_outside_chunks(tmp_
     w.flush()                                # 500 in a completed chunk
     for k in range(500, 700):
         w.write(JS, joint_state_cdr(k), T0 + k * 10 ** 6)
-    w._writer.flush()                        # these reach the file, but no flush() of ours
+    w._complete_chunk()                      # these reach the file, but no flush() of ours
     assert bag_summary(path)[JS][1] == 500
     report = inspect_bag(path)
     assert report.topics[JS][1] == 700 and not report.closed
@@ -523,5 +629,36 @@ def test_full_disk_leaves_no_tmp(tmp_path, monkeypatch):
     monkeypatch.setattr(ri, '_verify', no_space)
     res = reindex(path)[fp.name]
     assert res.state == 'refused' and 'No space left' in res.notes[-1]
+    assert fp.read_bytes() == before
+    assert sorted(x.name for x in path.iterdir()) == sorted([fp.name, 'metadata.yaml'])
+
+
+@pytest.mark.parametrize('fault', ['one message less', 'one byte of data', 'one log time'])
+def test_a_new_file_that_does_not_hold_every_message_replaces_nothing(tmp_path, monkeypatch,
+                                                                      fault):
+    """The read-back check itself: a writer that loses a message or changes one byte of one
+    message's data or its log time (same count, same CRCs of its own chunks) is caught, the
+    original stays as it was and no .tmp is left."""
+    import gravbal_analysis.bag.reindex as ri
+    path = tmp_path / 'bag'
+    write_bag(path, n=300, chunk_size=3000).close()
+    (fp,) = path.glob('*.mcap')
+    fp.write_bytes(fp.read_bytes()[:-200])            # not closed: reindex rewrites it
+    before = fp.read_bytes()
+    real = ri._write
+
+    def faulty(tmp, scan, keep, compression, **kw):
+        keep = list(keep)
+        m = keep[150]
+        if fault == 'one message less':
+            del keep[150]
+        elif fault == 'one byte of data':
+            keep[150] = m._replace(data=m.data[:-1] + bytes([m.data[-1] ^ 1]))
+        else:
+            keep[150] = m._replace(log_time=m.log_time + 1)
+        real(tmp, scan, keep, compression, **kw)
+    monkeypatch.setattr(ri, '_write', faulty)
+    res = reindex(path)[fp.name]
+    assert res.state == 'refused' and 'not replaced' in res.notes[-1], res.line()
     assert fp.read_bytes() == before
     assert sorted(x.name for x in path.iterdir()) == sorted([fp.name, 'metadata.yaml'])
