@@ -171,10 +171,10 @@ def rosbags_read(bag: Path) -> int:
         return sum(1 for _ in r.messages())
 
 
-def info_inproc(bag: Path) -> int:
+def info_inproc(bag: Path, verify: bool = False) -> int:
     from gravbal_analysis.cli.summary import print_recorded
     with contextlib.redirect_stdout(io.StringIO()):
-        return print_recorded(bag).messages
+        return print_recorded(bag, verify=verify).messages
 
 
 def info_command(bag: Path) -> str:
@@ -227,6 +227,8 @@ def main(argv=None) -> int:
                           rows['mcap NonSeekingReader, CRCs (closed)'][0])    # (wall, CPU)
         base_killed = rows['mcap NonSeekingReader, CRCs (killed)'][0]
         run('gravbal bag info, closed (in process)', lambda: info_inproc(closed), n)
+        run('gravbal bag info --verify, closed (in proc.)', lambda: info_inproc(closed, True), n,
+            base_closed)
         run('gravbal bag info, killed (in process)', lambda: info_inproc(killed), intact,
             base_killed)
         t, out = best(lambda: info_command(closed), args.repeat)

@@ -544,6 +544,38 @@ def test_closed_file_is_inspected_from_its_summary_and_a_damaged_one_by_its_chun
     assert scan_indexed(fp) is not None
 
 
+def test_info_without_verify_reads_no_chunk_and_verify_finds_a_damaged_one(closed_bag, capsys):
+    """``gravbal bag info`` reads a closed file's summary and record layout without
+    decompressing a chunk (its time does not grow with the messages); ``--verify`` checks the
+    chunk CRCs. A byte flipped inside a chunk's compressed records: the layout still holds (the
+    quick scan says closed, with the summary's counts), the verified scan gives way to the full
+    scan, which finds the damage. A byte flipped in a chunk's own length fields is found by
+    both."""
+    from gravbal_analysis.bag.salvage import scan_indexed
+    from gravbal_analysis.cli.main import main as gravbal
+    path, fp, layout, _ = closed_bag
+    data = fp.read_bytes()
+    start, length, _ = layout[2]
+    fp.write_bytes(data[:start + length - 10] + bytes([data[start + length - 10] ^ 0xFF])
+                   + data[start + length - 9:])
+    quick = scan_indexed(fp, verify=False)
+    assert quick is not None and quick.from_summary and sum(quick.counts.values()) == 1200
+    assert scan_indexed(fp) is None
+    assert inspect_bag(path, verify=False).closed
+    report = inspect_bag(path)
+    assert not report.closed and report.messages == 1200 - len(layout[2][2])
+    capsys.readouterr()
+    assert gravbal(['bag', 'info', str(path)]) == 0
+    assert 'NOT CLOSED' not in capsys.readouterr().out
+    assert gravbal(['bag', 'info', '--verify', str(path)]) == 0
+    assert 'NOT CLOSED' in capsys.readouterr().out
+    # a chunk's compression-name length (body offset 28, after the 9-byte record head)
+    fp.write_bytes(data[:start + 9 + 28] + bytes([data[start + 9 + 28] ^ 0xFF])
+                   + data[start + 9 + 29:])
+    assert scan_indexed(fp, verify=False) is None and scan_indexed(fp) is None
+    assert not inspect_bag(path, verify=False).closed
+
+
 def test_files_it_cannot_read_are_refused_and_left_alone(tmp_path):
     bag = tmp_path / 'bag'
     bag.mkdir()

@@ -186,16 +186,17 @@ class BagReport:
         return sum(n for s in self.scans for c, n in s.counts.items() if c not in s.channels)
 
 
-def inspect_bag(path) -> BagReport:
+def inspect_bag(path, verify: bool = True) -> BagReport:
     """What every file of a bag holds: from its summary when it was closed and is intact,
-    else by scanning it (module doc); BagError if it has none that can be read at all."""
+    else by scanning it (module doc; ``verify``: a closed file's chunk CRCs are checked too,
+    ``salvage.scan_indexed``); BagError if it has none that can be read at all."""
     p = Path(path)
     notes = []
     files = bag_files(p, notes)
     scans, topics = [], {}
     for fp in files:
         try:
-            s = scan_indexed(fp) or scan_file(fp)
+            s = scan_indexed(fp, verify) or scan_file(fp)
         except BagError as exc:
             notes.append(str(exc))
             continue

@@ -21,9 +21,13 @@ reason), a cut-off tail, whether the header and the footer/summary are intact.
 ``scan_indexed`` is the fast way for a file that was closed: it reads the summary (its CRC
 checked; the Statistics record's message counts per channel, the Schema and Channel records)
 and checks the data section without parsing a message: every top-level record from the
-header to DataEnd is where the one before says, every chunk's CRC holds (decompressed in C,
-its records not walked), and the Schema and Channel records outside the chunks equal the
-summary's. When any of that fails (or the file has no summary, no Statistics or chunks
+header to DataEnd is where the one before says, every chunk's own lengths and compression
+agree, and the Schema and Channel records outside the chunks equal the summary's. With
+``verify`` (the default) every chunk's CRC is checked too (decompressed in C, its records not
+walked: about 230 MB of file per CPU second); without it nothing is decompressed and the time
+does not grow with the messages (``gravbal bag info`` without ``--verify``: damage inside a
+chunk's compressed bytes is then found by the readers that walk the messages, which check
+every CRC). When any of that fails (or the file has no summary, no Statistics or chunks
 without CRCs) it returns None and ``scan_file`` reads the file as above, so a damaged file
 is described the same way whichever reads it first. Its result has ``counts`` but no
 ``messages`` (``from_summary``); ``loaded()`` reads them.
@@ -428,7 +432,20 @@ def _library(data, end: int) -> str:
     return rs.read_prefixed_string()
 
 
-def _indexed(p: Path, data) -> FileScan | None:
+def _chunk_header_ok(body) -> bool:
+    """A Chunk body's own fields agree (lengths, a known compression), nothing decompressed."""
+    if len(body) < 8 * 3 + 4 + 4:
+        return False
+    usize, clen = struct.unpack_from('<Q', body, 16)[0], struct.unpack_from('<I', body, 28)[0]
+    if clen > 8 or 32 + clen + 8 > len(body) or usize > _MAX_RECORD:
+        return False
+    if bytes(body[32:32 + clen]).decode('ascii', errors='replace') not in _COMPRESSIONS:
+        return False
+    (rlen,) = struct.unpack_from('<Q', body, 32 + clen)
+    return 32 + clen + 8 + rlen == len(body)
+
+
+def _indexed(p: Path, data, verify: bool = True) -> FileScan | None:
     """``scan_indexed`` on the file's bytes (module doc)."""
     scan = FileScan(p, len(data))
     end = _read_summary(scan, data)
@@ -448,7 +465,10 @@ def _indexed(p: Path, data) -> FileScan | None:
             if op == OP_CHUNK:
                 if b1 - b0 < 28 or not struct.unpack_from('<I', data, b0 + 24)[0]:
                     return None               # no CRC: nothing proves it intact
-                _chunk_records(data[b0:b1])
+                if verify:
+                    _chunk_records(data[b0:b1])
+                elif not _chunk_header_ok(memoryview(data)[b0:b1]):
+                    return None
                 chunks += 1
             elif op in (OP_SCHEMA, OP_CHANNEL):
                 r = _parse(Schema if op == OP_SCHEMA else Channel, data[b0:b1])
@@ -474,9 +494,10 @@ def _indexed(p: Path, data) -> FileScan | None:
     return scan
 
 
-def scan_indexed(path) -> FileScan | None:
-    """What a closed, intact file holds, from its summary (module doc); None when that cannot
-    be shown (``scan_file`` then reads it). BagError if it is not a regular file."""
+def scan_indexed(path, verify: bool = True) -> FileScan | None:
+    """What a closed, intact file holds, from its summary (module doc; ``verify``: every
+    chunk's CRC checked too); None when that cannot be shown (``scan_file`` then reads it).
+    BagError if it is not a regular file."""
     p = check_regular_file(path)
     try:
         with open(p, 'rb') as f:
@@ -484,6 +505,6 @@ def scan_indexed(path) -> FileScan | None:
     except (OSError, ValueError):         # empty, or cannot be mapped: scan_file says why
         return None
     try:
-        return _indexed(p, data)
+        return _indexed(p, data, verify)
     finally:
         data.close()

@@ -216,7 +216,7 @@ def cmd_bag(args) -> int:
             for r in results.values():
                 print(r.line())
             rc = int(any(r.state == 'refused' for r in results.values()))
-        print_recorded(Path(args.bag))
+        print_recorded(Path(args.bag), verify=args.verify)
     except (BagError, OSError) as exc:
         print(f'gravbal bag {args.action}: {exc}', file=sys.stderr)
         return 1
@@ -258,10 +258,13 @@ def main(argv=None) -> int:
     sub.add_parser('sweep', help='a design sweep (gravbal sweep --help)')
     bag = sub.add_parser('bag', help='inspect or repair a bag', description=(
         'info: messages per topic and whether the bag was closed (a closed file is read from '
-        'its MCAP summary, its chunk CRCs checked; an unclosed or damaged one chunk by chunk). '
+        'its MCAP summary and its record layout, nothing decompressed; with --verify its chunk '
+        'CRCs are checked too; an unclosed or damaged one chunk by chunk). '
         'reindex: finish or repair every file (written in log-time order, replaced only when '
         'the new file reads back with every message), rewrite metadata.yaml, then info.'))
     bag.add_argument('action', choices=('info', 'reindex'))
+    bag.add_argument('--verify', action='store_true', help='info: check every chunk\'s CRC '
+                     'of a closed file too (time grows with the file\'s size)')
     bag.add_argument('bag', help='bag directory (or one .mcap file)')
     args = ap.parse_args(argv)
     if args.command == 'up':

@@ -5,12 +5,13 @@ from __future__ import annotations
 __all__ = ['print_recorded', 'torque_reductions', 'print_live_summary']
 
 
-def print_recorded(bag_path, report=None):
+def print_recorded(bag_path, report=None, verify: bool = False):
     """Messages per topic that the bag's files hold, and, when the bag was not closed or is
-    damaged, what is wrong, what the files hold and how to finish it. Returns the
-    ``bag.reader.BagReport`` (BagError if the bag cannot be read at all)."""
+    damaged, what is wrong, what the files hold and how to finish it. A closed file is read
+    from its summary; ``verify`` checks its chunks' CRCs too (time grows with the file's size).
+    Returns the ``bag.reader.BagReport`` (BagError if the bag cannot be read at all)."""
     from ..bag.reader import inspect_bag
-    report = report or inspect_bag(bag_path)
+    report = report or inspect_bag(bag_path, verify)
     meta = report.metadata or {}
     print(f'bag: {bag_path}')
     for topic, (typ, n) in sorted(report.topics.items()):
