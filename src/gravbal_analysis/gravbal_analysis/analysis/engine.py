@@ -71,6 +71,12 @@ class Job:
         self._cancelled = True
         self._finished.set()
 
+    def release(self):
+        """Drop the results and what refers back to this job (a Dask future's callback holds
+        it: without this a finished job's results lived until the cyclic collector ran)."""
+        with self._lock:
+            self._results = [None] * len(self.sizes)
+
     def partial(self) -> list:
         """(chunk index, result) of the chunks finished so far, in chunk order."""
         with self._lock:
@@ -127,11 +133,17 @@ class _DaskJob(Job):
         except Exception as exc:  # noqa: BLE001
             self._fail(exc)
             return
-        self._chunk_done(self._index[fut.key], result)
+        k = self._index.get(fut.key)
+        if k is not None:
+            self._chunk_done(k, result)
 
     def cancel(self):
         super().cancel()
         self._client.cancel(self.futures)
+
+    def release(self):
+        super().release()
+        self.futures, self._index = [], {}
 
 
 class Engine:

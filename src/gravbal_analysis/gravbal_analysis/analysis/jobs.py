@@ -37,14 +37,23 @@ from .requests import _analyzer
 from .service_life import project_service_life
 from .workspace import combine_region, default_region, region_points, region_postures
 
-__all__ = ['AnalyzerSpec', 'Jobs', 'BYTES_PER_POSTURE', 'region_chunk', 'life_chunk',
-           'JobCancelled']
+__all__ = ['AnalyzerSpec', 'Jobs', 'BYTES_PER_POSTURE', 'INLINE_CHUNK', 'region_chunk',
+           'life_chunk', 'JobCancelled']
 
 #: bytes the analyser holds per grid posture of a workspace reply while it assembles and sends
-#: it (the grids r_o, r_i, MR_p, r_e, DR_p, the reply's two float lists and their message
-#: copies; bench/bench_sweep.py --memory measures it), and per error-sign combination more
+#: it (the grids r_o, r_i, MR_p, f_o, f_i, p_o, p_i and inside as the chunks' parts, joined and
+#: spread over the grid; the reply's arrays, one field's list while it is converted, and the
+#: reply's two serialised copies), per error-sign combination more (DR_p and r_e of each, as
+#: parts and joined), and for a robot with elastic maps (the Delta) the 12 values of e_o, e_i
 BYTES_PER_POSTURE = 400
-BYTES_PER_SIGN = 24
+BYTES_PER_SIGN = 48
+BYTES_PER_ELASTIC_POSTURE = 800
+#: a job in the analyser's own thread computes INLINE_CHUNK grid postures at a time; the
+#: transient arrays of one posture's evaluation (measured with tracemalloc: 1.3 kB for the PUMA,
+#: 6.6-7.8 kB for the Delta with its stiffness model), with margin
+INLINE_CHUNK = 1000
+COMPUTE_BYTES_PER_POSTURE = 2000
+COMPUTE_BYTES_PER_ELASTIC_POSTURE = 10000
 
 
 @dataclass(frozen=True)
@@ -198,7 +207,10 @@ class Jobs:
                 break
         if watch is not None and not job.cancelled:
             watch(job)
-        return job.results()
+        try:
+            return job.results()
+        finally:
+            job.release()
 
     # -- the workspace map --------------------------------------------------------------------
     def workspace_plan(self, analyzers, robot, mechanism, service_years=0.0, torque_bound='',
@@ -212,9 +224,16 @@ class Jobs:
         k = len(sign_vectors(an.desc, an.error_signs)) if service_years > 0 else 1
         return an, region, bound, payload, ratios, region.size * k
 
-    def workspace_memory(self, region, service_years, combinations) -> float:
+    def workspace_memory(self, region, service_years, combinations, elastic=False,
+                         chunk=0) -> float:
+        """Bytes a workspace map holds in the analyser at most (see BYTES_PER_POSTURE): the
+        reply's, and the transient arrays of one chunk of ``chunk`` postures when the job runs
+        in the analyser's process (0: on the cluster)."""
         k = combinations if service_years > 0 else 0
-        return region.size * (BYTES_PER_POSTURE + BYTES_PER_SIGN * k)
+        held = region.size * (BYTES_PER_POSTURE + BYTES_PER_SIGN * k
+                              + (BYTES_PER_ELASTIC_POSTURE if elastic else 0))
+        per = COMPUTE_BYTES_PER_ELASTIC_POSTURE if elastic else COMPUTE_BYTES_PER_POSTURE
+        return held + min(region.size, chunk) * per * max(1, k)
 
     def evaluate_workspace(self, analyzers, robot, mechanism, service_years=0.0,
                            torque_bound='', lower=(), upper=(), samples=(), payload=0.0,
@@ -225,10 +244,13 @@ class Jobs:
             analyzers, robot, mechanism, service_years, torque_bound, lower, upper, samples,
             payload)
         what = f'a workspace map of {region.size} postures'
-        with self.admit(what, self.workspace_memory(region, service_years, n // region.size)):
-            engine, spec = self.engine_for(an, n)
-            chunks = [range(a, min(a + self.chunk_postures, region.size))
-                      for a in range(0, region.size, self.chunk_postures)]
+        engine, spec = self.engine_for(an, n)
+        step = INLINE_CHUNK if engine is self.inline else self.chunk_postures
+        elastic = getattr(an.robot, 'stiffness', None) is not None
+        memory = self.workspace_memory(region, service_years, n // region.size, elastic,
+                                       step if engine.inprocess else 0)
+        with self.admit(what, memory):
+            chunks = [range(a, min(a + step, region.size)) for a in range(0, region.size, step)]
             job = self.submit(engine, region_chunk, chunks, spec, mechanism, region,
                               service_years, bound, an.error_signs, an.deterioration_method,
                               ratios, payload)

@@ -23,7 +23,11 @@ from ..analysis import sweep as sw
 from ..analysis.engine import JobCancelled
 from ..core.errors import RequestError, echo
 
-__all__ = ['serve_actions', 'sweep_path']
+__all__ = ['RESULT_TIMEOUT', 'serve_actions', 'sweep_path']
+
+#: s a goal's result is kept after the goal ends (rclpy's default, 900 s, kept a 10^6-posture
+#: map's 16 MB for 15 minutes): a client asks for it with get_result when its goal is accepted
+RESULT_TIMEOUT = 10
 
 _NAME = set('abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.')
 
@@ -48,12 +52,19 @@ def serve_actions(node) -> list:
 
     def cancel(goal_handle):
         return CancelResponse.ACCEPT
-    return [ActionServer(node, SweepDesigns, 'sweep_designs', lambda h: _sweep(node, h),
+    def ended(run):
+        def execute(goal_handle):
+            try:
+                return run(node, goal_handle)
+            finally:
+                node.long_job_ended()
+        return execute
+    return [ActionServer(node, SweepDesigns, 'sweep_designs', ended(_sweep),
                          goal_callback=accept, cancel_callback=cancel,
-                         callback_group=node.long_group),
-            ActionServer(node, MapWorkspace, 'map_workspace', lambda h: _map(node, h),
+                         callback_group=node.long_group, result_timeout=RESULT_TIMEOUT),
+            ActionServer(node, MapWorkspace, 'map_workspace', ended(_map),
                          goal_callback=accept, cancel_callback=cancel,
-                         callback_group=node.long_group)]
+                         callback_group=node.long_group, result_timeout=RESULT_TIMEOUT)]
 
 
 def _end(goal_handle, result, message, cancelled=False):

@@ -43,7 +43,8 @@ from ..analysis.workspace import plot_region, resolve_plot_path
 from ..core.errors import RequestError, echo
 from ..mechanisms.balancer import DESIGNS
 from ..robots.loader import load_robot
-from .actions import serve_actions
+from .actions import RESULT_TIMEOUT, serve_actions
+from .memory import bound_event_contents, fix_mmap_threshold, trim
 from .parameters import Param, Parameters
 from .robot_description import is_topic, subscribe_descriptions
 from .runtime import run_node
@@ -113,6 +114,10 @@ PARAMETERS = (
           'node instead of on the cluster (0: every job on the cluster)', range=(0, 10 ** 9)),
     Param('chunk_postures', 10000, 'postures per task of a workspace map on the cluster',
           range=(100, 10 ** 6)),
+    Param('max_event_contents_kb', 64.0, 'largest long-service reply (its arrays) whose '
+          '_service_event carries its contents with service_introspection contents; a larger '
+          'reply\'s event carries metadata only (the history keeps 1,000 events)', unit='kB',
+          range=(0.0, 1.0e6)),
     Param('service_introspection', 'contents', 'requests and replies on each service\'s '
           '_service_event topic (what the recorder and rosbag2 record)',
           choices=tuple(INTROSPECTION_STATES)),
@@ -213,9 +218,28 @@ class AnalyserNode(Node):
                             self.on_project_service_life, callback_group=self.long_group)
         self._actions = serve_actions(self)  # /sweep_designs, /map_workspace
         enable_service_introspection(self)   # parameter service_introspection (recorder, rosbag2)
+        # memory (nodes/memory.py): big replies' events without their maps, large blocks
+        # mmapped, free pages given back after a long job's reply (and its action result) went
+        fix_mmap_threshold()
+        self._trim_until = 0.0
+        for srv in self.services:
+            if srv.srv_type in (EvaluateWorkspace, ProjectServiceLife):
+                bound_event_contents(self, srv,
+                                     lambda: self.params['max_event_contents_kb'] * 1000.0,
+                                     after=lambda size: self.long_job_ended())
+        self.create_timer(1.0, self._trim)
         self.get_logger().info(f'serving {", ".join(self.analyzers)} (design: {self.design}); '
                                f'long jobs: {self.engine.describe()}')
         self.cheap.start()
+
+    def long_job_ended(self):
+        """Give the freed memory back for the next RESULT_TIMEOUT + 2 s (the reply's objects
+        are freed after it is sent; an action's result when it expires)."""
+        self._trim_until = time.monotonic() + RESULT_TIMEOUT + 2.0
+
+    def _trim(self):
+        if time.monotonic() <= self._trim_until:
+            trim()
 
     @property
     def design(self) -> str:
