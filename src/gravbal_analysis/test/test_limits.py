@@ -210,6 +210,22 @@ def test_plot_paths_the_file_system_cannot_hold(tmp_path, path):
         resolve_plot_path(str(tmp_path), path)
 
 
+@pytest.mark.parametrize('path', ['.png', '.PNG', 'maps/.png', 'maps/ .png', 'maps/.hidden.png',
+                                  'maps/', 'a/b/..png'])
+def test_plot_paths_without_a_file_name_are_refused(tmp_path, path):
+    with pytest.raises(RequestError, match='plot_path') as e:
+        resolve_plot_path(str(tmp_path), path)
+    assert 'name before .png' in str(e.value) or 'must name a .png file' in str(e.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize('path, name', [('cw.png', 'cw.png'), ('maps/x.y.png', 'x.y.png'),
+                                        ('maps/a.PNG', 'a.PNG')])
+def test_plot_paths_with_a_file_name_resolve_under_the_output_dir(tmp_path, path, name):
+    p = resolve_plot_path(str(tmp_path), path)
+    assert p.name == name and tmp_path.resolve() in p.parents
+
+
 # -- singular postures ---------------------------------------------------------------------------
 def fd_hadamard(robot, q, h=1e-6):
     """|det J| / prod ||J columns|| of the end point's Jacobian by central differences of the

@@ -112,8 +112,9 @@ def region_postures(robot, region: Region, start: int = 0, stop: int | None = No
 
 
 def resolve_plot_path(output_dir: str, plot_path: str) -> Path:
-    """``plot_path`` under ``output_dir``; anything that escapes it, is not .png, holds a NUL
-    or a name longer than the file system allows (255 bytes a name, 4096 a path), is refused."""
+    """``plot_path`` under ``output_dir``; anything that escapes it, is not .png, has no file
+    name before .png or a hidden one (``.png``, ``maps/.x.png``), holds a NUL or a name longer
+    than the file system allows (255 bytes a name, 4096 a path), is refused."""
     if '\0' in plot_path or len(plot_path.encode('utf-8', 'surrogatepass')) > 4096 or any(
             len(part.encode('utf-8', 'surrogatepass')) > 255 for part in plot_path.split('/')):
         raise RequestError(f'plot_path {shown(plot_path)}: no NUL, names of at most 255 bytes, '
@@ -123,6 +124,10 @@ def resolve_plot_path(output_dir: str, plot_path: str) -> Path:
                            f'{shown(plot_path)}')
     if not plot_path.lower().endswith('.png'):
         raise RequestError(f'plot_path must name a .png file, got {shown(plot_path)}')
+    name = plot_path.rsplit('/', 1)[-1]
+    if name.startswith('.') or not name[:-4].strip():
+        raise RequestError(f'plot_path {shown(plot_path)}: the file needs a name before .png '
+                           'that does not start with "." (e.g. maps/cw.png)')
     root = Path(output_dir).resolve()
     p = (root / plot_path).resolve()
     if root != p and root not in p.parents:

@@ -85,8 +85,9 @@ PARAMETERS = (
     Param('design', 'physical', 'balancer design the evaluations use: physical (sized to balance '
           'the modelled arm) or thesis (Cheng Tables 5-6)', choices=DESIGNS),
     Param('counterweight_distances', [], 'counterweight distance wc_i behind each balanced joint '
-          '(serial arms: one per balanced joint, 2 for the PUMA); [] = the data file (Table 5: '
-          '0.2, 0.05 m)', type='double_array',
+          '(serial arms: one value per balanced joint, 2 for the PUMA, or one value for all of '
+          'them; another count is refused; robots without counterweights ignore it); [] = the '
+          'data file (Table 5: 0.2, 0.05 m)', type='double_array',
           unit='m', range=(0.01, 1.0)),
     Param('output_dir', 'output', 'directory /evaluate_workspace writes plot_path PNGs under '
           '(a plot_path that escapes it is refused); not an existing file',
