@@ -12,6 +12,14 @@ applied to every request after it.
 '/topic:options.yaml') whose URDF is served when it arrives (``nodes.robot_description``; a
 bad URDF there is logged and the other robots are served).
 
+Memory (README, "Bounded memory"; ``nodes.memory``): the RSS stays below the idle RSS + 64 MB
++ ``max_job_memory_mb`` + 1,000 x ``max_event_contents_kb``. Long jobs are admitted by their
+estimated memory in this process (``analysis.jobs``: the reply's grids and copies, and one
+1,000-posture chunk's transient when computed here); a long reply above
+``max_event_contents_kb`` is introspected as metadata only (the 1,000-event history held every
+map); finished jobs drop their results, blocks of 1 MiB and more are mmapped, ``malloc_trim``
+runs for 12 s after a long reply, and action results are kept 10 s after their goal ends.
+
 Every bad request gets success=false and a message; every reply is checked against the
 documented ranges (``analysis.limits.check_reply``) before it is sent with success=true; the
 node keeps serving.
@@ -109,7 +117,9 @@ PARAMETERS = (
     Param('max_long_jobs', 4, 'long jobs (workspace maps, service-life projections, sweeps) '
           'served at once; more are refused as busy', read_only=True, range=(1, 64)),
     Param('max_job_memory_mb', 2048.0, 'memory the running long jobs may hold in this node (a '
-          'workspace map: about 400 bytes per grid posture); a request above it is refused',
+          'workspace map: about 400 bytes per grid posture, 1,200 with elastic maps, and one '
+          'chunk\'s transient when computed here; README, Bounded memory); a request above it '
+          'is refused',
           unit='MB', range=(16.0, 1.0e6)),
     Param('inline_postures', 50000, 'jobs that evaluate fewer postures run in a thread of this '
           'node instead of on the cluster (0: every job on the cluster)', range=(0, 10 ** 9)),
