@@ -12,10 +12,19 @@ applied to every request after it.
 '/topic:options.yaml') whose URDF is served when it arrives (``nodes.robot_description``; a
 bad URDF there is logged and the other robots are served).
 
-Every reply is filled from the core's report by field name (``nodes.replies.fill``). Every bad
-request gets success=false and a message; every reply is checked against the documented ranges
-(``analysis.limits.check_reply``: the ranges the .srv comments state) before it is sent with
-success=true; the node keeps serving.
+Every reply is filled from the core's report by field name (``nodes.replies.fill``).
+
+Memory (README, "Bounded memory"; ``nodes.memory``): the RSS stays below the idle RSS + 64 MB
++ ``max_job_memory_mb`` + 1,000 x ``max_event_contents_kb``. Long jobs are admitted by their
+estimated memory in this process (``analysis.jobs``: the reply's grids and copies, and one
+1,000-posture chunk's transient when computed here); a long reply above
+``max_event_contents_kb`` is introspected as metadata only (the 1,000-event history held every
+map); finished jobs drop their results, blocks of 1 MiB and more are mmapped, ``malloc_trim``
+runs for 12 s after a long reply, and action results are kept 10 s after their goal ends.
+
+Every bad request gets success=false and a message; every reply is checked against the
+documented ranges (``analysis.limits.check_reply``: the ranges the .srv comments state) before it
+is sent with success=true; the node keeps serving.
 """
 from __future__ import annotations
 
@@ -45,7 +54,8 @@ from ..analysis.workspace import resolve_plot_path
 from ..core.errors import RequestError, echo
 from ..mechanisms.balancer import DESIGNS
 from ..robots.loader import load_robot
-from .actions import serve_actions
+from .actions import RESULT_TIMEOUT, serve_actions
+from .memory import bound_event_contents, fix_mmap_threshold, trim
 from .parameters import Param, Parameters
 from .replies import check_all as check_replies, fill
 from .robot_description import is_topic, subscribe_descriptions
@@ -93,8 +103,9 @@ PARAMETERS = (
           'mechanism"); [] = the built-in ones', type='string_array', read_only=True,
           check=registry.import_modules),
     Param('counterweight_distances', [], 'counterweight distance wc_i behind each balanced joint '
-          '(serial arms: one per balanced joint, 2 for the PUMA); [] = the data file (Table 5: '
-          '0.2, 0.05 m)', type='double_array',
+          '(serial arms: one value per balanced joint, 2 for the PUMA, or one value for all of '
+          'them; another count is refused; robots without counterweights ignore it); [] = the '
+          'data file (Table 5: 0.2, 0.05 m)', type='double_array',
           unit='m', range=(0.01, 1.0)),
     Param('output_dir', 'output', 'directory /evaluate_workspace writes plot_path PNGs under '
           '(a plot_path that escapes it is refused); not an existing file',
@@ -116,12 +127,18 @@ PARAMETERS = (
     Param('max_long_jobs', 4, 'long jobs (workspace maps, service-life projections, sweeps) '
           'served at once; more are refused as busy', read_only=True, range=(1, 64)),
     Param('max_job_memory_mb', 2048.0, 'memory the running long jobs may hold in this node (a '
-          'workspace map: about 400 bytes per grid posture); a request above it is refused',
+          'workspace map: about 400 bytes per grid posture, 1,200 with elastic maps, and one '
+          'chunk\'s transient when computed here; README, Bounded memory); a request above it '
+          'is refused',
           unit='MB', range=(16.0, 1.0e6)),
     Param('inline_postures', 50000, 'jobs that evaluate fewer postures run in a thread of this '
           'node instead of on the cluster (0: every job on the cluster)', range=(0, 10 ** 9)),
     Param('chunk_postures', 10000, 'postures per task of a workspace map on the cluster',
           range=(100, 10 ** 6)),
+    Param('max_event_contents_kb', 64.0, 'largest long-service reply (its arrays) whose '
+          '_service_event carries its contents with service_introspection contents; a larger '
+          'reply\'s event carries metadata only (the history keeps 1,000 events)', unit='kB',
+          range=(0.0, 1.0e6)),
     Param('service_introspection', 'contents', 'requests and replies on each service\'s '
           '_service_event topic (what the recorder and rosbag2 record)',
           choices=tuple(INTROSPECTION_STATES)),
@@ -224,9 +241,28 @@ class AnalyserNode(Node):
                             self.on_project_service_life, callback_group=self.long_group)
         self._actions = serve_actions(self)  # /sweep_designs, /map_workspace
         enable_service_introspection(self)   # parameter service_introspection (recorder, rosbag2)
+        # memory (nodes/memory.py): big replies' events without their maps, large blocks
+        # mmapped, free pages given back after a long job's reply (and its action result) went
+        fix_mmap_threshold()
+        self._trim_until = 0.0
+        for srv in self.services:
+            if srv.srv_type in (EvaluateWorkspace, ProjectServiceLife):
+                bound_event_contents(self, srv,
+                                     lambda: self.params['max_event_contents_kb'] * 1000.0,
+                                     after=lambda size: self.long_job_ended())
+        self.create_timer(1.0, self._trim)
         self.get_logger().info(f'serving {", ".join(self.analyzers)} (design: {self.design}); '
                                f'long jobs: {self.engine.describe()}')
         self.cheap.start()
+
+    def long_job_ended(self):
+        """Give the freed memory back for the next RESULT_TIMEOUT + 2 s (the reply's objects
+        are freed after it is sent; an action's result when it expires)."""
+        self._trim_until = time.monotonic() + RESULT_TIMEOUT + 2.0
+
+    def _trim(self):
+        if time.monotonic() <= self._trim_until:
+            trim()
 
     @property
     def design(self) -> str:
