@@ -45,8 +45,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 RATE = 1000.0
 JS = {'puma560': ('/puma560/joint_states', 6), 'delta': ('/delta/joint_states', 3)}
 BT = '/balance_torque'
@@ -54,24 +52,15 @@ T0 = 1_800_000_000 * 10 ** 9
 
 
 def _payloads():
-    """A cycle of 1000 JointState CDRs per robot and one BalanceTorque CDR per robot."""
+    """A cycle of 1000 JointState CDRs per robot and one BalanceTorque CDR per robot
+    (bench_recorder_rate's messages: the suite's load), and the recorder's QoS."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rclpy.serialization import serialize_message
 
     from gravbal_analysis.bag.schema import qos_dict
-    from gravbal_analysis.live import cdr
-    from gravbal_msgs.msg import BalanceTorque
-    out = {}
-    for robot, (_, n) in JS.items():
-        k = np.arange(1000)[:, None] * 1e-3
-        q = np.sin(k + np.arange(n))
-        rows = cdr.encode_joint_states([f'joint_{j + 1}' for j in range(n)], '', q, q, q)
-        b = BalanceTorque(robot=robot, mechanism='parallelogram', position=[0.1] * n,
-                          gravity_torque=[1.0] * n, compensation_torque=[0.5] * n,
-                          residual_torque=[0.5] * n)
-        out[robot] = (rows, bytes(serialize_message(b)))
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_recorder_rate import _messages
     qos = [qos_dict(QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))]
-    return out, qos
+    return _messages(), qos
 
 
 def make_bag(path: Path, messages: int) -> None:
