@@ -11,6 +11,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 say() { echo "[test] $*"; }
 
+t_phase=$SECONDS
 if ! bash scripts/setup.sh; then
   say "set-up/build failed"
   echo "0 passed, 1 failed"
@@ -19,10 +20,12 @@ fi
 # shellcheck disable=SC1091
 . scripts/env.sh || { say "cannot source scripts/env.sh"; echo "0 passed, 1 failed"; exit 1; }
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+t_setup=$((SECONDS - t_phase))
 
 broken_steps=0   # steps that failed (non-zero exit) in a way the JUnit files may not show
 
 # (a) package tests
+t_phase=$SECONDS
 colcon test-result --delete-yes >/dev/null 2>&1 || true
 rm -rf build/workspace_tests
 say "colcon test --base-paths src"
@@ -36,7 +39,10 @@ fi
 say "colcon test-result --verbose"
 colcon test-result --verbose || true
 
+t_pkg=$((SECONDS - t_phase))
+
 # (b) workspace-level tests in test/
+t_phase=$SECONDS
 if [ -d test ] && [ -n "$(find test \( -name 'test_*.py' -o -name '*_test.py' \) -print -quit)" ]; then
   say "python -m pytest test/ -v"
   mkdir -p build/workspace_tests
@@ -51,13 +57,18 @@ else
   say "no test files in test/: workspace tests skipped"
 fi
 
-# combined summary from all JUnit files under build/
-python - "$broken_steps" <<'PY'
+t_ws=$((SECONDS - t_phase))
+
+# the ten slowest tests and the time per phase, then the combined summary from all JUnit files
+# under build/ (the "N passed, M failed" line stays the last line)
+python - "$broken_steps" "$t_setup" "$t_pkg" "$t_ws" <<'PY'
 import glob, sys
 import xml.etree.ElementTree as ET
 
 broken = int(sys.argv[1])
+phases = dict(zip(('set-up', 'package tests', 'workspace tests'), map(int, sys.argv[2:5])))
 passed = failed = skipped = 0
+cases = []
 for path in sorted(glob.glob('build/**/*.xml', recursive=True)):
     try:
         root = ET.parse(path).getroot()
@@ -71,6 +82,14 @@ for path in sorted(glob.glob('build/**/*.xml', recursive=True)):
         passed += n - f - k
         failed += f
         skipped += k
+        for c in s.iter('testcase'):
+            name = f"{c.get('classname', '')}::{c.get('name', '')}".lstrip(':')
+            cases.append((float(c.get('time', 0) or 0), name))
+print('[test] the ten slowest tests (JUnit times):')
+for t, name in sorted(cases, reverse=True)[:10]:
+    print(f'[test] {t:9.1f} s  {name}')
+print('[test] time per phase: ' + ', '.join(f'{k} {v} s' for k, v in phases.items())
+      + f', total {sum(phases.values())} s')
 if broken and failed == 0:
     print(f'[test] {broken} step(s) failed without a failed test in the results; counted as failures')
     failed = broken
