@@ -13,6 +13,21 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 import rclpy  # noqa: E402
 
 from gravbal_analysis.nodes.client import ServiceCaller, executable, start_node, stop_process  # noqa: E402
+from waiting import STALL_S, STARTUP_S  # noqa: E402
+
+
+class Caller(ServiceCaller):
+    """ServiceCaller with the allowances of test/waiting.py: a service of a process that is
+    starting is waited for with the start-up allowance (STARTUP_S), and a call of a service that
+    is up must answer within the stall allowance (STALL_S: one RPC)."""
+
+    def wait(self, srv_type, name, timeout: float = STARTUP_S) -> bool:
+        return super().wait(srv_type, name, timeout)
+
+    def call(self, srv_type, name, timeout: float = STALL_S, **fields):
+        if not self.wait(srv_type, name):
+            raise TimeoutError(f'service {name} not available after {STARTUP_S:g} s')
+        return super().call(srv_type, name, timeout, **fields)
 
 
 @pytest.fixture(scope='session')
@@ -26,7 +41,7 @@ def ros_node():
 
 @pytest.fixture(scope='session')
 def caller(ros_node):
-    return ServiceCaller(ros_node)
+    return Caller(ros_node)
 
 
 @pytest.fixture(scope='module')
@@ -44,4 +59,4 @@ def processes():
 
     yield start
     for p in started:
-        stop_process(p)
+        stop_process(p, timeout=STALL_S)

@@ -5,6 +5,7 @@ and the reason)."""
 import math
 import os
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from gravbal_analysis.nodes.client import executable, stop_process
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
                               ProjectServiceLife)
+from waiting import STALL_S, Stalled, run, spinner, wait_count, wait_for
 
 POSTURE = [0.0, -0.5, 3.0]
 PUMA_FILE = Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/data/puma560.yaml'
@@ -38,7 +40,7 @@ def test_params_file_sets_every_kind_of_value(processes, caller, tmp_path):
                  '    counterweight_wear_ratio: [3.0, 2.0]\n'
                  f'    output_dir: {tmp_path / "maps"}\n')
     proc = _start_with_file(f, '/pf2')
-    assert caller.wait(DesignBalancer, '/pf2/design_balancer', 60.0), 'analyser did not start'
+    assert caller.wait(DesignBalancer, '/pf2/design_balancer'), 'analyser did not start'
     d = _design(caller, '/pf2')
     assert d['physical.counterweight_mass_2'] == pytest.approx(FOREARM_MOMENT / 0.1, rel=1e-9)
     # eq. 3: the masses scale as 1 / wc (18.45 kg at 0.05 m, printed to 4 digits)
@@ -77,7 +79,7 @@ _started = []
 def _stop_started():
     yield
     for p in _started:
-        stop_process(p)
+        stop_process(p, timeout=STALL_S)
 
 
 @pytest.fixture(scope='module')
@@ -85,8 +87,8 @@ def node(processes, caller):
     """One analyser, started with -p values, changed at run time by the tests below."""
     proc = processes('gravbal_analysis', 'analyser', ns='/prm',
                      params={'counterweight_distances': '[0.3, 0.1]'})
-    assert caller.wait(SetParameters, '/prm/analyser/set_parameters', 60.0)
-    assert caller.wait(EvaluatePosture, '/prm/evaluate_posture', 60.0)
+    assert caller.wait(SetParameters, '/prm/analyser/set_parameters')
+    assert caller.wait(EvaluatePosture, '/prm/evaluate_posture')
     return proc
 
 
@@ -234,18 +236,35 @@ def test_service_introspection_applies(node, caller, ros_node):
     sub = ros_node.create_subscription(EP.Event, '/prm/evaluate_posture/_service_event',
                                        got.append, 100)
     try:
-        def events_of_one_call():
+        def window(seconds=2.0):              # a fixed window: to see that nothing comes
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                rclpy.spin_once(ros_node, timeout_sec=0.05)
+
+        def events_of_one_call(expect=2):
+            """Events of one call: ``expect`` of them, waited for while they come (a stall
+            ends the wait), or (expect=0) those of a 2 s window."""
             n0 = len(got)
             assert posture(caller).success
-            for _ in range(40):               # up to 2 s for the events of the finished call
-                rclpy.spin_once(ros_node, timeout_sec=0.05)
+            if not expect:
+                window()
+                return len(got) - n0
+            try:
+                wait_count(lambda: len(got), n0 + expect, spin=spinner(ros_node),
+                           startup_s=STALL_S, what='the events of a call')
+            except Stalled:
+                pass                          # the caller's assertion says how many
             return len(got) - n0
-        for _ in range(100):                  # the subscription is matched
-            if events_of_one_call():
-                break
+
+        def matched():                        # a call whose events arrive in a 2 s window
+            n0 = len(got)
+            assert posture(caller).success
+            window()
+            return len(got) > n0
+        wait_for(matched, what='the event subscription matched')   # the start-up allowance
         assert events_of_one_call() >= 2      # request received, response sent
         assert set_params(caller, service_introspection='off')[0].successful
-        assert events_of_one_call() == 0
+        assert events_of_one_call(0) == 0
         assert set_params(caller, service_introspection='contents')[0].successful
         assert events_of_one_call() >= 2
     finally:
@@ -263,6 +282,6 @@ def test_service_introspection_applies(node, caller, ros_node):
 ])
 def test_bad_start_values_exit_2_with_the_reason(args, match):
     cmd = executable('gravbal_analysis', 'analyser') + ['--ros-args', *args]
-    p = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=120)
+    p = run(cmd, env=dict(os.environ))
     assert p.returncode == 2, p.stderr
     assert match in p.stderr and 'Traceback' not in p.stderr

@@ -13,8 +13,8 @@ ELBOW = math.atan2(-0.4331, 0.0203)
 def analyser(processes, caller):
     physical = processes('gravbal_analysis', 'analyser')
     thesis = processes('gravbal_analysis', 'analyser', params={'design': 'thesis'}, ns='/thesis')
-    assert caller.wait(EvaluatePosture, '/evaluate_posture', 60.0), 'analyser did not come up'
-    assert caller.wait(DesignBalancer, '/thesis/design_balancer', 60.0)
+    assert caller.wait(EvaluatePosture, '/evaluate_posture'), 'analyser did not come up'
+    assert caller.wait(DesignBalancer, '/thesis/design_balancer')
     return physical, thesis
 
 
@@ -114,7 +114,7 @@ def test_velocity_and_box_bound(analyser, caller):
 
 
 def test_sigterm_stops_the_analyser(analyser):
-    from gravbal_analysis.nodes.client import stop_process
+    from waiting import stop
     # last test of the module: stop both and check they exit cleanly
     for p in analyser:
-        assert stop_process(p) == 0
+        assert stop(p) == 0

@@ -12,6 +12,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from gravbal_msgs.msg import BalanceTorque
+from waiting import spinner, wait_count, wait_for
 
 NODE = '/live_test/balancer'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -26,14 +27,13 @@ def link(processes, caller, ros_node):
     sub = ros_node.create_subscription(BalanceTorque, '/live_test/out', got.append, QOS)
     pubs = {r: ros_node.create_publisher(JointState, f'/{r}/joint_states', QOS)
             for r in ('puma560', 'delta')}
-    assert caller.wait(SetParameters, f'{NODE}/set_parameters', 60.0)
-    deadline = time.monotonic() + 60
+    assert caller.wait(SetParameters, f'{NODE}/set_parameters')
     # both ends matched: the balancer's subscription to our states, our subscription to its
     # output (under load the second can come later: the first outputs were lost)
-    while (pubs['puma560'].get_subscription_count() < 1 or sub.get_publisher_count() < 1) \
-            and time.monotonic() < deadline:
-        rclpy.spin_once(ros_node, timeout_sec=0.1)
-    assert pubs['puma560'].get_subscription_count() >= 1 and sub.get_publisher_count() >= 1
+    matched = lambda: (pubs['puma560'].get_subscription_count(),  # noqa: E731
+                       sub.get_publisher_count())
+    wait_for(lambda: min(matched()) >= 1, matched, spin=spinner(ros_node, 0.1),
+             what='the balancer matched both ways')
     yield proc, got, pubs
     ros_node.destroy_subscription(sub)
     for p in pubs.values():
@@ -46,10 +46,9 @@ def send(ros_node, got, pub, states, expect):
     for names, pos, vel, eff in states:
         m = JointState(name=names, position=pos, velocity=vel, effort=eff)
         pub.publish(m)
-    deadline = time.monotonic() + 30
-    while len(got) < n0 + expect and time.monotonic() < deadline:
-        rclpy.spin_once(ros_node, timeout_sec=0.05)
-    end = time.monotonic() + 1.0
+    wait_count(lambda: len(got), n0 + expect, spin=spinner(ros_node),
+               what=f'{expect} outputs')
+    end = time.monotonic() + 1.0        # strays: a fixed window to see nothing more comes
     while time.monotonic() < end:
         rclpy.spin_once(ros_node, timeout_sec=0.05)
     return got[n0:]
@@ -108,9 +107,8 @@ def test_mechanism_and_robot_change_at_run_time_with_validation(link, caller, ro
     res = caller.call(SetParametersAtomically, f'{NODE}/set_parameters_atomically', parameters=[
         Parameter(name='robot', value=v), Parameter(name='mechanism', value=w)]).result
     assert res.successful, res.reason
-    deadline = time.monotonic() + 30
-    while pubs['delta'].get_subscription_count() < 1 and time.monotonic() < deadline:
-        rclpy.spin_once(ros_node, timeout_sec=0.1)
+    wait_for(lambda: pubs['delta'].get_subscription_count() >= 1, spin=spinner(ros_node, 0.1),
+             what='the balancer subscribed to /delta/joint_states')
     (m,) = send(ros_node, got, pubs['delta'], [(['theta_1', 'theta_2', 'theta_3'],
                                                  [0.7, 0.7, 0.7], [], [])], expect=1)
     assert (m.robot, m.mechanism) == ('delta', 'pantograph')

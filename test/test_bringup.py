@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 from gravbal_analysis.bag.reader import bag_summary
 from gravbal_analysis.cli.suite import default_params_file, load_suite
 from gravbal_analysis.nodes.client import executable, reaped, start_up
+from waiting import STARTUP_S, communicate
 
 SUITE = {
     '/puma560/sim': {'ros__parameters': {'robot': 'puma560', 'rate': 200.0}},
@@ -27,11 +28,11 @@ def bring_up(tmp_path, suite, sig):
     proc, lines = start_up(['--params', str(params),
                             '--output-dir', str(tmp_path / 'out'),
                             '--log-dir', str(tmp_path / 'logs')],
-                           timeout=90)
+                           timeout=STARTUP_S)
     with reaped(proc):
         time.sleep(2.0)
         proc.send_signal(sig)
-        rest, _ = proc.communicate(timeout=90)
+        rest, _ = communicate(proc, tmp_path / 'out', tmp_path / 'logs')
     return proc.returncode, ''.join(lines) + rest
 
 
@@ -69,7 +70,7 @@ def test_a_signal_during_the_start_stops_everything_before_the_sims_start(tmp_pa
         assert first.startswith('gravbal up:'), first
         t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
-        rest, _ = proc.communicate(timeout=120)
+        rest, _ = communicate(proc, tmp_path / 'out', tmp_path / 'logs')
     print(f'stopped {time.monotonic() - t0:.1f} s after SIGINT')
     assert proc.returncode == 0, first + rest
     assert 'running:' not in rest

@@ -25,6 +25,7 @@ from gravbal_analysis.live.joint_state import balance
 from gravbal_analysis.nodes.client import executable, start_node, stop_process
 from gravbal_analysis.robots.loader import load_robot
 from gravbal_msgs.msg import BalanceTorque
+from waiting import STALL_S, spinner, wait_count, wait_for
 
 NODE = '/lp/balancer'
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -64,16 +65,15 @@ def link(caller, ros_node, tmp_path_factory):
             ros_node.create_subscription(DiagnosticArray, '/diagnostics', got['diag'].append, 50)]
     pub = ros_node.create_publisher(JointState, '/lp/js', QOS)
     try:
-        assert caller.wait(SetParameters, f'{NODE}/set_parameters', 60.0)
-        deadline = time.monotonic() + 60
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.1)
+        assert caller.wait(SetParameters, f'{NODE}/set_parameters')
+        wait_for(lambda: pub.get_subscription_count() >= 1, spin=spinner(ros_node, 0.1),
+                 what='the balancer subscribed to /lp/js')
         yield dict(proc=proc, got=got, pub=pub, log=log)
     finally:
         for s in subs:
             ros_node.destroy_subscription(s)
         ros_node.destroy_publisher(pub)
-        stop_process(proc)
+        stop_process(proc, timeout=STALL_S)
         out.close()
 
 
@@ -83,10 +83,10 @@ def send(ros_node, link, states, expect):
     n0, e0 = len(bt), len(eff)
     for names, pos, vel, effort in states:
         link['pub'].publish(JointState(name=names, position=pos, velocity=vel, effort=effort))
-    deadline = time.monotonic() + 30
-    while (len(bt) < n0 + expect or len(eff) < e0 + expect) and time.monotonic() < deadline:
-        rclpy.spin_once(ros_node, timeout_sec=0.05)
-    end = time.monotonic() + 0.5
+    wait_for(lambda: len(bt) >= n0 + expect and len(eff) >= e0 + expect,
+             lambda: (len(bt), len(eff)), spin=spinner(ros_node),
+             what=f'{expect} balance torques and effort commands')
+    end = time.monotonic() + 0.5        # strays: a fixed window to see nothing more comes
     while time.monotonic() < end:
         rclpy.spin_once(ros_node, timeout_sec=0.05)
     return bt[n0:], eff[e0:]
@@ -163,7 +163,9 @@ def test_absurd_and_huge_states_are_skipped_with_short_warnings(link, ros_node):
     good = (J, [0.1, -0.5, 2.5], [], [])
     bt, _ = send(ros_node, link, bad + [good], 1)
     assert len(bt) == 1 and list(bt[0].position) == good[1]
-    time.sleep(0.5)
+    wait_for(lambda: 'beyond the physical limits' in link['log'].read_text(),
+             lambda: link['log'].stat().st_size, startup_s=STALL_S, poll_s=0.1,
+             what='the warning in the log')
     lines = link['log'].read_text().splitlines()
     assert any('skipping' in line and 'beyond the physical limits' in line for line in lines)
     assert max(len(line) for line in lines) < 2000        # a 10^5-name state is not echoed
@@ -172,9 +174,8 @@ def test_absurd_and_huge_states_are_skipped_with_short_warnings(link, ros_node):
 def test_diagnostics_report_the_counts(link, ros_node):
     diag = link['got']['diag']
     n0 = len(diag)
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline and len(diag) < n0 + 2:
-        rclpy.spin_once(ros_node, timeout_sec=0.1)
+    wait_count(lambda: len(diag), n0 + 2, spin=spinner(ros_node, 0.1),
+               what='two diagnostics reports')
     mine = [s for d in diag[n0:] for s in d.status if s.name.startswith(NODE)]
     assert mine
     v = {kv.key: kv.value for kv in mine[-1].values}
@@ -194,7 +195,7 @@ def test_simulator_refuses_bad_parameters_and_keeps_its_clock(processes, caller,
     got = []
     sub = ros_node.create_subscription(JointState, '/sp/js', got.append, QOS)
     try:
-        assert caller.wait(SetParameters, f'{node}/set_parameters', 60.0)
+        assert caller.wait(SetParameters, f'{node}/set_parameters')
         for name, v, why in [('rate', 0.0, 'rate'), ('rate', -5.0, 'rate'), ('rate', 1e9, 'rate'),
                              ('rate', 'fast', 'type'), ('robot', 'bogus', 'read-only'),
                              ('trajectory', 'bogus', 'unknown trajectory'),
@@ -205,9 +206,7 @@ def test_simulator_refuses_bad_parameters_and_keeps_its_clock(processes, caller,
             assert not r.successful and why in r.reason, (name, v, r.reason)
         assert set_param(caller, node, 'rate', 100.0).successful
         assert caller.call(Trigger, f'{node}/start').success
-        deadline = time.monotonic() + 30
-        while len(got) < 50 and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        wait_count(lambda: len(got), 50, spin=spinner(ros_node), what='50 states')
         caller.call(Trigger, f'{node}/stop')
     finally:
         ros_node.destroy_subscription(sub)

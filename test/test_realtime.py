@@ -3,13 +3,13 @@ under SCHED_FIFO (read from /proc, the kernel's view) and still balance every st
 system refuses real-time scheduling they run on under normal scheduling."""
 import subprocess
 import sys
-import time
 
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from gravbal_analysis.nodes.scheduling import thread_policies
 from gravbal_msgs.msg import BalanceTorque
+from waiting import spinner, wait_count, wait_publishers
 
 SIM_PRIORITY, BALANCER_PRIORITY = 20, 10
 
@@ -21,7 +21,6 @@ def fifo_allowed(priority: int) -> bool:
 
 
 def test_sim_and_balancer_threads_run_under_sched_fifo(processes, caller, ros_node):
-    import rclpy
     ns, js, bt = '/rt', '/rt/joint_states', '/rt/balance_torque'
     bal = processes('gravbal_analysis', 'balancer', ns=ns, params={
         'robot': 'puma560', 'mechanism': 'parallelogram', 'topic': js, 'output_topic': bt,
@@ -33,14 +32,10 @@ def test_sim_and_balancer_threads_run_under_sched_fifo(processes, caller, ros_no
     sub = ros_node.create_subscription(BalanceTorque, bt, got.append, QoSProfile(
         depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     try:
-        assert caller.wait(Trigger, f'{ns}/sim/start', 60.0)
-        deadline = time.monotonic() + 60.0
-        while ros_node.count_publishers(bt) < 1 and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.1)
+        assert caller.wait(Trigger, f'{ns}/sim/start')
+        wait_publishers(ros_node, {bt: 1})
         assert caller.call(Trigger, f'{ns}/sim/start').success
-        deadline = time.monotonic() + 60.0
-        while len(got) < 50 and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.1)
+        wait_count(lambda: len(got), 50, spin=spinner(ros_node, 0.1), what='50 balance torques')
         assert len(got) >= 50                            # the stream runs
         stamps = [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in got[:50]]
         assert stamps == sorted(stamps) and len(set(stamps)) == 50

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -18,6 +17,7 @@ from gravbal_msgs.srv import DesignBalancer, EvaluatePosture
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/test'))
 from example_robots import FullModel, urdf_path  # noqa: E402
+from waiting import Stalled, spinner, wait_count, wait_for  # noqa: E402
 
 NS = '/rd'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -38,21 +38,28 @@ def setup(processes, caller, ros_node):
     balancer = processes('gravbal_analysis', 'balancer', ns=NS, params={
         'robot': '/robot_description', 'mechanism': 'counterweight',
         'output_topic': f'{NS}/balance_torque'})
-    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture', 90.0)
+    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture')
     yield analyser, balancer, pubs, text
     for p in pubs.values():
         ros_node.destroy_publisher(p)
 
 
-def _served(caller, name, timeout=60.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        r = caller.call(EvaluatePosture, f'{NS}/evaluate_posture', robot=name, mechanism='none',
-                        position=Q)
-        if r.success:
-            return r
-        time.sleep(0.2)
-    return r
+def _served(caller, name, until=lambda r: r.success):
+    """Call /evaluate_posture for robot ``name`` every 0.2 s until ``until(reply)`` (the analyser
+    loads a published URDF as it comes: within the start-up allowance); returns the last reply."""
+    last = {}
+
+    def call():
+        last['r'] = caller.call(EvaluatePosture, f'{NS}/evaluate_posture', robot=name,
+                                mechanism='none', position=Q)
+        if not until(last['r']):
+            time.sleep(0.2)
+    call()
+    try:
+        wait_for(lambda: until(last['r']), spin=call, what=f'{name} served')
+    except Stalled:
+        pass                          # the caller's assertion on the last reply says why
+    return last['r']
 
 
 def test_the_analyser_serves_the_published_urdf(setup, caller):
@@ -80,18 +87,15 @@ def test_the_balancer_balances_the_published_urdfs_states(setup, ros_node):
                                        STATES)
     pub = ros_node.create_publisher(JointState, '/ur5/joint_states', STATES)
     try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and (pub.get_subscription_count() < 1
-                                               or sub.get_publisher_count() < 1):
-            rclpy.spin_once(ros_node, timeout_sec=0.1)
+        matched = lambda: (pub.get_subscription_count(), sub.get_publisher_count())  # noqa: E731
+        wait_for(lambda: min(matched()) >= 1, matched, spin=spinner(ros_node, 0.1),
+                 what='the balancer matched both ways')
         names = ['elbow_joint', 'shoulder_pan_joint', 'shoulder_lift_joint', 'wrist_1_joint',
                  'wrist_2_joint', 'wrist_3_joint']
         order = [1, 2, 0, 3, 4, 5]
         pos = [Q[order.index(k)] for k in range(6)]
         pub.publish(JointState(name=names, position=pos))
-        deadline = time.monotonic() + 30
-        while not got and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        wait_count(lambda: len(got), 1, spin=spinner(ros_node), what='the balance torque')
     finally:
         ros_node.destroy_subscription(sub)
         ros_node.destroy_publisher(pub)
@@ -114,10 +118,6 @@ def test_a_republished_urdf_replaces_the_robot(setup, caller):
     want = pin.computeGeneralizedGravity(new, new.createData(), np.array(Q))
     before = pin.computeGeneralizedGravity(old, old.createData(), np.array(Q))
     assert np.max(np.abs(want - before)) > 0.1        # a kilogram more on the wrist
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        r = _served(caller, 'ur5')
-        if np.allclose(r.gravity_torque, want, atol=1e-9):
-            break
-        time.sleep(0.2)
+    r = _served(caller, 'ur5', lambda r: r.success and np.allclose(r.gravity_torque, want,
+                                                                 atol=1e-9))
     assert list(r.gravity_torque) == pytest.approx(want, abs=1e-9)

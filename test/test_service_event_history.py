@@ -5,12 +5,10 @@ records the analyser's event topic and, subscribing transient local as rosbag2 d
 publisher offers it, gets those calls' request and reply events from the publisher's history.
 Before, a recorder that matched the event publisher after a call (right after ``gravbal up``
 said running:) missed that call's events."""
-import time
-
 from gravbal_analysis.bag.reader import bag_summary, read_bag
-from gravbal_analysis.nodes.client import stop_process
 from gravbal_msgs.srv import EvaluatePosture
 from rclpy.serialization import deserialize_message
+from waiting import stop, wait_count
 
 NS = '/late'
 EVENTS = f'{NS}/evaluate_posture/_service_event'
@@ -19,7 +17,7 @@ EVENTS = f'{NS}/evaluate_posture/_service_event'
 def test_calls_before_the_recorder_are_in_the_bag(processes, caller, ros_node, tmp_path):
     analyser = processes('gravbal_analysis', 'analyser', ns=NS,
                          params={'robots': "['puma560']"})
-    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture', 60.0)
+    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture')
     for k in range(3):
         r = caller.call(EvaluatePosture, f'{NS}/evaluate_posture', robot='puma560',
                         mechanism='counterweight', position=[0.1 * k, -0.5, 3.0])
@@ -27,14 +25,11 @@ def test_calls_before_the_recorder_are_in_the_bag(processes, caller, ros_node, t
     recorder = processes('gravbal_analysis', 'recorder', params={
         'output_dir': str(tmp_path), 'bag_name': 'late', 'topics': f"['{NS}/unused']",
         'services': f"['{NS}/evaluate_posture']", 'discover_gravbal': 'false'})
-    deadline = time.monotonic() + 60
-    held = 0
-    while held < 6 and time.monotonic() < deadline:     # completed chunks: every second
-        time.sleep(1.0)
-        if any((tmp_path / 'late').glob('*.mcap')):
-            held = sum(1 for _ in read_bag(tmp_path / 'late'))
-    assert stop_process(recorder) == 0
-    stop_process(analyser)
+    bag = tmp_path / 'late'
+    wait_count(lambda: sum(1 for _ in read_bag(bag)) if any(bag.glob('*.mcap')) else 0, 6,
+               poll_s=1.0, what='the six events in the bag')   # completed chunks: every second
+    assert stop(recorder) == 0
+    stop(analyser)
     counts = {t: n for t, (_, n) in bag_summary(tmp_path / 'late').items()}
     assert counts[EVENTS] == 6          # (other topics: what else the session still runs)
     events = [deserialize_message(m.data, EvaluatePosture.Event)

@@ -2,7 +2,6 @@
 published JointStates follow the trajectory data, and bad parameters are refused at start-up."""
 import os
 import re
-import subprocess
 import time
 
 import pytest
@@ -12,6 +11,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from gravbal_analysis.nodes.client import executable
+from waiting import STALL_S, Stalled, run, spinner, wait_count
 
 TRAJ = """speed_levels: {}
 trajectories:
@@ -35,20 +35,21 @@ def test_one_shot_trajectory_start_and_stop(processes, caller, ros_node, tmp_pat
     sub = ros_node.create_subscription(JointState, '/oneshot/js', got.append,
                                        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     try:
-        assert caller.wait(Trigger, '/oneshot/sim/start', 60.0)
+        assert caller.wait(Trigger, '/oneshot/sim/start')
         # the sim holds the start until our subscription is matched (wait_for_subscribers)
         assert caller.call(Trigger, '/oneshot/sim/start').success
-        deadline = time.monotonic() + 30
-        while not got and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        wait_count(lambda: len(got), 1, spin=spinner(ros_node), what='the first state')
         end = time.monotonic() + 3.0                    # six times the trajectory's 0.5 s
         while time.monotonic() < end:
             rclpy.spin_once(ros_node, timeout_sec=0.05)
         r = caller.call(Trigger, '/oneshot/sim/stop')
         assert r.message.startswith('not running')      # the one shot had ended by itself
         n = int(re.search(r'published (\d+)', r.message).group(1))
-        for _ in range(20):
-            rclpy.spin_once(ros_node, timeout_sec=0.05)
+        try:                                            # the last ones may be in flight
+            wait_count(lambda: len(got), n, spin=spinner(ros_node), startup_s=STALL_S,
+                       what=f'{n} states')
+        except Stalled:
+            pass                                        # the assertion below says how many
     finally:
         ros_node.destroy_subscription(sub)
     assert len(got) == n > 0
@@ -70,5 +71,5 @@ def test_one_shot_trajectory_start_and_stop(processes, caller, ros_node, tmp_pat
 def test_bad_parameters_are_refused_at_start(params, match):
     cmd = executable('gravbal_sim', 'sim') + ['--ros-args'] + [
         a for k, v in params.items() for a in ('-p', f'{k}:={v}')]
-    r = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=60)
+    r = run(cmd, env=dict(os.environ))
     assert r.returncode == 2 and match in r.stderr, r.stderr

@@ -47,3 +47,30 @@ def test_a_stream_throttled_to_a_tenth_passes():
 def test_a_stream_that_never_starts_fails_after_the_startup_allowance():
     with pytest.raises(Stalled, match='never started'):
         wait_for(lambda: False, lambda: 0, stall_s=STALL, startup_s=2 * STALL, what='nothing')
+
+
+def test_process_waits_return_what_subprocess_returns(tmp_path):
+    import subprocess
+    import sys
+    from waiting import communicate, read_lines, run, stop
+    res = run([sys.executable, '-c', 'import sys; print("out"); print("err", file=sys.stderr);'
+               ' sys.exit(3)'])
+    assert (res.returncode, res.stdout, res.stderr) == (3, 'out\n', 'err\n')
+    proc = subprocess.Popen([sys.executable, '-c', 'import time\nprint("a", flush=True)\n'
+                             'print("ready", flush=True)\ntime.sleep(0.5)\nprint("b")'],
+                            stdout=subprocess.PIPE, text=True)
+    assert read_lines(proc, lambda x: x.startswith('ready')) == ['a\n', 'ready\n']
+    assert communicate(proc) == ('b\n', None) and proc.returncode == 0
+    proc = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])
+    assert stop(proc) == -15
+
+
+def test_a_process_that_hangs_fails_on_a_stall():
+    import subprocess
+    import sys
+    from waiting import communicate
+    proc = subprocess.Popen([sys.executable, '-c', 'import time; print("x", flush=True); '
+                             'time.sleep(60)'], stdout=subprocess.PIPE, text=True)
+    with pytest.raises(Stalled, match='stalled'):
+        communicate(proc, stall_s=STALL, startup_s=20 * STALL)
+    assert proc.returncode is not None          # killed, not left running
