@@ -275,20 +275,44 @@ def test_dask_workspace_and_service_life_equal_in_process(analyzers, dask_jobs):
         life2.failure_year, life2.failure_reason, life2.mr_w)
 
 
-def test_dask_sweep_equals_design_by_design(analyzers, dask_jobs, puma):
+def test_dask_sweep_equals_design_by_design(dask_jobs):
+    """The chunked sweep on Dask equals the design-by-design evaluation and the in-process
+    job, row for row: 3 designs in chunks of 2 (two chunks, the last one partial: the smallest
+    grid whose reassembly order can go wrong), with the default error signs (1.5 s a design;
+    the full-size sweep is bench/bench_sweep.py's)."""
+    one = Analyzers()
+    one.load('puma560', make_analyzer)
     plan = dict(names=['mass_fraction_1', 'mass_fraction_2', 'distance_1'],
-                lower=[0.0, 0.5, 0.15], upper=[1.0, 1.0, 0.25], steps=[2, 2, 2], years=3.0)
-    spec, cols, X = dask_jobs.sweep_plan(analyzers, 'puma560', 'counterweight', **plan)
-    assert isinstance(spec.analyzer, AnalyzerSpec) and spec.analyzer.error_signs == 'worst'
-    job = dask_jobs.sweep_job(spec, X, chunk_designs=3)
+                lower=[0.0, 0.5, 0.15], upper=[1.0, 1.0, 0.25], steps=[3, 1, 1], years=3.0)
+    spec, cols, X = dask_jobs.sweep_plan(one, 'puma560', 'counterweight', **plan)
+    assert isinstance(spec.analyzer, AnalyzerSpec)          # rebuilt on the worker
+    job = dask_jobs.sweep_job(spec, X, chunk_designs=2)
     F, notes = sw.collect(dask_jobs.wait(job), len(X))
-    assert job.done == job.total == 8
-    worst = make_analyzer('puma560', error_signs='worst')
+    assert job.done == job.total == 3 and len(set(X[:, 0])) == 3
     for i, x in enumerate(X):
-        obj, note = sw.evaluate_design(worst, 'counterweight', dict(zip(cols, x)), 3.0)
+        obj, note = sw.evaluate_design(one.get('puma560'), 'counterweight', dict(zip(cols, x)),
+                                       3.0)
         np.testing.assert_allclose(F[i], obj, rtol=1e-12, atol=1e-12)
         assert notes[i] == note
     inproc = Jobs(Engine('inprocess'))
-    spec2, _, _ = inproc.sweep_plan(analyzers, 'puma560', 'counterweight', **plan)
-    F2, _ = sw.collect(inproc.wait(inproc.sweep_job(spec2, X)), len(X))
+    spec2, _, _ = inproc.sweep_plan(one, 'puma560', 'counterweight', **plan)
+    F2, _ = sw.collect(inproc.wait(inproc.sweep_job(spec2, X, chunk_designs=2)), len(X))
     np.testing.assert_array_equal(F, F2)
+
+
+def test_dask_sweep_keeps_the_worst_error_signs(analyzers, dask_jobs):
+    """The analyser's 'worst' error signs (32 models a posture, 20 times the default's cost)
+    reach the worker: one design on Dask equals its design-by-design evaluation with them, and
+    differs from the default signs' (so the mode made a difference)."""
+    plan = dict(names=['mass_fraction_1', 'mass_fraction_2', 'distance_1'],
+                lower=[0.5, 0.5, 0.15], upper=[1.0, 1.0, 0.25], steps=[1, 1, 1], years=3.0)
+    spec, cols, X = dask_jobs.sweep_plan(analyzers, 'puma560', 'counterweight', **plan)
+    assert isinstance(spec.analyzer, AnalyzerSpec) and spec.analyzer.error_signs == 'worst'
+    F, notes = sw.collect(dask_jobs.wait(dask_jobs.sweep_job(spec, X)), len(X))
+    design = dict(zip(cols, X[0]))
+    obj, note = sw.evaluate_design(make_analyzer('puma560', error_signs='worst'),
+                                   'counterweight', design, 3.0)
+    np.testing.assert_allclose(F[0], obj, rtol=1e-12, atol=1e-12)
+    assert notes[0] == note
+    default, _ = sw.evaluate_design(make_analyzer('puma560'), 'counterweight', design, 3.0)
+    assert not np.allclose(F[0], default, rtol=1e-6, atol=0)
