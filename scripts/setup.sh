@@ -14,6 +14,7 @@ VENV="$ROOT/.venv"
 PYTHON="${GRAVBAL_PYTHON:-python3.11}"
 REQS=(requirements.txt requirements-bench.txt)
 STAMP="$VENV/.gravbal-requirements.sha256"
+UV_PIN="uv==0.13.8"      # the installer, from PyPI
 t_start=$SECONDS
 
 say() { echo "[setup] $*"; }
@@ -27,12 +28,26 @@ fi
 
 # 2. requirements, only when they (or the interpreter) changed
 want_hash="$( { "$VENV/bin/python" --version 2>&1; cat "${REQS[@]}"; } | sha256sum | cut -d' ' -f1)"
+# (the installer does not change what is installed: not part of the stamp)
 have_hash="$(cat "$STAMP" 2>/dev/null || true)"
 if [ "$want_hash" != "$have_hash" ]; then
-  say "installing ${REQS[*]} (pip, a minute or so on a fresh venv)"
+  # requirements.txt pins every transitive dependency (its second half), so nothing is left to
+  # resolve: the wheels are installed as pinned (--no-deps) by uv (pinned, bootstrapped with
+  # pip into the venv; it downloads and unpacks in parallel), and `pip check` then fails the
+  # set-up if the pins are not complete. GRAVBAL_INSTALLER=pip installs with pip instead.
   t=$SECONDS
-  "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input -q \
-    $(printf -- '-r %s ' "${REQS[@]}")
+  if [ "${GRAVBAL_INSTALLER:-uv}" = uv ]; then
+    say "installing ${REQS[*]} (uv, --no-deps: every dependency is pinned)"
+    "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input -q "$UV_PIN"
+    "$VENV/bin/uv" pip install --python "$VENV/bin/python" --no-deps --compile-bytecode -q \
+      $(printf -- '-r %s ' "${REQS[@]}")
+  else
+    say "installing ${REQS[*]} (pip, --no-deps: every dependency is pinned)"
+    "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input -q --no-deps \
+      $(printf -- '-r %s ' "${REQS[@]}")
+  fi
+  "$VENV/bin/python" -m pip check --disable-pip-version-check \
+    || { say "error: the pinned requirements are not complete (pip check above)"; exit 1; }
   echo "$want_hash" > "$STAMP"
   say "requirements installed in $((SECONDS - t)) s"
 else
@@ -102,7 +117,14 @@ else
   # shellcheck disable=SC1091
   . "$VENV/bin/activate"
   set -u
-  say "colcon build --base-paths src"
+  # colcon runs make with -jN -lN (N cores): the load limit makes it compile one file at a time
+  # on a busy machine (a load above N), which is where the set-up's build time went; -jN alone
+  # keeps N compilers running (MAKEFLAGS with a -j is left as it is)
+  case " ${MAKEFLAGS:-} " in
+    *" -j"*) ;;
+    *) export MAKEFLAGS="${MAKEFLAGS:+$MAKEFLAGS }-j$(nproc)" ;;
+  esac
+  say "colcon build --base-paths src (MAKEFLAGS=$MAKEFLAGS)"
   t=$SECONDS
   if ! colcon build --base-paths src --metas ./colcon.meta --event-handlers console_direct- console_cohesion-; then
     # show the end of the failed packages' output (full logs: log/latest_build/<pkg>/)
