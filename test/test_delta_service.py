@@ -13,7 +13,7 @@ POSTURE = [0.6, 0.7, 0.8]
 @pytest.fixture(scope='module')
 def analyser(processes, caller):
     proc = processes('gravbal_analysis', 'analyser', ns=NS)      # default robots parameter
-    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture', 60.0), 'analyser did not come up'
+    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture'), 'analyser did not come up'
     return proc
 
 

@@ -23,7 +23,7 @@ def test_node_waits_for_an_unmatched_response_reader(processes, caller, ros_node
         depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     try:
         processes('gravbal_sim', 'sim', ns='/profile', params={'autostart': 'false'})
-        assert caller.wait(Trigger, '/profile/sim/stop', 60.0)
+        assert caller.wait(Trigger, '/profile/sim/stop')
         assert caller.call(Trigger, '/profile/sim/stop').success        # B's path works
         start = time.monotonic()
         fa = a.call_async(Trigger.Request())

@@ -45,7 +45,7 @@ def analyser(processes, caller, tmp_path_factory):
         bad.append(str(d / name))
     entries = [urdf_path(r) for r in ROBOTS[:3]] + ['puma560.urdf']
     proc = processes('gravbal_analysis', 'analyser', params={'robots': entries}, ns=NS)
-    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture', 90.0), 'no analyser'
+    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture'), 'no analyser'
     return proc, entries, bad
 
 

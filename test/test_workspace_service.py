@@ -12,8 +12,8 @@ def analysers(processes, caller, tmp_path_factory):
     processes('gravbal_analysis', 'analyser', params={'output_dir': str(out)}, ns='/ws')
     processes('gravbal_analysis', 'analyser', params={'design': 'thesis', 'output_dir': str(out)},
               ns='/ws_thesis')
-    assert caller.wait(EvaluateWorkspace, '/ws/evaluate_workspace', 60.0)
-    assert caller.wait(ProjectServiceLife, '/ws_thesis/project_service_life', 60.0)
+    assert caller.wait(EvaluateWorkspace, '/ws/evaluate_workspace')
+    assert caller.wait(ProjectServiceLife, '/ws_thesis/project_service_life')
     return out
 
 
