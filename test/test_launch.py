@@ -36,7 +36,6 @@ import types
 from pathlib import Path
 
 import pytest
-import rclpy
 import yaml
 from rcl_interfaces.srv import GetParameters
 from rclpy.parameter import parameter_value_to_python
@@ -49,6 +48,8 @@ from gravbal_msgs.msg import BalanceTorque
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/test'))
 from launch_standins import FakeNode, load_launch_file  # noqa: E402
+from waiting import (STARTUP_S, activity, communicate, cpu_ticks, read_lines,  # noqa: E402
+                     spinner, wait_for, wait_future, wait_process)
 
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/launch' / 'gravbal.launch.py'
 DEPTH = 30000
@@ -95,18 +96,6 @@ def shuffled(commands, seed):
     random.Random(seed).shuffle(items)
     print(f'start order (seed {seed}): {[k for k, _ in items]}')
     return items
-
-
-def read_lines(proc, until, timeout=180.0):
-    lines = []
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and not any(until(line) for line in lines):
-        if select.select([proc.stdout], [], [], 1.0)[0]:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line)
-    return lines
 
 
 def available(proc, quiet=0.5) -> list:
@@ -198,12 +187,11 @@ def launch():
 def get_parameters(ros_node, fqn, names):
     cli = ros_node.create_client(GetParameters, f'{fqn}/get_parameters')
     try:
-        assert cli.wait_for_service(timeout_sec=60.0), fqn
-        fut = cli.call_async(GetParameters.Request(names=names))
-        deadline = time.monotonic() + 60.0
-        while not fut.done() and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.1)
-        return dict(zip(names, (parameter_value_to_python(v) for v in fut.result().values)))
+        wait_for(cli.service_is_ready, spin=spinner(ros_node, 0.1),
+                 what=f'{fqn}/get_parameters')          # the node is up: start-up allowance
+        result = wait_future(ros_node, cli.call_async(GetParameters.Request(names=names)),
+                             what=f'{fqn}/get_parameters')
+        return dict(zip(names, (parameter_value_to_python(v) for v in result.values)))
     finally:
         ros_node.destroy_client(cli)
 
@@ -234,10 +222,10 @@ def test_launch_style_start_both_robots_every_state_in_order(tmp_path, monkeypat
         assert get_parameters(ros_node, n.fqn, names) == {k: n.param(k) for k in names}, n.fqn
     time.sleep(4.0)
     start.send_signal(signal.SIGINT)            # Ctrl-C: ros2 launch and gravbal start
-    rest, _ = start.communicate(timeout=600)
+    rest, _ = communicate(start, run)
     out = ''.join(lines) + rest
     assert start.returncode == 0, out
-    codes = {k: p.wait(60) for k, p in launch.procs.items()}
+    codes = {k: wait_process(p, activity(p)) for k, p in launch.procs.items()}
     assert codes == {k: 0 for k in codes}, out
     stopped = next(line for line in out.splitlines() if line.startswith('stopped: '))
     assert [f for f in re.findall(r'(/[\w/]+) \(', stopped)] == [f for g in plan.stop for f in g]
@@ -270,9 +258,10 @@ def test_start_holds_the_sims_until_the_recorder_matches(tmp_path, monkeypatch, 
     assert any(line.startswith('running:') for line in lines), ''.join(lines)
     time.sleep(3.0)
     start.send_signal(signal.SIGINT)
-    rest, _ = start.communicate(timeout=600)
+    rest, _ = communicate(start, run)
     assert start.returncode == 0, ''.join(lines) + rest
-    assert {k: p.wait(60) for k, p in launch.procs.items()} == {k: 0 for k in launch.procs}
+    assert {k: wait_process(p, activity(p)) for k, p in launch.procs.items()} == {
+        k: 0 for k in launch.procs}
     check_bag(bag, ('puma560',), stats)
 
 
@@ -306,16 +295,17 @@ def test_launch_ended_by_sigterm_still_stops_the_nodes_in_order(tmp_path, monkey
     try:
         pids = json.loads(fake.stdout.readline())
         fds = {name: os.pidfd_open(pid) for name, pid in pids.items()}
-        deadline = time.monotonic() + 180
         out = tmp_path / 'start.out'            # made by the start process once it runs:
-        while not out.exists() or 'running:' not in out.read_text():   # late under load
-            assert time.monotonic() < deadline, out.read_text() if out.exists() else 'no output'
-            time.sleep(0.5)
+        text = lambda: out.read_text() if out.exists() else ''  # noqa: E731
+        wait_for(lambda: 'running:' in text(), lambda: len(text()), poll_s=0.5,
+                 what='running: in start.out')  # late under load
         time.sleep(3.0)
         fake.send_signal(signal.SIGTERM)        # the launch dies; its children do not
-        assert fake.wait(60) == -signal.SIGTERM
+        assert wait_process(fake) == -signal.SIGTERM
         for name, fd in fds.items():            # every process ends by itself
-            assert select.select([fd], [], [], 600)[0], name
+            wait_for(lambda: bool(select.select([fd], [], [], 0)[0]),
+                     lambda: (cpu_ticks(pids[name]), len(text())), poll_s=0.2,
+                     startup_s=STARTUP_S, what=f'{name} ends')
     finally:
         if fake.poll() is None:
             fake.kill()
