@@ -12,6 +12,7 @@ when it cannot be mounted).
 """
 import os
 import re
+import select
 import shutil
 import signal
 import struct
@@ -21,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from mcap.reader import make_reader
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -31,21 +31,20 @@ from std_srvs.srv import Trigger
 from gravbal_analysis.bag.reader import bag_summary, read_bag
 from gravbal_analysis.nodes.client import executable, reaped, start_node, start_up, stop_process
 from test_bag_readers import foxglove_decode
+from waiting import (STALL_S, STARTUP_S, Stalled, communicate, cpu_ticks, run, spinner, stop,
+                     wait_count, wait_for, wait_process)
+from waiting import wait_subscribers as _wait_subscribers
 
 JS = '/puma560/joint_states'
 QUEUE = 20000
 
 
-def gravbal(*args, timeout=120):
-    return subprocess.run(executable('gravbal_analysis', 'gravbal') + list(args),
-                          env=dict(os.environ), capture_output=True, text=True, timeout=timeout)
+def gravbal(*args):
+    return run(executable('gravbal_analysis', 'gravbal') + list(args), env=dict(os.environ))
 
 
-def wait_subscribers(node, topic, n, timeout=60.0):
-    deadline = time.monotonic() + timeout
-    while node.count_subscribers(topic) < n:
-        assert time.monotonic() < deadline, f'{topic}: {node.count_subscribers(topic)} of {n}'
-        rclpy.spin_once(node, timeout_sec=0.1)
+def wait_subscribers(node, topic, n):
+    _wait_subscribers(node, {topic: n})
 
 
 @pytest.fixture(scope='module')
@@ -61,7 +60,7 @@ def procs():
         return proc
     yield start
     for p in started:
-        stop_process(p)
+        stop_process(p, timeout=STALL_S)
 
 
 def record(procs, out, name, **params):
@@ -76,7 +75,7 @@ def record(procs, out, name, **params):
 def sim(procs, caller):
     proc = procs('gravbal_sim', 'sim', ns='/puma560', params={
         'robot': 'puma560', 'rate': 500.0, 'autostart': 'false', 'qos_depth': QUEUE})
-    assert caller.wait(Trigger, '/puma560/sim/start', 60.0)
+    assert caller.wait(Trigger, '/puma560/sim/start')
     return proc
 
 
@@ -93,7 +92,7 @@ def real_bag(procs, caller, ros_node, sim, tmp_path_factory):
     wait_subscribers(ros_node, JS, 1)
     run_stream(caller, 3.0)
     time.sleep(1.0)
-    assert stop_process(rec) == 0
+    assert stop(rec) == 0
     (fp,) = (out / 'real').glob('*.mcap')
     with open(fp, 'rb') as f:
         reader = make_reader(f, validate_crcs=True)
@@ -131,8 +130,11 @@ def damage(bag, chunks, kind):
     return want
 
 
-def play(ros_node, bag, expect=None, timeout=120.0):
-    """Play a bag at rate 0 into this process; returns (exit code, sequence of stamps)."""
+def play(ros_node, bag, expect=None):
+    """Play a bag at rate 0 into this process; returns (exit code, sequence of stamps).
+
+    Waits for the player's exit while its output or what this process received moves, then
+    for ``expect`` messages (the last ones may still be in flight) while their count moves."""
     got = []
     qos = QoSProfile(depth=QUEUE, reliability=ReliabilityPolicy.RELIABLE)
     sub = ros_node.create_subscription(JointState, JS, got.append, qos)
@@ -141,14 +143,26 @@ def play(ros_node, bag, expect=None, timeout=120.0):
                             params={'bag': str(bag), 'rate': 0.0, 'wait_for_subscribers': 1,
                                     'qos_depth': QUEUE},
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        deadline = time.monotonic() + timeout
-        while player.poll() is None and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.05)
-        end = time.monotonic() + 5.0
-        while expect is not None and len(got) < expect and time.monotonic() < end:
-            rclpy.spin_once(ros_node, timeout_sec=0.05)
-        rc = stop_process(player)
-        out = player.stdout.read()
+        lines = []
+        spin = spinner(ros_node)
+
+        def step():
+            spin()
+            if select.select([player.stdout], [], [], 0)[0]:
+                line = player.stdout.readline()
+                if line:
+                    lines.append(line)
+        wait_for(lambda: player.poll() is not None,
+                 lambda: (len(got), len(lines), cpu_ticks(player.pid)), spin=step,
+                 what=f'the player of {bag}')
+        if expect is not None:
+            try:
+                wait_count(lambda: len(got), expect, spin=spin, startup_s=STALL_S,
+                           what='the played messages')
+            except Stalled:
+                pass                     # fewer arrived: the caller's count assertion says so
+        rc = stop(player)
+        out = ''.join(lines) + player.stdout.read()
     finally:
         ros_node.destroy_subscription(sub)
     return rc, got, out
@@ -168,6 +182,16 @@ def children(pid):
     return out
 
 
+def recorded(out) -> int:
+    """States in the completed chunks of the bag being recorded under ``out``, as its
+    metadata.yaml lists them at the last flush (0 before the first; cheap, unlike reading the
+    growing file at every poll)."""
+    try:
+        return sum(bag_summary(bag).get(JS, ('', 0))[1] for bag in out.glob('gravbal_*'))
+    except Exception:  # noqa: BLE001 - not written yet (or being rewritten)
+        return 0
+
+
 def test_up_summary_after_the_recorder_was_killed(tmp_path):
     """gravbal up notices the recorder's death, stops, and its summary says the bag was not
     closed, what the files hold and that reindex finishes it. (First in the module: it brings
@@ -179,12 +203,15 @@ def test_up_summary_after_the_recorder_was_killed(tmp_path):
         '/recorder': {'ros__parameters': {'flush_interval': 0.3}}}))
     proc, lines = start_up(['--params', str(params),
                             '--output-dir', str(tmp_path / 'out')],
-                           timeout=120)
+                           timeout=STARTUP_S)
     with reaped(proc):
         time.sleep(2.0)
+        # and until the recorder has completed a chunk (late under load)
+        wait_for(lambda: recorded(tmp_path / 'out') > 0, lambda: recorded(tmp_path / 'out'),
+                 poll_s=0.3, what='the first completed chunk')
         (rec,) = [p for p, c in children(proc.pid).items() if '__node:=recorder' in c]
         os.kill(rec, signal.SIGKILL)
-        rest, _ = proc.communicate(timeout=120)
+        rest, _ = communicate(proc)
     out = ''.join(lines) + rest
     assert proc.returncode == 1, out                     # a node died: not a clean run
     assert 'nodes exited early' in out
@@ -246,7 +273,7 @@ def test_player_plays_an_mcap_file_and_refuses_what_it_cannot_read(real_bag, tmp
         player = start_node(executable('gravbal_analysis', 'player'), env=dict(os.environ),
                             params={'bag': str(tmp_path / name)}, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
-        out, _ = player.communicate(timeout=60)       # returns: nothing blocks on the FIFO
+        out, _ = communicate(player)          # returns: nothing blocks on the FIFO
         assert player.returncode == 2, (name, out)
         assert reason in out, (name, out)
         assert 'Traceback' not in out, out
@@ -262,7 +289,7 @@ def test_bag_name_cannot_leave_output_dir(tmp_path):
         rec = start_node(executable('gravbal_analysis', 'recorder'), env=dict(os.environ),
                          params={'output_dir': str(out), 'bag_name': name},
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        text, _ = rec.communicate(timeout=60)
+        text, _ = communicate(rec)
         assert rec.returncode == 2 and 'bag_name must be a directory name' in text, text
     assert sorted(p.name for p in tmp_path.rglob('*')) == ['a', 'b']
 
@@ -288,7 +315,7 @@ def test_full_disk_keeps_metadata_honest_and_reindex_never_loses(
         wait_subscribers(ros_node, JS, 1)
         assert caller.call(Trigger, '/puma560/sim/start').success
         try:
-            out, _ = rec.communicate(timeout=300)       # the disk fills up: the recorder ends
+            out, _ = communicate(rec, disk)    # the disk fills up: the recorder ends
         finally:
             caller.call(Trigger, '/puma560/sim/stop')
         assert rec.returncode == 1, out
@@ -323,7 +350,7 @@ def test_killed_recorder_bag_info_says_so(procs, caller, ros_node, sim, tmp_path
     wait_subscribers(ros_node, JS, 1)
     run_stream(caller, 2.0)
     rec.send_signal(signal.SIGKILL)
-    rec.wait(10)
+    wait_process(rec)
     bag = tmp_path / 'killed'
     readable = sum(1 for _ in read_bag(bag))
     listed = bag_summary(bag)[JS][1]
