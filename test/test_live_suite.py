@@ -1,9 +1,11 @@
 """The live suite with real processes (issue 5's acceptance).
 
-1. The PUMA simulator at 1 kHz for 10 s into the balancer and the recorder, with the analyser
-   answering a few calls: the bag holds every published message (counts equal the publishers'
-   own counts, publisher sequence numbers without gaps), reads back with the mcap reader (chunk
-   CRCs validated) and with rosbags (every message, service events included, deserializes).
+1. The PUMA simulator at 1 kHz for 5 s (about 5,000 states on each of two topics, in five or
+   more chunks: the recorder completes one every flush_interval, 1 s) into the balancer and
+   the recorder, with the analyser answering a few calls: the bag holds every published
+   message (counts equal the publishers' own counts, publisher sequence numbers without gaps),
+   reads back with the mcap reader (chunk CRCs validated) and with rosbags (every message,
+   service events included, deserializes).
 2. The bag played back into a fresh balancer reproduces the recorded /balance_torque messages
    to 1e-12.
 3. SIGKILL of a recorder mid-run leaves a bag that reads back up to its last completed chunk and
@@ -18,7 +20,6 @@ import json
 import os
 import re
 import signal
-import subprocess
 import time
 
 import numpy as np
@@ -31,25 +32,18 @@ from rosbags.highlevel import AnyReader
 from std_srvs.srv import Trigger
 
 from gravbal_analysis.bag.reader import bag_summary, read_bag
-from gravbal_analysis.nodes.client import executable, stop_process
+from gravbal_analysis.nodes.client import executable
 from gravbal_msgs.msg import BalanceTorque
 from gravbal_msgs.srv import EvaluatePosture
+from waiting import run as run_command
+from waiting import stop, wait_count, wait_for, wait_process, wait_subscribers
 
 JS, BT = '/puma560/joint_states', '/balance_torque'
 EVENTS = '/evaluate_posture/_service_event'
-RUN_S = 10.0
+RUN_S = 5.0            # several chunks and flushes; the property holds per message, not per second
 CALLS = 5
 WARM = -1.0            # position[0] of the warm-up calls (the timed calls use 0.1 k >= 0)
 QUEUE = 30000          # keep-last depth of every end of the stream: > 1 kHz x RUN_S x 2 topics
-
-
-def wait_subscribers(node, want, timeout=60.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if all(node.count_subscribers(t) >= n for t, n in want.items()):
-            return
-        rclpy.spin_once(node, timeout_sec=0.1)
-    raise AssertionError({t: node.count_subscribers(t) for t in want})
 
 
 def published(reply):
@@ -57,34 +51,44 @@ def published(reply):
     return int(re.search(r'published (\d+) messages', reply.message).group(1))
 
 
-def wait_for_bag(path, count, timeout=300.0):
-    """Wait until the recorder's completed chunks hold ``count`` messages (it completes a chunk
-    every flush_interval, 1 s); returns the count reached."""
-    deadline = time.monotonic() + timeout
-    while True:
-        n = sum(1 for _ in read_bag(path)) if any(path.glob('*.mcap')) else 0
-        if n >= count or time.monotonic() > deadline:
-            return n
-        time.sleep(1.0)
+def bag_count(path):
+    """Messages in the recorder's completed chunks as its metadata.yaml lists them (rewritten
+    at every flush, each flush_interval: at most what the chunks hold). Cheap, unlike reading
+    the growing bag at every poll."""
+    try:
+        return sum(n for _, n in bag_summary(path).values())
+    except Exception:  # noqa: BLE001 - not written yet (or being rewritten)
+        return 0
 
 
-def warm_up_events(caller, path, timeout=60.0):
-    """Call /evaluate_posture (position[0] = WARM) until one of its events is in the bag.
+def wait_for_bag(path, count):
+    """Wait until the bag's completed chunks hold ``count`` messages; fails when the count
+    stalls short of it (test/waiting.py). Returns the count reached."""
+    return wait_count(lambda: bag_count(path), count, poll_s=1.0, what=f'{path}: {count}')
+
+
+def warm_up_events(caller, path, every_s=3.0):
+    """Call /evaluate_posture (position[0] = WARM) every ``every_s`` s until one of its events
+    is in the bag (within the start-up allowance).
 
     The graph lists the recorder's event subscription before the analyser's event publisher
     has matched it, so the first calls' events can be missed (a start-up race of the test, not
     of the stream: the bag's events are then a suffix of those published). Returns (calls made,
     events the bag's completed chunks held then)."""
-    deadline, calls = time.monotonic() + timeout, 0
-    while time.monotonic() < deadline:
-        r = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560',
-                        mechanism='parallelogram', position=[WARM, -0.3, 2.4])
-        assert r.success, r.message
-        calls += 1
-        seen = wait_for_bag(path, 1, timeout=3.0)
-        if seen:
-            return calls, seen
-    raise AssertionError(f'no service event reached the bag in {timeout:g} s')
+    state = {'calls': 0, 'last': -every_s}
+
+    def call():
+        if time.monotonic() - state['last'] >= every_s:
+            r = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560',
+                            mechanism='parallelogram', position=[WARM, -0.3, 2.4])
+            assert r.success, r.message
+            state['calls'] += 1
+            state['last'] = time.monotonic()
+        time.sleep(0.5)
+
+    seen = wait_for(lambda: bag_count(path) > 0, lambda: bag_count(path), spin=call,
+                    what='the first service event in the bag')
+    return state['calls'], seen
 
 
 def rosbags_read_all(path):
@@ -99,7 +103,7 @@ def rosbags_read_all(path):
 
 @pytest.fixture(scope='module')
 def run(processes, caller, ros_node, tmp_path_factory):
-    """Record 10 s of the 1 kHz PUMA stream, its balance torques and some analyser calls."""
+    """Record RUN_S of the 1 kHz PUMA stream, its balance torques and some analyser calls."""
     out = tmp_path_factory.mktemp('bags')
     stats = {k: out / f'{k}.json' for k in ('sim', 'balancer')}
     analyser = processes('gravbal_analysis', 'analyser', params={'robots': "['puma560']"})
@@ -112,8 +116,8 @@ def run(processes, caller, ros_node, tmp_path_factory):
     sim = processes('gravbal_sim', 'sim', ns='/puma560', params={
         'robot': 'puma560', 'rate': 1000.0, 'autostart': 'false', 'wait_for_subscribers': 2,
         'stats_path': str(stats['sim']), 'qos_depth': QUEUE})
-    assert caller.wait(Trigger, '/puma560/sim/start', 60.0)
-    assert caller.wait(EvaluatePosture, '/evaluate_posture', 60.0)
+    assert caller.wait(Trigger, '/puma560/sim/start')
+    assert caller.wait(EvaluatePosture, '/evaluate_posture')
     wait_subscribers(ros_node, {JS: 2, BT: 1, EVENTS: 1})
     warm, seen = warm_up_events(caller, out / 'run')
     assert published(caller.call(Trigger, '/puma560/sim/start')) == 0
@@ -131,10 +135,10 @@ def run(processes, caller, ros_node, tmp_path_factory):
     held = wait_for_bag(out / 'run', 2 * n + 2 * CALLS + seen)
     print(f'{n} states in {RUN_S:g} s; the bag held {held} of {2 * n + 2 * CALLS + seen} '
           f'messages {time.monotonic() - t_stop:.1f} s after the stop ({warm} warm-up calls)')
-    assert stop_process(balancer) == 0
+    assert stop(balancer) == 0
     time.sleep(1.0)
-    assert stop_process(recorder) == 0
-    assert stop_process(analyser) == 0
+    assert stop(recorder) == 0
+    assert stop(analyser) == 0
     events = {t: c for t, (_, c) in bag_summary(out / 'run').items()}.get(EVENTS, 0)
     return dict(path=out / 'run', published=n, sim=sim, stats=stats, out=out, warm=warm,
                 events=events)
@@ -142,7 +146,7 @@ def run(processes, caller, ros_node, tmp_path_factory):
 
 def test_bag_holds_every_message_without_gaps(run):
     n = run['published']
-    assert n > 1000                       # the stream really ran (about 10^4 at 1 kHz for 10 s)
+    assert n > 1000                       # the stream really ran (about 5,000 at 1 kHz for 5 s)
     bal = json.loads(run['stats']['balancer'].read_text())
     assert bal == {**bal, 'received': n, 'published': n, 'skipped': 0}
     counts = {t: c for t, (_, c) in bag_summary(run['path']).items()}
@@ -224,11 +228,12 @@ def test_playback_into_a_fresh_balancer_reproduces_balance_torque(run, processes
         player = processes('gravbal_analysis', 'player', params={
             'bag': str(run['path']), 'topics': f"['{JS}']", 'rate': 1.0,
             'wait_for_subscribers': 1, 'qos_depth': QUEUE})
-        deadline = time.monotonic() + 4 * RUN_S + 60
-        while len(got) < len(recorded) and time.monotonic() < deadline:
-            rclpy.spin_once(ros_node, timeout_sec=0.1)
-        assert player.wait(60) == 0           # played everything and exited by itself
-        stop_process(balancer)
+        # the player reads the bag before it plays (minutes under load: the start-up
+        # allowance), then every state's balance torque arrives or the count stalls short
+        wait_count(lambda: len(got), len(recorded), spin=lambda: rclpy.spin_once(
+            ros_node, timeout_sec=0.1), what='the played states\' balance torques')
+        assert wait_process(player) == 0      # played everything and exited by itself
+        stop(balancer)
     finally:
         ros_node.destroy_subscription(sub)
     assert len(got) == len(recorded) == run['published']
@@ -253,11 +258,13 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_completes(run, processes, ca
     balancer = processes('gravbal_analysis', 'balancer', params={'robot': 'puma560'})
     wait_subscribers(ros_node, {JS: 2})
     caller.call(Trigger, '/puma560/sim/start')
-    time.sleep(3.0)
+    # killed mid-stream, once its completed chunks hold 1,000 states (3 s or so on a quiet
+    # machine: several flushes of 0.5 s)
+    wait_for_bag(out / 'killed', 1000)
     recorder.send_signal(signal.SIGKILL)
-    recorder.wait(10)
+    wait_process(recorder)
     caller.call(Trigger, '/puma560/sim/stop')
-    stop_process(balancer)
+    stop(balancer)
     bag = out / 'killed'
     assert (bag / 'metadata.yaml').is_file()
     # as it is: every message of the completed chunks reads back (chunk CRCs checked)
@@ -266,13 +273,13 @@ def test_sigkill_leaves_a_readable_bag_that_reindex_completes(run, processes, ca
     assert seq == list(range(seq[0], seq[0] + len(seq)))
     # bag info says it was not closed, what the files hold and how to finish it
     cmd = executable('gravbal_analysis', 'gravbal') + ['bag', 'info', str(bag)]
-    res = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=120)
+    res = run_command(cmd, env=dict(os.environ))
     assert res.returncode == 0, res.stderr
     assert 'NOT CLOSED' in res.stdout and 'gravbal bag reindex' in res.stdout
     assert re.search(rf'{JS}\s+{len(seq)}\s', res.stdout), res.stdout
     # the re-index command makes it a complete, indexed bag with the same messages
     cmd = executable('gravbal_analysis', 'gravbal') + ['bag', 'reindex', str(bag)]
-    res = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=120)
+    res = run_command(cmd, env=dict(os.environ))
     assert res.returncode == 0, res.stderr
     assert 'repaired' in res.stdout
     (fp,) = sorted(bag.glob('*.mcap'))
