@@ -30,12 +30,13 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from gravbal_analysis.nodes.client import executable, start_node, stop_process
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
                               ProjectServiceLife)
+from waiting import STALL_S
 
 SEED = 20260913
 N_REQUESTS = 2000            # over the four services
 N_ANALYSER_PARAMETERS = 250  # SetParameters interleaved with them
 N_NODE_PARAMETERS = 150      # SetParameters per node of NODES
-REPLY_BOUND = 60.0           # s: a reply later than this counts as lost
+REPLY_BOUND = 2 * STALL_S    # s (60 today, test/waiting.py): a reply later than this is lost
 MAX_MESSAGE = 2000           # characters: a refusal explains itself without echoing the request
 SRV_DIR = Path(__file__).resolve().parents[1] / 'src' / 'gravbal_msgs' / 'srv'
 NS = '/fuzz'
@@ -155,7 +156,7 @@ def call(caller, proc, srv, name, what, **fields):
     """One call, answered within REPLY_BOUND by the process ``proc`` still running (a process
     that dies is reported at once, with ``what`` it was asked, instead of after the bound)."""
     cli = caller.client(srv, name)
-    assert caller.wait(srv, name, REPLY_BOUND), f'{name} not available ({what})'
+    assert caller.wait(srv, name), f'{name} not available ({what})'
     req = srv.Request()
     for k, v in fields.items():
         setattr(req, k, v)
@@ -403,12 +404,12 @@ def started(caller, tmp_path_factory):
             procs[e.name] = start_node(executable(e.package, e.executable), env=dict(os.environ),
                                        params=params, ns=NS, cwd=str(cwd))
         for e in NODES:
-            assert caller.wait(SetParameters, f'{NS}/{e.name}/set_parameters', 60.0), e.name
-        assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture', 60.0)
+            assert caller.wait(SetParameters, f'{NS}/{e.name}/set_parameters'), e.name
+        assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture')
         yield procs
     finally:
         for p in procs.values():
-            stop_process(p)
+            stop_process(p, timeout=STALL_S)
 
 
 def test_hostile_requests_and_parameters_on_the_analyser(started, caller, files):

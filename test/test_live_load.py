@@ -4,7 +4,8 @@ Two CPU-burning processes (one per core) run beside every test of this module, a
 by their PIDs at its end.
 
 1. ``gravbal up`` with the whole suite (both simulators at 1 kHz, both balancers, the analyser,
-   the recorder) runs for 10 s and gets SIGINT mid-stream: in the bag every JointState of both
+   the recorder) runs for RUN_S = 5 s (about 5,000 states per robot, in five or more of the
+   recorder's chunks, one per 1 s flush) and gets SIGINT mid-stream: in the bag every JointState of both
    robots has exactly one BalanceTorque with its stamp, in order, the first state included; the
    publishers' sequence numbers have no gap; the counts equal the nodes' own; the stamps are
    1 ms apart (the simulator's clock-driven schedule); sampled BalanceTorques equal the
@@ -27,7 +28,6 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.duration import Duration
@@ -38,12 +38,14 @@ from sensor_msgs.msg import JointState
 from gravbal_analysis.bag.reader import read_bag
 from gravbal_analysis.live import cdr
 from gravbal_analysis.live.joint_state import balance
-from gravbal_analysis.nodes.client import reaped, start_up, stop_process
+from gravbal_analysis.nodes.client import reaped, start_up
 from gravbal_analysis.robots.loader import load_robot
 from gravbal_msgs.msg import BalanceTorque
 from gravbal_sim.source import make_source
+from waiting import STARTUP_S, activity, communicate, cpu_ticks, spinner, stop, wait_for
+from waiting import wait_process
 
-RUN_S = 10.0
+RUN_S = 5.0             # every state is kept or not per message: a few chunks prove it
 DEPTH = 60000           # keep-last depth of every end: more than the run's messages
 MECHANISM = {'puma560': 'parallelogram', 'delta': 'pantograph'}
 TRAJECTORY = {'puma560': ('puma560_pick_and_place', ''),
@@ -100,11 +102,11 @@ def test_whole_suite_at_1khz_under_load_sigint_keeps_every_state(tmp_path, burne
     proc, lines = start_up(['--params', str(params),
                             '--output-dir', str(tmp_path / 'out'),
                             '--log-dir', str(tmp_path / 'logs')],
-                           timeout=300)
+                           timeout=STARTUP_S)
     with reaped(proc):
         time.sleep(RUN_S)
         proc.send_signal(signal.SIGINT)
-        rest, _ = proc.communicate(timeout=300)
+        rest, _ = communicate(proc, tmp_path / 'out', tmp_path / 'logs')
     out = ''.join(lines) + rest
     assert proc.returncode == 0, out
     stopped = next(l for l in out.splitlines() if l.startswith('stopped: '))
@@ -174,25 +176,26 @@ def test_sigterm_with_a_backlog_loses_nothing(tmp_path, burners, processes, ros_
     try:
         # the burst goes out only once the recorder is matched to both balancers' outputs: a
         # balancer that stops before discovery matched it publishes its backlog to nobody
-        deadline = time.monotonic() + 120
-        while ((any(p.get_subscription_count() < 1 for p in pubs.values())
-                or any(matched.get(r, 0) < 1 for r in MECHANISM))
-               and time.monotonic() < deadline):
-            rclpy.spin_once(ros_node, timeout_sec=0.1)
+        def graph():
+            return (tuple(p.get_subscription_count() for p in pubs.values()),
+                    tuple(matched.get(r, 0) for r in MECHANISM))
+        wait_for(lambda: min(graph()[0]) >= 1 and min(graph()[1]) >= 1, graph,
+                 spin=spinner(ros_node, 0.1), what='the balancers matched both ways')
         assert matched == {r: 1 for r in MECHANISM}, matched
         assert said == {r: 'waiting for subscribers (1 of 2 matched)' for r in MECHANISM}
         for r in MECHANISM:                    # a burst, far faster than a balancer takes it
             for m in msgs[r]:
                 pubs[r].publish(m)
-            assert pubs[r].wait_for_all_acked(Duration(seconds=120))
+            wait_for(lambda: pubs[r].wait_for_all_acked(Duration(seconds=0.5)),
+                     lambda: cpu_ticks(balancers[r].pid), what=f'{r}: the burst acknowledged')
             balancers[r].send_signal(signal.SIGTERM)     # every state is in its queue now
-        codes = {r: proc.wait(700) for r, proc in balancers.items()}
+        codes = {r: wait_process(proc, activity(proc)) for r, proc in balancers.items()}
     finally:
         ros_node.destroy_subscription(diag)
         for p in pubs.values():
             ros_node.destroy_publisher(p)
     assert codes == {r: 0 for r in MECHANISM}
-    assert stop_process(recorder, timeout=60) == 0
+    assert stop(recorder) == 0
     _, bt = read_stream(tmp_path / 'backlog', {}, out_topic)
     for r in MECHANISM:
         st = json.loads((tmp_path / f'{r}.json').read_text())
