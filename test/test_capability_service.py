@@ -49,8 +49,8 @@ def analyser(processes, caller, tmp_path_factory):
               ns=NS)
     processes('gravbal_analysis', 'analyser', params={'design': 'thesis', 'output_dir': str(out)},
               ns=THESIS)
-    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture', 90.0), 'no analyser'
-    assert caller.wait(EvaluateWorkspace, f'{THESIS}/evaluate_workspace', 90.0)
+    assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture'), 'no analyser'
+    assert caller.wait(EvaluateWorkspace, f'{THESIS}/evaluate_workspace')
     return out
 
 
