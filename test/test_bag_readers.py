@@ -21,7 +21,6 @@ import json
 import os
 import re
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +33,7 @@ from rosbags.highlevel import AnyReader
 from gravbal_analysis.bag.reader import bag_summary, read_metadata
 from gravbal_analysis.nodes.client import ServiceCaller, executable, reaped, start_up
 from gravbal_msgs.srv import EvaluatePosture
+from waiting import STARTUP_S, communicate, run
 
 ROOT = Path(__file__).resolve().parents[1]
 DECODE = ROOT / 'foxglove' / 'decode_bag.mjs'
@@ -45,8 +45,7 @@ def foxglove_decode(bag: Path) -> dict:
     if shutil.which('node') is None or not (ROOT / 'node_modules' / '@mcap' / 'core').is_dir():
         pytest.fail('node or node_modules missing: scripts/setup.sh runs `npm ci`')
     files = sorted(str(p) for p in bag.glob('*.mcap'))
-    res = subprocess.run(['node', str(DECODE), '--every', str(EVERY), *files], cwd=ROOT,
-                         capture_output=True, text=True, timeout=600)
+    res = run(['node', str(DECODE), '--every', str(EVERY), *files], cwd=ROOT)
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout)
 
@@ -103,13 +102,14 @@ def same(a, b, path=''):
         assert a == b, (path, a, b)
 
 
-def check_every_reader(bag: Path, events_expected: bool):
+def check_every_reader(bag: Path, events_expected: bool, fox: dict | None = None):
+    """``fox``: the bag's foxglove_decode, when a fixture already has it."""
     meta = {t: n for t, (_, n) in bag_summary(bag).items()}
     info = read_metadata(bag)      # rosbag2 Jazzy writes every topic's type hash
     assert all(t['topic_metadata']['type_description_hash'].startswith('RIHS01_')
                for t in info['topics_with_message_count'])
     types = {t: typ for t, (typ, _) in bag_summary(bag).items()}
-    fox = foxglove_decode(bag)
+    fox = foxglove_decode(bag) if fox is None else fox
     topics = {}
     for f in fox['files']:
         assert f['indexed'], f['indexed_error']        # the viewer's indexed reader opens it
@@ -163,14 +163,14 @@ def run_up(out: Path, ros_node, duration=8.0):
     proc, lines = start_up(['--output-dir', str(out),
                             '--log-dir', str(out / 'logs'),
                             '--duration', str(duration)],
-                           timeout=120)
+                           timeout=STARTUP_S)
     with reaped(proc):
         caller = ServiceCaller(ros_node)
         for k in range(3):
             r = caller.call(EvaluatePosture, '/evaluate_posture', robot='puma560',
                             mechanism='counterweight', position=[0.1 * k, -0.5, 3.0])
             assert r.success, r.message
-        rest, _ = proc.communicate(timeout=180)
+        rest, _ = communicate(proc, out)
     assert proc.returncode == 0, ''.join(lines) + rest
     (bag,) = [p for p in out.glob('gravbal_*') if p.is_dir()]
     return bag, ''.join(lines) + rest
@@ -186,9 +186,9 @@ def up_bag(tmp_path_factory, ros_node):
 @pytest.fixture(scope='module')
 def demo_bag(tmp_path_factory):
     out = tmp_path_factory.mktemp('demo')
-    cmd = executable('gravbal_analysis', 'gravbal') + ['demo', '--output-dir', str(out)]
-    res = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True,
-                         timeout=900)
+    cmd = executable('gravbal_analysis', 'gravbal') + ['demo', '--output-dir', str(out),
+                                                       '--timeout', f'{STARTUP_S:g}']
+    res = run(cmd, out, env=dict(os.environ))
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     (bag,) = [p for p in out.glob('gravbal_*') if p.is_dir()]
     return bag
@@ -203,8 +203,14 @@ def test_up_bag_of_both_robots_decodes_in_every_reader(up_bag):
         'messages'] == 6        # a request and a reply event per call
 
 
-def test_demo_bag_decodes_in_every_reader(demo_bag):
-    check_every_reader(demo_bag, events_expected=True)
+@pytest.fixture(scope='module')
+def demo_fox(demo_bag):
+    """Foxglove's decode of the demo's bag, once for the tests that read it."""
+    return foxglove_decode(demo_bag)
+
+
+def test_demo_bag_decodes_in_every_reader(demo_bag, demo_fox):
+    check_every_reader(demo_bag, events_expected=True, fox=demo_fox)
 
 
 PATH = re.compile(r'^(?P<topic>/[A-Za-z0-9_/]+?)(?:\{(?P<field>\w+)=="(?P<value>[^"]*)"\})?'
@@ -239,7 +245,7 @@ def panel_ids(tree):
                 yield from panel_ids(tree[k])
 
 
-def test_foxglove_layout_paths_resolve_on_the_demo_bag(demo_bag):
+def test_foxglove_layout_paths_resolve_on_the_demo_bag(demo_fox):
     layout = json.loads(LAYOUT.read_text())
     ids = set(panel_ids(layout['layout']))
     for cfg in layout['configById'].values():          # tabs hold layouts of their own
@@ -247,8 +253,7 @@ def test_foxglove_layout_paths_resolve_on_the_demo_bag(demo_bag):
             ids |= set(panel_ids(tab['layout']))
     assert ids <= set(layout['configById'])
     samples = {}
-    fox = foxglove_decode(demo_bag)
-    for f in fox['files']:
+    for f in demo_fox['files']:
         for t, v in f['topics'].items():
             samples.setdefault(t, []).extend(m for _, m in v['samples'])
     paths = list(layout_paths(layout['configById']))
@@ -319,11 +324,12 @@ def with_event_schemas(src: Path, dst: Path, form):
         fp.with_suffix('.new').replace(fp)
 
 
-def event_outcomes(bag: Path):
-    """What Foxglove, rosbags and mcap_ros2 do with the bag's service events."""
+def event_outcomes(bag: Path, decoded: dict | None = None):
+    """What Foxglove, rosbags and mcap_ros2 do with the bag's service events (``decoded``: the
+    bag's foxglove_decode, when a fixture already has it)."""
     events = [t for t, (_, n) in bag_summary(bag).items() if t.endswith('_service_event') and n]
     fox = {}
-    for f in foxglove_decode(bag)['files']:
+    for f in (foxglove_decode(bag) if decoded is None else decoded)['files']:
         for t in events:
             v = f['topics'][t]
             fox[t] = 'decodes' if v['decoded'] == v['messages'] else v['error']
@@ -353,11 +359,11 @@ def event_outcomes(bag: Path):
     return events, fox, ros, m2
 
 
-def test_service_event_forms_compared_on_every_reader(demo_bag, tmp_path):
+def test_service_event_forms_compared_on_every_reader(demo_bag, demo_fox, tmp_path):
     """The comparison of bag/schema.py's table, on the demo's bag: gravbal's ros2idl form is
     read by Foxglove and rosbags; rosbag2's SRV form by neither; a .msg text by Foxglove only;
     mcap_ros2 reads none."""
-    events, fox, ros, m2 = event_outcomes(demo_bag)
+    events, fox, ros, m2 = event_outcomes(demo_bag, demo_fox)
     assert len(events) == 4
     assert set(fox.values()) == {'decodes'} and set(ros.values()) == {'decodes'}
     assert set(m2.values()) == {'DecoderNotFoundError'}

@@ -11,6 +11,7 @@ discovery on localhost unless told otherwise.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import time
@@ -195,7 +196,8 @@ def _print_delta(caller):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='gravbal-demo', description=__doc__.splitlines()[0])
-    ap.add_argument('--timeout', type=float, default=60.0, help='seconds to wait for the analyser')
+    ap.add_argument('--timeout', type=float, default=60.0,
+                    help='seconds to wait for the analyser, and for each of its answers')
     ap.add_argument('--output-dir', default='output', help='where the plots, the bag and the '
                     'node logs go (default ./output)')
     ap.add_argument('--params', help='suite parameter YAML (default: config/gravbal.yaml)')
@@ -225,6 +227,8 @@ def main(argv=None) -> int:
     rclpy.init()
     node = rclpy.create_node('gravbal_demo')
     caller = ServiceCaller(node)
+    # every answer within --timeout (a workspace map takes long on a busy machine), not 30 s
+    caller.call = functools.partial(caller.call, timeout=args.timeout)
     t0 = time.monotonic()
     try:
         if not caller.wait(EvaluatePosture, 'evaluate_posture', args.timeout):
