@@ -230,7 +230,13 @@ def test_damaged_bag_plays_and_reindexes_without_losing_a_message(
     shutil.copytree(src, bag)
     want = damage(bag, chunks, kind)
     assert [m.sequence for m in read_bag(bag)] == want         # readable before
+    # a closed file's info reads its summary and record layout, nothing decompressed: it sees
+    # every damage but a byte inside a chunk's compressed records, which --verify's chunk CRCs
+    # find (the player and reindex check every CRC)
     info = gravbal('bag', 'info', str(bag))
+    assert info.returncode == 0, info.stderr
+    assert ('NOT CLOSED' in info.stdout) == (kind != 'chunk'), info.stdout
+    info = gravbal('bag', 'info', '--verify', str(bag))
     assert info.returncode == 0, info.stderr
     assert 'NOT CLOSED' in info.stdout and 'gravbal bag reindex' in info.stdout
     assert re.search(rf'{JS}\s+{len(want)}\s', info.stdout), info.stdout
