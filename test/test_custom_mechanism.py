@@ -9,7 +9,6 @@ balancer's /balance_torque its residual equals g(q) + k (q_j - q0) = g(q) - tau(
 of g, with g(q) from this test's own Pinocchio computeGeneralizedGravity calls.
 """
 import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ from gravbal_analysis.analysis import sweep as sw
 from gravbal_analysis.nodes.client import ActionCaller, executable
 from gravbal_analysis.robots.loader import load_robot
 
-from waiting import wait_for
+from waiting import run, wait_for
 
 PLUGIN_DIR = Path(__file__).resolve().parents[1] / 'src' / 'gravbal_analysis' / 'test'
 NS = '/custom_mech'
@@ -158,7 +157,7 @@ def test_balance_torque_of_the_balancer(nodes, caller, ros_node):
 def test_a_module_that_does_not_import_stops_the_node_with_the_reason(node):
     cmd = executable('gravbal_analysis', node) + [
         '--ros-args', '-p', 'mechanism_modules:=[no_such_mechanism_module]']
-    p = subprocess.run(cmd, env=dict(os.environ), capture_output=True, text=True, timeout=120)
+    p = run(cmd, env=dict(os.environ), what=f'{node} with a module that does not import')
     assert p.returncode == 2, p.stderr
     assert "cannot import 'no_such_mechanism_module': ModuleNotFoundError" in p.stderr, p.stderr
     assert 'Traceback' not in p.stderr

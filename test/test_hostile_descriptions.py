@@ -30,7 +30,7 @@ from gravbal_msgs.srv import EvaluatePosture
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/test'))
 from example_robots import FullModel, urdf_path  # noqa: E402
-from waiting import wait_for  # noqa: E402
+from waiting import STALL_S, wait_for  # noqa: E402
 
 NS = '/hostile'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -130,7 +130,8 @@ def setup(processes, caller, ros_node):
 
 def _evaluate(caller, robot):
     q = Q_UR5 if robot == 'ur5' else Q_PUMA
-    return caller.call(EvaluatePosture, f'{NS}/evaluate_posture', timeout=120.0, robot=robot,
+    return caller.call(EvaluatePosture, f'{NS}/evaluate_posture', timeout=4 * STALL_S,
+                       robot=robot,
                        mechanism='counterweight', position=q)
 
 
@@ -162,7 +163,7 @@ def test_hostile_descriptions_are_refused_and_the_robots_served_stay(setup, call
         publish(s['pub'], doc)
 
         def reason():
-            r = caller.call(EvaluatePosture, f'{NS}/evaluate_posture', timeout=120.0,
+            r = caller.call(EvaluatePosture, f'{NS}/evaluate_posture', timeout=4 * STALL_S,
                             robot='nobody', mechanism='none', position=[0.0])
             return r.message.partition('not loaded: /robot_description: ')[2]
         got = wait_for(lambda: want in reason(), reason, what=f'{case}: the analyser refusing')
@@ -173,7 +174,8 @@ def test_hostile_descriptions_are_refused_and_the_robots_served_stay(setup, call
         pub = ros_node.create_publisher(String, topic, LATCHED)
         try:
             publish(pub, doc)
-            r = caller.call(SetParameters, f'{NS}/balancer/set_parameters', timeout=300.0,
+            r = caller.call(SetParameters, f'{NS}/balancer/set_parameters',
+                            timeout=10 * STALL_S,
                             parameters=[Parameter(name='robot', value=ParameterValue(
                                 type=ParameterType.PARAMETER_STRING, string_value=topic))])
         finally:
