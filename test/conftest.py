@@ -12,8 +12,8 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import rclpy  # noqa: E402
 
-from gravbal_analysis.nodes.client import ServiceCaller, executable, start_node, stop_process  # noqa: E402
-from waiting import STALL_S, STARTUP_S  # noqa: E402
+from gravbal_analysis.nodes.client import ServiceCaller, executable, start_node  # noqa: E402
+from waiting import STALL_S, STARTUP_S, stop_all  # noqa: E402
 
 
 class Caller(ServiceCaller):
@@ -58,5 +58,4 @@ def processes():
         return proc
 
     yield start
-    for p in started:
-        stop_process(p, timeout=STALL_S)
+    stop_all(started)            # at once: one after another, each waits for the others

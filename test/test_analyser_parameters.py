@@ -14,10 +14,10 @@ from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-from gravbal_analysis.nodes.client import executable, stop_process
+from gravbal_analysis.nodes.client import executable
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
                               ProjectServiceLife)
-from waiting import STALL_S, Stalled, run, spinner, wait_count, wait_for
+from waiting import STALL_S, Stalled, run, spinner, stop_all, wait_count, wait_for
 
 POSTURE = [0.0, -0.5, 3.0]
 PUMA_FILE = Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/data/puma560.yaml'
@@ -78,8 +78,7 @@ _started = []
 @pytest.fixture(scope='module', autouse=True)
 def _stop_started():
     yield
-    for p in _started:
-        stop_process(p, timeout=STALL_S)
+    stop_all(_started)
 
 
 @pytest.fixture(scope='module')

@@ -29,10 +29,10 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from gravbal_analysis.bag.reader import bag_summary, read_bag
-from gravbal_analysis.nodes.client import executable, reaped, start_node, start_up, stop_process
+from gravbal_analysis.nodes.client import executable, reaped, start_node, start_up
 from test_bag_readers import foxglove_decode
 from waiting import (STALL_S, STARTUP_S, Stalled, communicate, cpu_ticks, run, spinner, stop,
-                     wait_count, wait_for, wait_process)
+                     stop_all, wait_count, wait_for, wait_process)
 from waiting import wait_subscribers as _wait_subscribers
 
 JS = '/puma560/joint_states'
@@ -59,8 +59,7 @@ def procs():
         started.append(proc)
         return proc
     yield start
-    for p in started:
-        stop_process(p, timeout=STALL_S)
+    stop_all(started)
 
 
 def record(procs, out, name, **params):

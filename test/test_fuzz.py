@@ -27,10 +27,10 @@ from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-from gravbal_analysis.nodes.client import executable, start_node, stop_process
+from gravbal_analysis.nodes.client import executable, start_node
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
                               ProjectServiceLife)
-from waiting import STALL_S
+from waiting import STALL_S, stop_all
 
 SEED = 20260913
 N_REQUESTS = 2000            # over the four services
@@ -408,8 +408,7 @@ def started(caller, tmp_path_factory):
         assert caller.wait(EvaluatePosture, f'{NS}/evaluate_posture')
         yield procs
     finally:
-        for p in procs.values():
-            stop_process(p, timeout=STALL_S)
+        stop_all(procs.values())
 
 
 def test_hostile_requests_and_parameters_on_the_analyser(started, caller, files):

@@ -74,3 +74,29 @@ def test_a_process_that_hangs_fails_on_a_stall():
     with pytest.raises(Stalled, match='stalled'):
         communicate(proc, stall_s=STALL, startup_s=20 * STALL)
     assert proc.returncode is not None          # killed, not left running
+
+
+def test_stop_all_signals_every_process_at_once_and_returns_their_codes():
+    import subprocess
+    import sys
+    from waiting import stop_all
+    # each child exits 3 on SIGTERM only after the OTHER one has gone: one after another, the
+    # first would never stop; at once, both do
+    code = ('import os, signal, sys, time\n'
+            'signal.signal(signal.SIGTERM, lambda *a: setattr(sys, "stopping", True))\n'
+            'other = int(sys.argv[1]) if len(sys.argv) > 1 else 0\n'
+            'print("ready", flush=True)\n'
+            'while not getattr(sys, "stopping", False): time.sleep(0.01)\n'
+            'while other and os.path.exists(f"/proc/{other}"): time.sleep(0.01)\n'
+            'sys.exit(3)\n')
+    b = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    a = subprocess.Popen([sys.executable, '-c', code, str(b.pid)], stdout=subprocess.PIPE,
+                         text=True)
+    try:
+        assert a.stdout.readline() == b.stdout.readline() == 'ready\n'   # handlers installed
+        assert stop_all([a, b], stall_s=10 * STALL) == [3, 3]
+    finally:
+        for p in (a, b):
+            if p.poll() is None:
+                p.kill()
+                p.wait()

@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 import time
 
-__all__ = ['STALL_S', 'STARTUP_S', 'Stalled', 'wait_for', 'wait_count', 'wait_process',
+__all__ = ['STALL_S', 'STARTUP_S', 'Stalled', 'wait_for', 'wait_count', 'wait_process', 'stop_all',
            'spinner', 'wait_graph', 'wait_subscribers', 'wait_publishers', 'wait_future',
            'cpu_ticks', 'activity', 'communicate', 'run', 'read_lines', 'stop']
 
@@ -228,3 +228,26 @@ def stop(proc, **kw) -> int:
             proc.wait()
             raise
     return proc.wait()
+
+
+def stop_all(procs, **kw) -> list:
+    """Stop several node processes: SIGTERM to all at once, then each waited for while it is
+    active (a stall kills it). Returns the exit codes. One after another, a producer would wait
+    for the acknowledgements of a consumer already stopped (until Fast DDS's 20 s lease drops
+    it) and a consumer would drain a producer that still publishes (until its stop_timeout):
+    50 s for a simulator and a balancer, against 0.5 s at once."""
+    procs = list(procs)
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    kw.setdefault('startup_s', STALL_S)
+    kw.setdefault('poll_s', 0.1)
+    codes = []
+    for p in procs:
+        if p.poll() is None:
+            try:
+                wait_process(p, activity(p), **kw)
+            except Stalled:
+                p.kill()
+        codes.append(p.wait())
+    return codes
