@@ -76,27 +76,26 @@ def test_a_process_that_hangs_fails_on_a_stall():
     assert proc.returncode is not None          # killed, not left running
 
 
-def test_stop_all_signals_every_process_at_once_and_returns_their_codes():
+def test_stop_all_signals_every_process_at_once_and_returns_their_codes(tmp_path):
     import subprocess
     import sys
     from waiting import stop_all
-    # each child exits 3 on SIGTERM only after the OTHER one has gone: one after another, the
-    # first would never stop; at once, both do
+    # a child exits 3 on SIGTERM once the file of the other child's SIGTERM exists: signalled
+    # one after another, the first would never stop; at once, both do
     code = ('import os, signal, sys, time\n'
-            'signal.signal(signal.SIGTERM, lambda *a: setattr(sys, "stopping", True))\n'
-            'other = int(sys.argv[1]) if len(sys.argv) > 1 else 0\n'
+            'mine, other = sys.argv[1], sys.argv[2]\n'
+            'signal.signal(signal.SIGTERM, lambda *a: open(mine, "w").close())\n'
             'print("ready", flush=True)\n'
-            'while not getattr(sys, "stopping", False): time.sleep(0.01)\n'
-            'while other and os.path.exists(f"/proc/{other}"): time.sleep(0.01)\n'
+            'while not (os.path.exists(mine) and os.path.exists(other)): time.sleep(0.01)\n'
             'sys.exit(3)\n')
-    b = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
-    a = subprocess.Popen([sys.executable, '-c', code, str(b.pid)], stdout=subprocess.PIPE,
-                         text=True)
+    fa, fb = str(tmp_path / 'a'), str(tmp_path / 'b')
+    procs = [subprocess.Popen([sys.executable, '-c', code, x, y], stdout=subprocess.PIPE,
+                              text=True) for x, y in ((fa, fb), (fb, fa))]
     try:
-        assert a.stdout.readline() == b.stdout.readline() == 'ready\n'   # handlers installed
-        assert stop_all([a, b], stall_s=10 * STALL) == [3, 3]
+        assert [p.stdout.readline() for p in procs] == ['ready\n'] * 2   # handlers installed
+        assert stop_all(procs, stall_s=10 * STALL) == [3, 3]
     finally:
-        for p in (a, b):
+        for p in procs:
             if p.poll() is None:
                 p.kill()
                 p.wait()
