@@ -185,15 +185,17 @@ def _decompress(compression: str, payload: bytes, size: int) -> bytes:
     return lz4.frame.decompress(payload)
 
 
-def _chunk_records(body: bytes):
-    """The uncompressed records of a Chunk body; raises ValueError when it is not intact."""
+def _chunk_fields(body):
+    """(compression, uncompressed size, CRC, offset of the records) of a Chunk body (bytes or
+    a memoryview), its own fields checked (lengths, a known compression), nothing
+    decompressed; raises ValueError when they disagree."""
     if len(body) < 8 * 3 + 4 + 4:
         raise ValueError('chunk too short')
     _, _, usize, crc, clen = struct.unpack_from('<QQQII', body, 0)
     if clen > 8:
         raise ValueError('bad compression name length')
     off = 32
-    compression = body[off:off + clen].decode('ascii', errors='replace')
+    compression = bytes(body[off:off + clen]).decode('ascii', errors='replace')
     if compression not in _COMPRESSIONS:
         raise ValueError(f'unknown compression {compression!r}')
     off += clen
@@ -203,6 +205,12 @@ def _chunk_records(body: bytes):
     off += 8
     if off + rlen != len(body) or usize > _MAX_RECORD:
         raise ValueError('chunk lengths disagree')
+    return compression, usize, crc, off
+
+
+def _chunk_records(body: bytes):
+    """The uncompressed records of a Chunk body; raises ValueError when it is not intact."""
+    compression, usize, crc, off = _chunk_fields(body)
     try:
         records = _decompress(compression, body[off:], usize)
     except Exception as exc:     # noqa: BLE001 - any decompression failure is damage
@@ -432,19 +440,6 @@ def _library(data, end: int) -> str:
     return rs.read_prefixed_string()
 
 
-def _chunk_header_ok(body) -> bool:
-    """A Chunk body's own fields agree (lengths, a known compression), nothing decompressed."""
-    if len(body) < 8 * 3 + 4 + 4:
-        return False
-    usize, clen = struct.unpack_from('<Q', body, 16)[0], struct.unpack_from('<I', body, 28)[0]
-    if clen > 8 or 32 + clen + 8 > len(body) or usize > _MAX_RECORD:
-        return False
-    if bytes(body[32:32 + clen]).decode('ascii', errors='replace') not in _COMPRESSIONS:
-        return False
-    (rlen,) = struct.unpack_from('<Q', body, 32 + clen)
-    return 32 + clen + 8 + rlen == len(body)
-
-
 def _indexed(p: Path, data, verify: bool = True) -> FileScan | None:
     """``scan_indexed`` on the file's bytes (module doc)."""
     scan = FileScan(p, len(data))
@@ -467,8 +462,8 @@ def _indexed(p: Path, data, verify: bool = True) -> FileScan | None:
                     return None               # no CRC: nothing proves it intact
                 if verify:
                     _chunk_records(data[b0:b1])
-                elif not _chunk_header_ok(memoryview(data)[b0:b1]):
-                    return None
+                else:
+                    _chunk_fields(memoryview(data)[b0:b1])
                 chunks += 1
             elif op in (OP_SCHEMA, OP_CHANNEL):
                 r = _parse(Schema if op == OP_SCHEMA else Channel, data[b0:b1])
