@@ -20,7 +20,6 @@ import pytest
 import rclpy
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -30,12 +29,10 @@ from gravbal_msgs.srv import EvaluatePosture
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/test'))
 from example_robots import FullModel, urdf_path  # noqa: E402
+from test_robot_description_topic import LATCHED, STATES  # noqa: E402  (the same QoS)
 from waiting import STALL_S, wait_for  # noqa: E402
 
 NS = '/hostile'
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STATES = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 Q_UR5 = [0.3, -1.1, 1.4, -0.6, 0.8, 0.2]
 Q_PUMA = [0.0, -0.5, 3.0]
 UR5_JOINTS = ['shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
