@@ -12,7 +12,8 @@ bytes as fast as it can for a few seconds (reliable, keep-last 1000), and in the
 
 Throughput is what the receiver got per second; the publisher's rate is shown for reference.
 
-    source scripts/env.sh && python bench/bench_recorder.py [--seconds 5] [--sizes 64 1024 16384 262144]
+    source scripts/env.sh
+    python bench/bench_recorder.py [--seconds 5] [--sizes 64 1024 16384 262144]
 """
 from __future__ import annotations
 

@@ -231,8 +231,8 @@ def run_suite(args, recorder_tree=None) -> dict:
     js_bag = {r: [] for r in ROBOTS}
     bt_bag = {r: set() for r in ROBOTS}
     js_rx = {r: [] for r in ROBOTS}
-    for m in read_bag(suite.bag_path, {'/balance_torque'} | {f'/{r}/joint_states'
-                                                              for r in ROBOTS}):
+    topics = {'/balance_torque'} | {f'/{r}/joint_states' for r in ROBOTS}
+    for m in read_bag(suite.bag_path, topics):
         if m.topic == '/balance_torque':
             b = deserialize_message(m.data, BalanceTorque)
             bt_bag[b.robot].add(b.header.stamp.sec * 1_000_000_000 + b.header.stamp.nanosec)

@@ -13,6 +13,6 @@ def test_readme_lists_every_analyser_parameter_as_declared():
     table = markdown_table(PARAMETERS)
     assert table in section, f'update README.md, "Analyser parameters", to:\n{table}'
     assert {p.name for p in PARAMETERS} >= {'robots', 'design', 'counterweight_distances',
-                                             'output_dir', 'error_signs', 'deterioration_method',
-                                             'counterweight_wear_ratio',
-                                             'parallelogram_wear_ratio'}
+                                            'output_dir', 'error_signs', 'deterioration_method',
+                                            'counterweight_wear_ratio',
+                                            'parallelogram_wear_ratio'}

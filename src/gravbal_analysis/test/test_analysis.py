@@ -47,7 +47,8 @@ def test_counterweights_worsen_parallelograms_improve(analyzers, rng):
 def test_report_fields(analyzers):
     r = evaluate_posture(analyzers, 'puma560', 'parallelogram', [0.0, -0.5, 3.0])
     assert r.maneuverability_ratio == pytest.approx(
-        (r.acceleration_radius - r.acceleration_radius_unbalanced) / r.acceleration_radius_unbalanced)
+        (r.acceleration_radius - r.acceleration_radius_unbalanced)
+        / r.acceleration_radius_unbalanced)
     assert r.acceleration_radius == r.acceleration_radius_as_built
     assert np.allclose(np.add(r.residual_torque, r.compensation_torque), r.gravity_torque)
     assert not r.singular and r.message.startswith('ok: end point at (')
@@ -74,7 +75,8 @@ def test_bad_requests(analyzers, kwargs, match):
 
 
 def test_singular_posture_reports_zero_with_flag(analyzers):
-    r = evaluate_posture(analyzers, 'puma560', 'counterweight', [0.0, -0.4, np.arctan2(-0.4331, 0.0203)])
+    q = [0.0, -0.4, np.arctan2(-0.4331, 0.0203)]
+    r = evaluate_posture(analyzers, 'puma560', 'counterweight', q)
     assert r.singular and r.acceleration_radius == 0.0 and r.acceleration_radius_unbalanced == 0.0
     assert r.maneuverability_ratio == 0.0 and 'singular' in r.message
 
@@ -89,4 +91,5 @@ def test_aged_posture(analyzers):
     assert r.deterioration_rate == pytest.approx(
         (r.acceleration_radius_as_built - r.acceleration_radius) / r.acceleration_radius_as_built)
     new = evaluate_posture(analyzers, 'puma560', 'none', [0.0, -0.5, 2.5], service_years=0.0)
-    assert new.deterioration_rate == 0.0 and new.acceleration_radius == new.acceleration_radius_as_built
+    assert new.deterioration_rate == 0.0
+    assert new.acceleration_radius == new.acceleration_radius_as_built

@@ -135,13 +135,14 @@ def event_cdr(store, k):
         robot='puma560', mechanism='counterweight', position=np.array([0.1 * k, -0.5, 3.0]),
         velocity=np.zeros(0), service_years=0.0, torque_bound='ellipsoid', payload=0.0)
     fields = dict(store.fielddefs[f'{name}_Response'][1])
+
     def value(d):            # (nodetype, details): 1 base (type, bound), 3/4 array/sequence
         if d[0] in (3, 4):
             return np.zeros(3)
         return {'string': 'ok', 'bool': True}.get(d[1][0], 1.5)
     resp = store.types[f'{name}_Response'](**{f: value(d) for f, d in fields.items()})
     ev = t[f'{name}_Event'](info=info, request=[req] if k % 2 == 0 else [],
-                           response=[resp] if k % 2 else [])
+                            response=[resp] if k % 2 else [])
     return store.serialize_cdr(ev, f'{name}_Event')
 
 
@@ -260,7 +261,7 @@ def _same_bag_bytes(a, b):
 
 
 @pytest.mark.parametrize('kw', [{'chunk_size': 7_000}, {'chunk_size': 10_000,
-                                                         'max_bag_size': 60_000}])
+                                                        'max_bag_size': 60_000}])
 def test_write_batch_writes_the_file_write_writes(tmp_path, kw):
     """Batches of random sizes (two topics interleaved, chunks completed inside batches) give
     the bytes of ``write`` called for each message in turn; every message reads back."""

@@ -27,7 +27,7 @@ A, R, PB, DB, PS, DS = ('/analyser', '/recorder', '/puma560/balancer', '/delta/b
 def write(tmp_path, sections, name='suite.yaml'):
     path = tmp_path / name
     path.write_text(yaml.safe_dump({k: {'ros__parameters': v} for k, v in sections.items()},
-                                  sort_keys=False))
+                                   sort_keys=False))
     return path
 
 
@@ -117,7 +117,7 @@ def test_extra_nodes_output_and_log_dir(tmp_path):
         (DS, 'gravbal_sim', 'sim', '/delta', 'sim',
          {'autostart': False, 'wait_for_subscribers': 1})]      # the recorder only
     assert ready_counts(plan) == {'/puma560/joint_states': 3, '/delta/joint_states': 1,
-                                '/balance_torque': 1, '/cw/balance_torque': 1}
+                                  '/balance_torque': 1, '/cw/balance_torque': 1}
     assert plan.hold == ((PB, '/balance_torque'), ('/cw/balancer', '/cw/balance_torque'),
                          (PS, '/puma560/joint_states'), (DS, '/delta/joint_states'))
     assert plan.stop == ((PS, DS), ('/replay/player',), (PB, '/cw/balancer'),

@@ -32,7 +32,8 @@ def lagrange_torque(T, V, q0, v0, a0, jerk):
 
     ht, hq = 1e-4, 1e-6
     dp_dt = (momentum(*path(ht)) - momentum(*path(-ht))) / (2 * ht)
-    dL_dq = np.array([((T(q0 + hq * e, v0) - V(q0 + hq * e)) - (T(q0 - hq * e, v0) - V(q0 - hq * e)))
+    dL_dq = np.array([((T(q0 + hq * e, v0) - V(q0 + hq * e))
+                       - (T(q0 - hq * e, v0) - V(q0 - hq * e)))
                       / (2 * hq) for e in np.eye(n)])
     return dp_dt - dL_dq
 

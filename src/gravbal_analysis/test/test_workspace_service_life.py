@@ -6,7 +6,7 @@ import pytest
 
 from gravbal_analysis.core.errors import RequestError
 from gravbal_analysis.analysis.workspace import (MAX_POINTS, default_region, grid, make_region,
-                                        resolve_plot_path)
+                                                 resolve_plot_path)
 
 
 def test_default_region_is_away_from_singularities(puma_desc, puma):
@@ -101,6 +101,6 @@ def test_first_order_option_is_close_to_exact():
     q = [0.0, -0.4, 2.3]
     exact = make_analyzer('puma560').report('none', q, service_years=12.0)
     first = make_analyzer('puma560', deterioration_method='first_order').report('none', q,
-                                                                           service_years=12.0)
+                                                                                service_years=12.0)
     assert first.deterioration_rate == pytest.approx(exact.deterioration_rate, abs=1e-5)
     assert first.deterioration_rate != exact.deterioration_rate

@@ -335,7 +335,8 @@ def _cartesian_segments(r, v, a, name):
             ang = math.radians(float(s['arc']['angle_deg']))
             rad = float(np.linalg.norm(p - c))
             if rad == 0 or abs(np.dot(p - c, n)) > 1e-9 * max(rad, 1.0):
-                raise ValueError(f'{what}: the start point must lie in the arc\'s plane, off centre')
+                raise ValueError(f'{what}: the start point must lie in the arc\'s plane, '
+                                 'off centre')
             # tangential and centripetal acceleration each <= a / sqrt 2, so |acc| <= a
             v_arc = min(v, math.sqrt(a * rad / math.sqrt(2)))
             seg = _arc(p, c, n, ang, smooth_profile(abs(ang) * rad, v_arc, a / math.sqrt(2)))

@@ -29,7 +29,7 @@ def test_the_cycle_stays_inside_the_limits_and_closes(robot):
     p, v, a = traj.sample_many(t)
     lo, hi = robot.position_limits
     assert np.all(p >= np.maximum(lo, -np.pi) - 1e-12) and np.all(p <= np.minimum(hi, np.pi)
-                                                                   + 1e-12)
+                                                                  + 1e-12)
     assert np.all(np.ptp(p, axis=0) > 0.0)                        # every joint moves
     vmax = robot.velocity_limits
     assert np.all(np.abs(v) <= 0.5 * vmax + 1e-12)

@@ -142,8 +142,10 @@ def test_fig14_path_is_the_delta_data_files_reconstruction():
 def test_bad_specs_are_rejected(tmp_path):
     f = tmp_path / 't.yaml'
     f.write_text('speed_levels: {s: {a: 1.0, v: 1.0}}\ntrajectories:\n'
-                 '  a: {robot: puma560, space: joint, waypoints: [{q: [0, 0, 0]}, {q: [1, 1], move: 1}]}\n'
-                 '  b: {robot: puma560, space: joint, waypoints: [{q: [0, 0, 0]}, {q: [1, 1, 1], move: -1}]}\n'
+                 '  a: {robot: puma560, space: joint,\n'
+                 '      waypoints: [{q: [0, 0, 0]}, {q: [1, 1], move: 1}]}\n'
+                 '  b: {robot: puma560, space: joint,\n'
+                 '      waypoints: [{q: [0, 0, 0]}, {q: [1, 1, 1], move: -1}]}\n'
                  '  c: {robot: delta, space: cartesian, speed_levels: [s], start: [0, 0, 0],'
                  ' segments: [{line: [0, 0, 1]}]}\n')
     specs = load_trajectories(f)

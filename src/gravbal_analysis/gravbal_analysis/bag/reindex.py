@@ -86,8 +86,8 @@ def _compress(compression: str, data: bytes) -> tuple:
 
 def _write(tmp: Path, scan, keep, compression: str, chunk_size: int = CHUNK_SIZE):
     """The new file: header, schemas and channels (before the first chunk and in the summary),
-    the messages of ``keep`` in their order in chunks of about ``chunk_size`` bytes, each followed by
-    its message indexes, then DataEnd, the summary (schemas, channels, statistics, chunk
+    the messages of ``keep`` in their order in chunks of about ``chunk_size`` bytes, each followed
+    by its message indexes, then DataEnd, the summary (schemas, channels, statistics, chunk
     indexes, summary offsets) and the footer with the summary's CRC: the layout of ``mcap``'s
     own Writer (whose records this uses for everything but the messages and their indexes,
     which are packed here: mcap's per-message writing costs more than the rest of a repair).
@@ -324,4 +324,3 @@ def reindex(path, compression: str = 'zstd') -> dict:
         raise BagError(f'{p}: metadata.yaml could not be rewritten ({exc.strerror}); the '
                        'files are ' + ', '.join(r.line() for r in results.values())) from exc
     return results
-

@@ -327,5 +327,3 @@ def write_metadata(path: Path, topics, files, compression: str, custom_data=None
     except OSError:
         tmp.unlink(missing_ok=True)    # never leave a .tmp behind (a full disk)
         raise
-
-

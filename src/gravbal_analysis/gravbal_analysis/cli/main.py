@@ -67,8 +67,8 @@ def cmd_up(args) -> int:
             for w in suite.wait_ready(node, args.timeout, lambda: stop['now']):
                 print(f'warning: {w}', flush=True)
         if not stop['now']:
-            print('running: ' + ', '.join(suite.procs) + (f'; recording to {suite.bag_path}'
-                                                           if suite.bag_path else ''), flush=True)
+            recording = f'; recording to {suite.bag_path}' if suite.bag_path else ''
+            print('running: ' + ', '.join(suite.procs) + recording, flush=True)
         t_end = time.monotonic() + args.duration if args.duration > 0 else float('inf')
         while not stop['now'] and time.monotonic() < t_end:
             time.sleep(0.1)

@@ -74,8 +74,8 @@ def _references(an, mechanism, years, bound, out):
         except RequestError as exc:
             out.write(f'  {label:<22} {exc}\n')
             continue
-        out.write(f'  {label:<22}' + _row(OBJECTIVES, list(obj)) + (f'  ({note})' if note
-                                                                      else '') + '\n')
+        suffix = f'  ({note})' if note else ''
+        out.write(f'  {label:<22}' + _row(OBJECTIVES, list(obj)) + suffix + '\n')
 
 
 def run_local(args, out=sys.stdout) -> int:

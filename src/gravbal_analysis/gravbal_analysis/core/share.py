@@ -1,4 +1,4 @@
-"""Files a package installs under share/<package>/, found from an install or from the source tree."""
+"""Files a package installs under share/<package>/, found from an install or the source tree."""
 from __future__ import annotations
 
 from pathlib import Path

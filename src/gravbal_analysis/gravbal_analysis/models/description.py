@@ -1,8 +1,8 @@
 """Robot descriptions: the one loader of gravbal's robot data files (YAML under ``data/``).
 
-A description is plain data (dataclasses of floats); :mod:`gravbal_analysis.models.serial_arm` turns it
-into a Pinocchio model. The file ``data/puma560.yaml`` documents how Cheng 2011 Tables 2-6 are
-read.
+A description is plain data (dataclasses of floats); :mod:`gravbal_analysis.models.serial_arm`
+turns it into a Pinocchio model. The file ``data/puma560.yaml`` documents how Cheng 2011
+Tables 2-6 are read.
 """
 from __future__ import annotations
 
@@ -98,7 +98,8 @@ class RobotDescription:
         try:
             return self.joint_names.index(name)
         except ValueError:
-            raise KeyError(f'{self.name} has no joint {name!r} (joints: {self.joint_names})') from None
+            raise KeyError(f'{self.name} has no joint {name!r} '
+                           f'(joints: {self.joint_names})') from None
 
 
 def _vec(x, n, what):

@@ -219,8 +219,8 @@ NUMBERS = {
     'inertia': {k: 1 for k in ('ixx', 'ixy', 'ixz', 'iyy', 'iyz', 'izz')},
     'limit': {k: 1 for k in ('lower', 'upper', 'effort', 'velocity')},
     'dynamics': {'damping': 1, 'friction': 1}, 'mimic': {'multiplier': 1, 'offset': 1},
-    'safety_controller': {k: 1 for k in ('soft_lower_limit', 'soft_upper_limit', 'k_position',
-                                          'k_velocity')},
+    'safety_controller': {k: 1 for k in ('soft_lower_limit', 'soft_upper_limit',
+                                         'k_position', 'k_velocity')},
     'calibration': {'rising': 1, 'falling': 1}, 'box': {'size': 3},
     'cylinder': {'radius': 1, 'length': 1}, 'sphere': {'radius': 1}, 'mesh': {'scale': 3},
 }

@@ -52,6 +52,7 @@ def serve_actions(node) -> list:
 
     def cancel(goal_handle):
         return CancelResponse.ACCEPT
+
     def ended(run):
         def execute(goal_handle):
             try:
