@@ -3,8 +3,11 @@ every design evaluated over the robot's analysis region, and the Pareto set of t
 
 Parameters (``Robot.sweep_parameters``, :mod:`mechanisms.balancer` and :mod:`.pantograph`):
 counterweights: ``mass_fraction_i`` of the full balance (eq. 3) and ``distance_i`` (wc_i);
-parallelograms: ``stiffness_fraction_i`` of eqs. 9-11's k_i and ``lp_i``, ``lc_i``; the Delta's
-pantograph: ``platform_force`` (Baradat et al. 2008 eq. 9). Defaults: the physical design.
+parallelograms: ``stiffness_fraction_i`` of eqs. 9-11's k_i and ``lp_i``, ``lc_i``; mechanisms
+mixed per joint (``joint_2:counterweight,joint_3:parallelogram``): each balanced joint i its
+own mechanism's (``mass_fraction_1``, ``distance_1``, ``stiffness_fraction_2``, ``lp_2``,
+``lc_2``: :mod:`mechanisms.mixed`); the Delta's pantograph: ``platform_force`` (Baradat et al.
+2008 eq. 9). Defaults: the physical design.
 
 Objectives of a design (the CSV's columns after its parameters):
 
@@ -78,13 +81,15 @@ class DesignRobot:
     everything else is the robot's): what an Analyzer of that design evaluates."""
 
     def __init__(self, robot, mechanism: str, balanced):
-        self._robot, self._mechanism, self._balanced_design = robot, mechanism, balanced
+        self._robot, self._balanced_design = robot, balanced
+        self._mechanism = robot.check_mechanism(mechanism)     # its canonical spelling
 
     def __getattr__(self, name):
         return getattr(self._robot, name)
 
     def balanced(self, mechanism: str, design: str = 'physical', payload: float = 0.0):
-        if mechanism == self._mechanism:
+        if mechanism == self._mechanism or self._robot.check_mechanism(mechanism) == \
+                self._mechanism:
             if payload:
                 raise RequestError('a design sweep evaluates its designs without payload')
             return self._balanced_design
@@ -202,7 +207,7 @@ def evaluate_balanced(an: Analyzer, mechanism: str, bal, years: float,
     tau = bal.residual_torque(ctx.Q)
     rms = float(np.sqrt(np.sum(tau ** 2) / len(tau)))
     mx = float(np.max(np.abs(tau)))
-    mass = float(sum(m.mass for e in getattr(bal.design, 'elements', ()) for m in e.masses))
+    mass = float(sum(m.mass for m in getattr(bal.design, 'counterweights', ())))
     nan = float('nan')
 
     def as_built():

@@ -11,8 +11,9 @@ Joint normal force model (documented in docs/service_life.md):
 * weights: the joint carries the weight of everything from it on, counterweights included. With
   the thesis's counterweights this gives (23.45 + 70.62 + 18.45) / 23.45 = 4.80 at the shoulder
   and (6.05 + 18.45) / 6.05 = 4.05 at the elbow, which are Table 1's ratios.
-* the mechanism's elements (:meth:`mechanisms.element.Element.joint_normal_force`) may load
-  the pin beyond the weight: the springs (parallelograms) pull link i towards the top of the
+* the mechanism's elements (:meth:`mechanisms.element.Element.joint_forces`) may load the pin
+  beyond the weight, and the pin carries what every element of the design adds (a design mixed
+  per joint has several): the springs (parallelograms) pull link i towards the top of the
   vertical auxiliary link standing on joint i, so the joint's pin carries |W + F_s| from the
   link and |F_s| from the auxiliary link, averaged over the analysis region.
 """
@@ -26,17 +27,22 @@ __all__ = ['joint_normal_force', 'wear_ratio', 'length_error']
 
 
 def joint_normal_force(bal: BalancedArm, Q, joint: str) -> np.ndarray:
-    """Normal force (N) on joint ``joint`` for every standing posture, (N,)."""
+    """Normal force (N) on joint ``joint`` for every standing posture, (N,): |W + sum F_e| +
+    sum P_e over the design's elements that load the pin (``Element.joint_forces``), W the
+    weight of the subtree the joint carries (the elements' masses included)."""
     Q = np.atleast_2d(np.asarray(Q, float))
     arm = bal.arm
     mass, _ = arm.subtree_first_moment(joint)
     W = mass * np.asarray(arm.desc.gravity, float)            # weight of the subtree
-    force = np.full(len(Q), np.linalg.norm(W))
-    for e in bal.design.elements:                             # an element loading the pin
-        f = e.joint_normal_force(arm, Q, joint, W)
+    F, P = None, None
+    for e in bal.design.elements:                             # every element loading the pin
+        f = e.joint_forces(arm, Q, joint)
         if f is not None:
-            force = f
-    return force
+            F = f[0] if F is None else F + f[0]
+            P = f[1] if P is None else P + f[1]
+    if F is None:
+        return np.full(len(Q), np.linalg.norm(W))
+    return np.linalg.norm(W[None, :] + F, axis=1) + P
 
 
 def wear_ratio(bal: BalancedArm, unbalanced: BalancedArm, Q, joint: str) -> float:

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from ..mechanisms import registry
+from ..mechanisms.pantograph import MECHANISMS as DELTA_MECHANISMS
 
 __all__ = ['main']
 
@@ -179,7 +180,7 @@ def _print_delta(caller):
     print(f'{"theta (rad)":<18s} {"mechanism":<11s} {"r_o":>7s} {"r_i":>7s} {"MR":>7s} '
           f'{"g1":>7s} {"g2":>7s} {"g3":>7s} {"res1":>6s} {"res2":>6s} {"res3":>6s}  platform')
     for q in DELTA_POSTURES:
-        for mech in ('none', 'pantograph'):
+        for mech in DELTA_MECHANISMS:
             r = caller.call(EvaluatePosture, 'evaluate_posture', robot='delta', mechanism=mech,
                             position=list(q))
             qs = '(' + ', '.join(f'{x:.1f}' for x in q) + ')'

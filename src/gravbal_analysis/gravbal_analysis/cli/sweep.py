@@ -192,7 +192,9 @@ def run_node(args, out=sys.stdout) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='gravbal sweep', description=__doc__.splitlines()[0])
     ap.add_argument('robot', help='description name or file (puma560, delta, a URDF)')
-    ap.add_argument('mechanism', help=' | '.join(registry.sized() + ('pantograph',)))
+    names = dict.fromkeys(registry.sized() + sum(registry.kinds().values(), ()))
+    ap.add_argument('mechanism', help=' | '.join(names) + ' | joint:mechanism pairs '
+                    '(joint_2:counterweight,joint_3:parallelogram)')
     ap.add_argument('--param', action='append', default=[], type=parse_param,
                     metavar='NAME=LO:HI:STEPS', help='sweep this parameter (repeatable); the '
                     'others keep their physical values; none: the default grid')

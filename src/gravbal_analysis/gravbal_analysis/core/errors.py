@@ -16,7 +16,12 @@ class RequestError(ValueError):
 
 
 def check_mechanism(mechanism: str, mechanisms, robot: str) -> str:
-    """``mechanism`` if it is one of ``mechanisms``, else RequestError naming the choices."""
+    """``mechanism`` if it is one of ``mechanisms``, else RequestError naming the choices.
+    ``mechanisms`` with a ``check`` method (a serial arm's, :class:`mechanisms.spec.MechanismNames`,
+    which also takes joint:mechanism pairs) checks it: the canonical spelling, or its error."""
+    check = getattr(mechanisms, 'check', None)
+    if check is not None:
+        return check(mechanism)
     if mechanism not in mechanisms:
         raise RequestError(f'unknown mechanism {echo(mechanism)} for {robot}: '
                            f'use one of {", ".join(mechanisms)}')

@@ -1,14 +1,15 @@
 """Balancer designs and the balanced arm they make (Cheng 2011 ch. II-III).
 
-``design_balancer(arm, mechanism, design)`` sizes a mechanism (``'none'`` or a name of
-:mod:`.registry`: 'counterweight', 'parallelogram', or one registered by a user) for any serial
-arm (:class:`models.serial_arm.SerialArm`) in one of its designs ('physical', the default, or
-'thesis': Cheng's printed Tables 5-6, for the D-H descriptions that carry them). A design holds
-the mechanism's elements (:class:`.element.Element`), and ``BalancedArm`` is the base arm plus
-those elements: its inertia (the elements' masses in the model: counterweights, eqs. 52-54),
-the torque it still needs to stand (residual: the model's gravity minus the elements'
-generalised forces), and the torque the mechanism supplies (compensation = gravity of the
-unbalanced arm - residual).
+``design_balancer(arm, mechanism, design)`` sizes a mechanism (``'none'``, a name of
+:mod:`.registry`: 'counterweight', 'parallelogram', or one registered by a user, or mechanisms
+mixed per joint, ``'joint_2:counterweight,joint_3:parallelogram'``: :mod:`.spec`,
+:mod:`.mixed`) for any serial arm (:class:`models.serial_arm.SerialArm`) in one of its designs
+('physical', the default, or 'thesis': Cheng's printed Tables 5-6, for the D-H descriptions
+that carry them). A design holds the mechanism's elements (:class:`.element.Element`), and
+``BalancedArm`` is the base arm plus those elements: its inertia (the elements' masses in the
+model: counterweights, eqs. 52-54), the torque it still needs to stand (residual: the model's
+gravity minus the elements' generalised forces), and the torque the mechanism supplies
+(compensation = gravity of the unbalanced arm - residual).
 """
 from __future__ import annotations
 
@@ -18,8 +19,9 @@ from . import counterweight as cw
 from . import parallelogram as pg
 from . import registry
 from .element import DESIGNS, BalancerDesign, SweepParameter
+from .mixed import mixed_design, mixed_sweep_parameters, mixed_variant
+from .spec import parse
 from ..models.serial_arm import SerialArm
-from ..core.errors import check_mechanism
 
 __all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'design_balancer',
            'thesis_sizing', 'SweepParameter', 'sweep_parameters', 'design_variant',
@@ -92,7 +94,6 @@ class BalancedArm:
             return np.zeros((len(Q), self.arm.nq))
         return self.element_force(Q, None)
 
-
     def residual_torque(self, Q, gravity=None) -> np.ndarray:
         """Actuator torque that holds the balanced arm standing still, (N, n), N m.
 
@@ -139,10 +140,14 @@ def design_balancer(arm: SerialArm, mechanism: str, design: str = 'physical') ->
     number of the balanced joint (1 = the first on the chain; the thesis's link numbering);
     ``balanced_joints`` names them. The physical design balances the joints of
     :mod:`.decoupling` from the tip inward; the thesis design needs the description's printed
-    Table 5-6 values and thesis_reading."""
-    check_mechanism(mechanism, registry.names(), arm.desc.name)
+    Table 5-6 values and thesis_reading. ``mechanism`` is a spec (:mod:`.spec`): a name, or
+    joint:mechanism pairs (:func:`.mixed.mixed_design`, named by its canonical spelling)."""
+    spec = parse(mechanism, arm.joint_names, arm.desc.name)
     if design not in DESIGNS:
         raise ValueError(f'unknown design {design!r}: use one of {", ".join(DESIGNS)}')
+    if spec.mixed:
+        return mixed_design(arm, spec, design)
+    mechanism = spec.name
     if mechanism == registry.NONE:
         return BalancerDesign(registry.NONE, design)
     mech = registry.get(mechanism, arm.desc.name)
@@ -155,14 +160,19 @@ def design_balancer(arm: SerialArm, mechanism: str, design: str = 'physical') ->
 def sweep_parameters(arm: SerialArm, mechanism: str, balanced_joints) -> list:
     """The design parameters of a sweep of ``mechanism`` on a serial arm
     (:meth:`.element.Mechanism.sweep_parameters`; counterweight ``mass_fraction_i`` and
-    ``distance_i``, parallelogram ``stiffness_fraction_i``, ``lp_i`` and ``lc_i``)."""
-    check_mechanism(mechanism, registry.sized(), arm.desc.name)
-    return registry.get(mechanism, arm.desc.name).sweep_parameters(arm, balanced_joints)
+    ``distance_i``, parallelogram ``stiffness_fraction_i``, ``lp_i`` and ``lc_i``; mixed per
+    joint: each joint's mechanism's, :func:`.mixed.mixed_sweep_parameters`)."""
+    spec = parse(mechanism, arm.joint_names, arm.desc.name)
+    if spec.mixed:
+        return mixed_sweep_parameters(arm, spec, balanced_joints)
+    return registry.get(spec.name, arm.desc.name).sweep_parameters(arm, balanced_joints)
 
 
 def design_variant(arm: SerialArm, mechanism: str, balanced_joints, values: dict
                    ) -> BalancerDesign:
     """The physical design of ``mechanism`` with the sweep parameters ``values`` ({name: value},
     names of :func:`sweep_parameters`; a parameter not given keeps the physical value)."""
-    check_mechanism(mechanism, registry.sized(), arm.desc.name)
-    return registry.get(mechanism, arm.desc.name).variant(arm, balanced_joints, values)
+    spec = parse(mechanism, arm.joint_names, arm.desc.name)
+    if spec.mixed:
+        return mixed_variant(arm, spec, balanced_joints, values)
+    return registry.get(spec.name, arm.desc.name).variant(arm, balanced_joints, values)

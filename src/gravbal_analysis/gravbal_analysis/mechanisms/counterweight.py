@@ -152,6 +152,18 @@ class Counterweight(SerialMechanism):
                                        fraction=fraction)
 
     @classmethod
+    def item(cls, arm, joint, T, sizes, fraction=1.0):
+        """Eq. 3 for one joint: mass fraction |T| / wc at wc opposite T (as
+        physical_counterweights)."""
+        norm = float(np.linalg.norm(T))
+        wc = float(sizes['distance'](joint))
+        return ExtraMass(joint, fraction * norm / wc, tuple(-wc * T / norm))
+
+    @classmethod
+    def item_masses(cls, item) -> tuple:
+        return (item,)
+
+    @classmethod
     def element(cls, items):
         return Counterweights(items)
 

@@ -10,8 +10,8 @@ arm (:class:`.balancer.BalancedArm`) sums them. An element may add
 * a **generalised force** at the joints (``prepare(arm)``: a :class:`Force`, batched over
   postures, (N, n) N m; a spring) and its **potential energy** (``potential_energy``, (N,) J,
   with force = -dV/dq);
-* the **normal force** a joint's pin carries because of it (``joint_normal_force``: the input of
-  the wear model, :mod:`analysis.wear`).
+* the **forces** it puts on a joint's pin (``joint_forces``: what the wear model sums,
+  :mod:`analysis.wear`).
 
 A :class:`Mechanism` sizes its elements for an arm: ``design(arm, design)`` (the physical design,
 and the thesis design where the description has Cheng's printed tables), ``sweep_parameters``
@@ -66,10 +66,13 @@ class Element:
         """Energy (J) the element stores beyond its masses' gravity, (N,); None: none."""
         return None
 
-    def joint_normal_force(self, arm, Q, joint: str, weight) -> np.ndarray | None:
-        """Normal force (N) on ``joint``'s pin, (N,), when this element loads it; ``weight``:
-        the weight (3,) of the subtree the joint carries (masses included). None: the element
-        does not load that pin (the pin carries the weight alone)."""
+    def joint_forces(self, arm, Q, joint: str):
+        """The forces this element puts on ``joint``'s pin at postures Q, or None when it loads
+        none: (F (N, 3) N, base frame: the force it adds to what the joint's link presses on
+        the pin, beside the weight of the subtree the joint carries; P (N,) N: the magnitude
+        of what the element's own parts press on the pin besides). The pin's normal force is
+        |W + sum of the elements' F| + sum of their P (:func:`analysis.wear.joint_normal_force`);
+        counterweights add no force of their own: their weight is in W (the model's masses)."""
         return None
 
 
@@ -180,6 +183,20 @@ class SerialMechanism(Mechanism):
     @classmethod
     def parameters(cls, prefix: str, joints, items: dict, sizes: dict) -> list:
         raise NotImplementedError
+
+    @classmethod
+    def item(cls, arm, joint: str, T, sizes: dict, fraction: float = 1.0):
+        """The item balancing ``fraction`` of the first moment ``T`` (kg m, joint's frame,
+        across its axis, not zero) that gravity acts on at ``joint`` (``arm``: the model with
+        the counterweights placed distally); ``sizes``: {size name: joint -> m}. What lets the
+        mechanism be mixed per joint with others (:mod:`.mixed`); the pure design's own
+        recursion gives the same items."""
+        raise NotImplementedError
+
+    @classmethod
+    def item_masses(cls, item) -> tuple:
+        """The point masses (ExtraMass) an item adds to the arm's model; none by default."""
+        return ()
 
     @classmethod
     def thesis(cls, arm, joints, section: dict):

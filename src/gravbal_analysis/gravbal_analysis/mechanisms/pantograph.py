@@ -24,6 +24,7 @@ import numpy as np
 
 from ..core.terms import DynamicTerms
 from ..core.vec3 import cross
+from . import registry
 from .balancer import DESIGNS, BalancerDesign, SweepParameter
 
 __all__ = ['Workspace', 'Reductions', 'StaticStudy', 'Trajectory', 'DynamicCase',
@@ -32,8 +33,9 @@ __all__ = ['Workspace', 'Reductions', 'StaticStudy', 'Trajectory', 'DynamicCase'
            'dynamic_study', 'PantographBalance', 'design_pantograph', 'MECHANISMS',
            'sweep_parameters', 'design_variant']
 
-#: the Delta's mechanisms: none, or the pantograph's constant vertical force
-MECHANISMS = ('none', 'pantograph')
+#: the Delta's mechanisms: none, or the pantograph's constant vertical force (registered for
+#: the robot kind 'delta': :func:`.registry.names_of_kind`)
+MECHANISMS = registry.register_robot_kind('delta', ('pantograph',))
 
 
 @dataclass(frozen=True)

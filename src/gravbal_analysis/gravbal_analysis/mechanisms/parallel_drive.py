@@ -22,11 +22,14 @@ from dataclasses import replace
 import numpy as np
 
 from ..models.parallel_drive import ParallelDriveModel
+from . import registry
 from .balancer import DESIGNS, BalancerDesign
 
 __all__ = ['MECHANISMS', 'counterweight_masses', 'design_parallel_drive', 'ParallelDriveBalance']
 
-MECHANISMS = ('none', 'counterweight')
+#: Mahjoub's arms' mechanisms: none, or counterweights (registered for the robot kind
+#: 'parallel_drive': :func:`.registry.names_of_kind`)
+MECHANISMS = registry.register_robot_kind('parallel_drive', ('counterweight',))
 
 
 def counterweight_masses(A1, A2, L1, distances):

@@ -189,15 +189,18 @@ def thesis_eq9_10(arm: SerialArm) -> list:
         par['lp'], par['lc'], g)
 
 
-def spring_joint_force(arm: SerialArm, springs, Q, weight) -> np.ndarray:
-    """Normal force (N) on the pin of the springs' joint, (N,): the spring of joint i pulls link
-    i towards the top of the vertical auxiliary link standing on joint i, so the pin carries
-    |W + F_s| from the link and |F_s| from the auxiliary link (``weight``: W, (3,))."""
-    force = None
+def spring_joint_forces(arm: SerialArm, springs, Q):
+    """The springs' forces on their joint's pin, or None without a spring: (F (N, 3), P (N,)).
+    The spring of joint i pulls link i towards the top of the vertical auxiliary link standing
+    on joint i: F_s on the link (it joins the link's weight W on the pin: |W + F_s|) and |F_s|
+    from the auxiliary link."""
+    if not springs:
+        return None
+    F, P = 0.0, 0.0
     for s, w, _ in attachment_directions(arm, springs, Q):
-        F = s.stiffness * (s.lp * arm.up[None, :] - s.lc * w)  # spring force on link i
-        force = np.linalg.norm(weight[None, :] + F, axis=1) + np.linalg.norm(F, axis=1)
-    return force
+        Fs = s.stiffness * (s.lp * arm.up[None, :] - s.lc * w)  # spring force on link i
+        F, P = F + Fs, P + np.linalg.norm(Fs, axis=1)
+    return F, P
 
 
 class Springs(Element):
@@ -217,8 +220,8 @@ class Springs(Element):
     def potential_energy(self, arm, Q) -> np.ndarray:
         return spring_energy(arm, self.springs, Q)
 
-    def joint_normal_force(self, arm, Q, joint, weight):
-        return spring_joint_force(arm, [s for s in self.springs if s.joint == joint], Q, weight)
+    def joint_forces(self, arm, Q, joint):
+        return spring_joint_forces(arm, [s for s in self.springs if s.joint == joint], Q)
 
 
 @register
@@ -236,6 +239,15 @@ class Parallelogram(SerialMechanism):
     def physical(cls, arm, joints, sizes, close, fraction=None):
         return physical_springs(arm, joints, sizes['lp'], sizes['lc'], close=close,
                                 fraction=fraction)
+
+    @classmethod
+    def item(cls, arm, joint, T, sizes, fraction=1.0):
+        """Eqs. 9-11 for one joint: k = fraction g |T| / (lp lc), u along T (as
+        physical_springs)."""
+        g = float(np.linalg.norm(arm.desc.gravity))
+        norm = float(np.linalg.norm(T))
+        p, c = float(sizes['lp'](joint)), float(sizes['lc'](joint))
+        return Spring(joint, fraction * g * norm / (p * c), p, c, tuple(T / norm))
 
     @classmethod
     def element(cls, items):

@@ -15,7 +15,7 @@ import importlib
 from ..core.errors import check_mechanism, echo
 
 __all__ = ['NONE', 'register', 'unregister', 'get', 'find', 'names', 'sized', 'import_modules',
-           'modules']
+           'modules', 'register_robot_kind', 'names_of_kind', 'kinds']
 
 #: the mechanism name of the arm without a mechanism
 NONE = 'none'
@@ -25,6 +25,9 @@ _REGISTRY: dict = {}
 #: imported), first in every list of names, in this order
 BUILTIN = ('counterweight', 'parallelogram')
 _MODULES: list = []              # the modules import_modules imported, in order
+#: robot kind -> the mechanisms of a robot that is not a serial arm (the Delta's pantograph,
+#: Mahjoub's counterweights), which live in their robot classes
+_KINDS: dict = {}
 
 
 def register(cls):
@@ -68,6 +71,32 @@ def get(name: str, robot: str = 'a serial arm'):
     if name == NONE:
         raise ValueError(f'{robot}: mechanism {NONE} has no design to size')
     return _REGISTRY[name]
+
+
+def register_robot_kind(kind: str, mechanisms) -> tuple:
+    """Register the mechanisms of robots of ``kind`` other than the serial arms (their own
+    implementations: the Delta's pantograph, Mahjoub's counterweights) and return the kind's
+    names, ('none', ...): every list of that kind's names comes from here."""
+    names = tuple(mechanisms)
+    if any(not isinstance(n, str) or not n or n == NONE or ',' in n or ':' in n
+           for n in names):
+        raise ValueError(f'{kind}: mechanism names other than {NONE!r} without "," or ":", '
+                         f'got {names!r}')
+    _KINDS[kind] = names
+    return names_of_kind(kind)
+
+
+def names_of_kind(kind: str) -> tuple:
+    """('none', the mechanisms of robots of ``kind``); a serial arm's (kind 'serial' or
+    'urdf'): :func:`names`; KeyError for a kind nobody registered."""
+    if kind in ('serial', 'urdf'):
+        return names()
+    return (NONE,) + _KINDS[kind]
+
+
+def kinds() -> dict:
+    """{robot kind: its mechanisms' names} of the robots other than serial arms."""
+    return dict(_KINDS)
 
 
 def import_modules(modules) -> str | None:

@@ -66,8 +66,16 @@ from .service_thread import ServiceThread
 __all__ = ['AnalyserNode', 'PARAMETERS', 'main']
 
 #: the serial arms' mechanisms (the registry's when this module is imported): a
-#: ``<mechanism>_wear_ratio`` parameter each
+#: ``<mechanism>_wear_ratio`` parameter each; those of ``mechanism_modules`` get theirs at
+#: start (``wear_ratio_param``, ``AnalyserNode.__init__``)
 WEAR_MECHANISMS = registry.sized()
+
+
+def wear_ratio_param(m: str) -> Param:
+    """The ``<m>_wear_ratio`` parameter of the serial-arm mechanism ``m``."""
+    return Param(f'{m}_wear_ratio', [], f'{m} wear ratio per wearing link (a2, d4: 2 values) '
+                 'against the unbalanced arm; [] = the joint-force model', type='double_array',
+                 range=(0.01, 100.0))
 
 
 def _check_robots(robots):
@@ -114,9 +122,7 @@ PARAMETERS = (
           '(the combination with the largest DR)', choices=SIGN_MODES),
     Param('deterioration_method', 'exact', 'exact (model rebuilt with the errors) or first_order '
           '(Cheng eqs. 39-47)', choices=METHODS),
-    *(Param(f'{m}_wear_ratio', [], f'{m} wear ratio per wearing link (a2, d4: 2 values) '
-            'against the unbalanced arm; [] = the joint-force model', type='double_array',
-            range=(0.01, 100.0)) for m in WEAR_MECHANISMS),
+    *(wear_ratio_param(m) for m in WEAR_MECHANISMS),
     Param('dask_scheduler', '', 'where long jobs run (the workspace map, the service-life '
           'projection, the design sweep): "" = an embedded Dask LocalCluster of dask_workers '
           'processes, started on first use and stopped with the node; tcp://host:port = an '
@@ -144,16 +150,17 @@ PARAMETERS = (
           choices=tuple(INTROSPECTION_STATES)),
 )
 
-#: parameters whose change rebuilds the analysers
+#: parameters whose change rebuilds the analysers (and every ``<mechanism>_wear_ratio``)
 _ANALYSIS = ('robots', 'design', 'counterweight_distances', 'error_signs',
-             'deterioration_method', *(f'{m}_wear_ratio' for m in WEAR_MECHANISMS))
+             'deterioration_method')
 
 
 def analyzer_options(values) -> dict:
     """The Analyzer options of parameter ``values``."""
     return dict(error_signs=values['error_signs'],
                 deterioration_method=values['deterioration_method'],
-                wear_ratio_override={m: values[f'{m}_wear_ratio'] for m in WEAR_MECHANISMS})
+                wear_ratio_override={m: values[f'{m}_wear_ratio'] for m in registry.sized()
+                                     if f'{m}_wear_ratio' in values})
 
 
 def build_analyzers(values, robots=None) -> Analyzers:
@@ -219,6 +226,9 @@ class AnalyserNode(Node):
         check_replies()          # every reply field has its report attribute,
         REPLIES.load()           # and its range in the .srv comment
         self.params = Parameters(self, PARAMETERS, self._prepare)
+        # the mechanisms mechanism_modules registered: a <mechanism>_wear_ratio each
+        self.params.declare(wear_ratio_param(m) for m in registry.sized()
+                            if m not in WEAR_MECHANISMS)
         self._robots = {}        # (name, counterweight distances) -> Robot, balancers sized
         self.analyzers = build_analyzers(self.params.values, self._robots)
         self._subscriptions = self._subscribe(self.params.values)
@@ -277,7 +287,8 @@ class AnalyserNode(Node):
         change of ``robots`` reloads every description (a file may have been edited); other
         changes keep the loaded robots and their sized balancers."""
         robots = {} if 'robots' in changes else dict(self._robots)
-        analyzers = (build_analyzers(values, robots) if any(k in _ANALYSIS for k in changes)
+        analyzers = (build_analyzers(values, robots)
+                     if any(k in _ANALYSIS or k.endswith('_wear_ratio') for k in changes)
                      else None)
         introspection = 'service_introspection' in changes
 

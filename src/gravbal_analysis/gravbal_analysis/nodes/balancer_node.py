@@ -90,7 +90,10 @@ PARAMETERS = [
           "path, or a topic whose URDF to use ('/robot_description')",
           check=_path_like),
     Param('mechanism', 'parallelogram', f"mechanism fitted: {', '.join(mechanisms())} "
-          "(serial arms) or pantograph (the Delta)"),
+          "(serial arms; also mechanisms mixed per joint, joint:mechanism pairs such as "
+          "joint_2:counterweight,joint_3:parallelogram)"
+          + ''.join(f'; {kind}: {", ".join(registry.names_of_kind(kind))}'
+                    for kind in registry.kinds())),
     Param('mechanism_modules', [], 'Python modules imported at start, each registering '
           'serial-arm mechanisms (mechanisms.registry.register; docs/architecture.md, "A '
           'mechanism"); [] = the built-in ones', type='string_array', read_only=True,

@@ -146,12 +146,29 @@ class Parameters:
     """
 
     def __init__(self, node, specs, prepare=None):
-        self.node, self.specs, self.prepare = node, {s.name: s for s in specs}, prepare
+        self.node, self.specs, self.prepare = node, {}, prepare
         self.values = {}
+        self.declare(specs)
+        self._apply = None
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._on_done)
+
+    def declare(self, specs):
+        """Declare more parameters (``specs``: Param s), validated as at start-up (ValueError
+        with the reason): e.g. those only known once a parameter's modules are imported."""
+        specs = list(specs)
+        self.specs.update({s.name: s for s in specs})
+        self._declaring = True          # their defaults are set below: not a run-time change
+        try:
+            self._declare(specs)
+        finally:
+            self._declaring = False
+
+    def _declare(self, specs):
         for s in specs:
             rtype = TYPES[s.kind][0]
             try:
-                p = node.declare_parameter(s.name, rtype, s.descriptor())
+                p = self.node.declare_parameter(s.name, rtype, s.descriptor())
             except ParameterException as exc:
                 hint = ''
                 if s.kind == 'string':      # -p name:=off / :=1 / :=yes arrive typed as YAML
@@ -172,16 +189,15 @@ class Parameters:
             if why:
                 raise ValueError(f'parameter {why}')
             if p.type_ == Parameter.Type.NOT_SET:
-                _initialise(node, Parameter(s.name, rtype, value), s.read_only)
+                _initialise(self.node, Parameter(s.name, rtype, value), s.read_only)
             self.values[s.name] = value
-        self._apply = None
-        node.add_on_set_parameters_callback(self._on_set)
-        node.add_post_set_parameters_callback(self._on_done)
 
     def __getitem__(self, name):
         return self.values[name]
 
     def _on_set(self, params) -> SetParametersResult:
+        if self._declaring:
+            return SetParametersResult(successful=True)
         changes = {}
         for p in params:
             s = self.specs.get(p.name)
@@ -211,6 +227,8 @@ class Parameters:
         return SetParametersResult(successful=True)
 
     def _on_done(self, params):
+        if self._declaring:
+            return
         pending, self._pending = getattr(self, '_pending', None), None
         if not pending:
             return

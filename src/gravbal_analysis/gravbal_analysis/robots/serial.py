@@ -1,6 +1,7 @@
 """Serial arms: the Pinocchio model of :mod:`models.serial_arm` (a D-H description, e.g.
 data/puma560.yaml) or of :mod:`models.urdf` (a URDF) with counterweights and springs with
-auxiliary parallelograms (Cheng 2011 ch. II-III), and the kinematic error, ageing and wear model
+auxiliary parallelograms (Cheng 2011 ch. II-III), or any registered mechanism, alone or mixed
+per joint (:mod:`mechanisms.spec`), and the kinematic error, ageing and wear model
 of ch. IV when the description has one."""
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from ..core.errors import check_mechanism
 from ..mechanisms import registry
 from ..mechanisms.balancer import BalancedArm, design_balancer, design_variant, sweep_parameters
 from ..mechanisms.decoupling import candidate_joints
+from ..mechanisms.spec import MechanismNames, parse
 from ..models.serial_arm import ArmModel, ExtraMass
 from ..models.urdf import UrdfArm
 from .base import Robot
@@ -28,8 +30,10 @@ class SerialRobot(Robot):
 
     @property
     def mechanisms(self) -> tuple:
-        """'none' and every registered mechanism (:mod:`mechanisms.registry`)."""
-        return registry.names()
+        """'none' and every registered mechanism (:mod:`mechanisms.registry`); it also takes
+        mechanisms mixed per joint, joint:mechanism pairs (:mod:`mechanisms.spec`):
+        ``check_mechanism`` gives a spec's canonical spelling."""
+        return MechanismNames(registry.names(), self.joint_names, self.name)
 
     def __init__(self, desc, counterweight_distances=None, model=None):
         for key in desc.balancing or {}:     # a section of a mechanism nobody registered
@@ -62,7 +66,10 @@ class SerialRobot(Robot):
         return f'its description ({self.desc.path})'
 
     def designs_of(self, mechanism: str) -> tuple:
-        mech = registry.find(mechanism)
+        spec = parse(mechanism, self.joint_names, self.name)
+        if spec.mixed:                      # mechanisms per joint: the physical design only
+            return ('physical',)
+        mech = registry.find(spec.name)
         return tuple(d for d in self.designs if mech is None or d in mech.designs)
 
     def _balance(self, mechanism: str, design: str) -> BalancedArm:
@@ -77,8 +84,7 @@ class SerialRobot(Robot):
         return BalancedArm(arm.with_masses([mass]), balanced.design)
 
     def _swept_joints(self, mechanism: str):
-        self.check_mechanism(mechanism)
-        if mechanism == 'none':
+        if self.check_mechanism(mechanism) == 'none':
             raise RequestError(f'{self.name}: mechanism none has no design parameters to sweep')
         return self.balanced(mechanism).design.balanced_joints
 

@@ -1,0 +1,313 @@
+"""Mechanisms mixed per joint (issue 22 point 2): a counterweight on one joint, a spring on an
+auxiliary parallelogram on another, on the PUMA 560 and on a URDF arm (the UR5).
+
+The PUMA's mixed sizing is derived here from Cheng's eqs. 3 and 9-11 with the model's Table 4
+first moments (the numbers of test_balancers.py's by-hand test), writing out which link's
+weight each mechanism carries; the balance, the inertia, r_i, the wear ratios and the service
+life are checked against this test's own Pinocchio model of the mixed arm (the unbalanced
+model plus the counterweight derived here) and its own spring torques, not the code's sizing.
+"""
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from gravbal_analysis.core.errors import RequestError
+from gravbal_analysis.mechanisms import registry
+from gravbal_analysis.mechanisms.spec import parse
+from gravbal_analysis.robots.loader import load_robot
+
+from conftest import random_postures
+from example_robots import urdf_path
+
+CW_PG = 'joint_2:counterweight,joint_3:parallelogram'    # shoulder counterweight, elbow spring
+PG_CW = 'joint_2:parallelogram,joint_3:counterweight'    # shoulder spring, elbow counterweight
+G = 9.81
+# Table 4 first moments in the joints' frames (x, y across the axis z), as test_balancers.py:
+# the upper arm 17.4 kg at (0.068, 0.006); the forearm 4.8 kg at (0, -0.070) with the wrist
+# 1.25 kg at (-0.0203, -0.4141); the elbow at a_2 = 0.4318 m along the upper arm's x
+M_UPPER, M_FORE = 17.4, 4.8 + 1.25
+S_UPPER = 17.4 * np.array([0.068, 0.006, 0.0])
+S_FORE = 4.8 * np.array([0.0, -0.070, 0.0]) + 1.25 * np.array([-0.0203, -0.4141, 0.0])
+ELBOW = np.array([0.4318, 0.0, 0.0])
+WC = (0.2, 0.05)                   # Table 5: wc_1, wc_2 (m)
+LP, LC = (0.2, 0.2), (0.3, 0.2)    # Table 6 (m)
+
+
+def by_hand(spec):
+    """{joint: (kind, size, direction in the joint's frame)} of the mixed PUMA, Cheng eqs. 3,
+    9-11 from the tip inward. The elbow's mechanism carries the forearm with the wrist (S_FORE);
+    the shoulder's carries the upper arm (S_UPPER) plus everything the elbow carries lumped at
+    the elbow: the forearm and wrist (6.05 kg) and, when the elbow has a counterweight, that
+    counterweight too (eq. 3's sum over cm_j + m_j; eq. 9's l_1 sum m_j): a spring on the elbow
+    adds no mass (eq. 11, massless auxiliary links), so a shoulder counterweight over an elbow
+    spring is eq. 3 with cm_2 = 0."""
+    out = {}
+    elbow, shoulder = spec['joint_3'], spec['joint_2']
+    n3 = np.linalg.norm(S_FORE)
+    if elbow == 'counterweight':
+        cm2 = n3 / WC[1]                                   # eq. 3, i = 2
+        out['joint_3'] = ('counterweight', cm2, -S_FORE / n3)
+    else:
+        out['joint_3'] = ('spring', G * n3 / (LP[1] * LC[1]), S_FORE / n3)   # eq. 10
+        cm2 = 0.0
+    S2 = S_UPPER + (M_FORE + cm2) * ELBOW
+    n2 = np.linalg.norm(S2)
+    if shoulder == 'counterweight':
+        out['joint_2'] = ('counterweight', n2 / WC[0], -S2 / n2)             # eq. 3, i = 1
+    else:
+        out['joint_2'] = ('spring', G * n2 / (LP[0] * LC[0]), S2 / n2)       # eqs. 9, 11
+    return out
+
+
+@pytest.fixture(scope='module')
+def puma():
+    return load_robot('puma560')
+
+
+def params(robot, spec):
+    return {n: v for n, v, _ in robot.design_parameters(spec)}
+
+
+@pytest.mark.parametrize('spec', [CW_PG, PG_CW])
+def test_mixed_puma_sizing_is_cheng_eqs_3_and_9_to_11_by_hand(puma, spec):
+    want = by_hand(dict(p.split(':') for p in spec.split(',')))
+    p = params(puma, spec)
+    for i, joint in enumerate(('joint_2', 'joint_3'), 1):
+        kind, size, u = want[joint]
+        if kind == 'counterweight':
+            wc = WC[i - 1]
+            assert p[f'physical.counterweight_mass_{i}'] == pytest.approx(size, rel=1e-12)
+            assert p[f'physical.counterweight_distance_{i}'] == pytest.approx(wc, rel=1e-12)
+            assert [p[f'physical.counterweight_{c}_{i}'] for c in 'xyz'] == pytest.approx(
+                list(wc * u), abs=1e-12)
+        else:
+            assert p[f'physical.spring_stiffness_{i}'] == pytest.approx(size, rel=1e-12)
+            assert (p[f'physical.spring_lp_{i}'], p[f'physical.spring_lc_{i}']) == (
+                LP[i - 1], LC[i - 1])
+            assert [p[f'physical.spring_direction_{c}_{i}'] for c in 'xyz'] == pytest.approx(
+                list(u), abs=1e-12)
+    # only the physical design: Tables 5-6 size each mechanism for a whole arm of its own
+    assert not any(n.startswith('thesis.') for n in p)
+    assert puma.balanced(spec).design.balanced_joints == ('joint_2', 'joint_3')
+
+
+def mixed_model(robot, spec):
+    """This test's Pinocchio model of the mixed arm: the unbalanced model plus the
+    counterweights of ``by_hand``, and its springs (joint, k, lp, lc, u)."""
+    model = pin.Model(robot.model.model)
+    springs = []
+    for i, (joint, (kind, size, u)) in enumerate(
+            sorted(by_hand(dict(p.split(':') for p in spec.split(','))).items())):
+        jid = model.getJointId(joint)
+        if kind == 'counterweight':
+            model.inertias[jid] = model.inertias[jid] + pin.Inertia(
+                size, WC[i] * u, np.zeros((3, 3)))
+        else:
+            springs.append((jid, size, LP[i], LC[i], u))
+    return model, springs
+
+
+def spring_torque(model, springs, q):
+    """tau_j = k lc lp z . (a_j x w), w = R_i u, for the joints j up to the spring's joint i
+    (the derivative of -k lc lp z . w; D-H joints turn about their frames' z)."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    z = np.array([0.0, 0.0, 1.0])
+    tau = np.zeros(model.nv)
+    for jid, k, lp, lc, u in springs:
+        w = data.oMi[jid].rotation @ u
+        for j in range(1, jid + 1):
+            assert model.joints[j].shortname() == 'JointModelRZ'
+            a = data.oMi[j].rotation @ z
+            tau[j - 1] += k * lc * lp * z @ np.cross(a, w)
+    return tau
+
+
+@pytest.mark.parametrize('spec', [CW_PG, PG_CW])
+def test_mixed_puma_leaves_no_standing_residual_and_is_this_tests_arm(puma, spec, rng):
+    bal = puma.balanced(spec)
+    Q = random_postures(rng, 300)
+    g = puma.gravity(Q)
+    scale = np.max(np.abs(g))
+    assert np.max(np.abs(bal.residual_torque(Q))) <= 1e-9 * scale
+    assert np.max(np.abs(bal.compensation_torque(Q) - g)) <= 1e-9 * scale
+    model, springs = mixed_model(puma, spec)
+    data = model.createData()
+    V, A = rng.normal(size=Q.shape), rng.normal(size=Q.shape)
+    tau = bal.inverse_dynamics(Q, V, A)
+    for q, v, a, t in zip(Q[:50], V, A, tau):
+        g_b = pin.computeGeneralizedGravity(model, data, q)
+        # this test's counterweights and springs hold its arm standing ...
+        assert np.max(np.abs(g_b - spring_torque(model, springs, q))) <= 1e-9 * scale
+        # ... and the code's balanced arm moves as it: M_b qdd + c_b + g_b - tau_springs
+        want = pin.rnea(model, data, q, v, a) - spring_torque(model, springs, q)
+        assert np.max(np.abs(t - want)) <= 1e-9 * scale
+
+
+def test_mixed_compensation_differs_from_both_pure_designs(puma, rng):
+    """Standing, every full balance supplies g; what differs is how: the springs' share of it
+    and the counterweights' inertia in the motion's torques."""
+    Q = random_postures(rng, 100)
+    V, A = rng.normal(size=Q.shape), rng.normal(size=Q.shape)
+    mixed = puma.balanced(CW_PG)
+    springs = mixed.element_torque(Q)
+    scale = np.max(np.abs(puma.gravity(Q)))
+    for pure in ('counterweight', 'parallelogram'):
+        b = puma.balanced(pure)
+        assert np.max(np.abs(springs - b.element_torque(Q))) > 0.05 * scale, pure
+        assert np.max(np.abs(mixed.inverse_dynamics(Q, V, A)
+                             - b.inverse_dynamics(Q, V, A))) > 0.05 * scale, pure
+    # the elbow spring supplies exactly the forearm's gravity torque at the elbow
+    assert springs[:, 2] == pytest.approx(puma.gravity(Q)[:, 2], abs=1e-9 * scale)
+
+
+def test_mixed_r_i_and_mr_are_the_mixed_arms(puma):
+    """Standing and fully balanced, a0 = 0: r_i = sigma_min(J M_b^-1 L) (Cheng eqs. 26-28
+    without the bias), with M_b of this test's mixed model."""
+    from gravbal_analysis.analysis.analyzer import Analyzer
+    an = Analyzer(puma)
+    model, _ = mixed_model(puma, CW_PG)
+    data = model.createData()
+    L = np.diag(puma.torque_limits)
+    seen = {}
+    for q in ([0.0, -0.5, 3.0], [0.3, -0.2, 1.9], [-1.0, 0.1, 2.6]):
+        r = an.report(CW_PG, q)
+        M = pin.crba(model, data, np.array(q))
+        M = np.triu(M) + np.triu(M, 1).T
+        J = puma.terms(np.array([q])).J[0]
+        ri = np.linalg.svd(J @ np.linalg.solve(M, L), compute_uv=False)[-1]
+        assert r.acceleration_radius_as_built == pytest.approx(ri, rel=1e-9)
+        ro = r.acceleration_radius_unbalanced
+        assert r.maneuverability_ratio == pytest.approx((ri - ro) / ro, rel=1e-9)
+        assert max(abs(x) for x in r.residual_torque) <= 1e-9 * max(
+            abs(x) for x in r.gravity_torque)
+        for pure in ('counterweight', 'parallelogram'):
+            seen.setdefault(pure, []).append(
+                abs(an.report(pure, q).acceleration_radius_as_built - ri) / ri)
+    assert all(max(v) > 1e-3 for v in seen.values()), seen
+
+
+def test_mixed_wear_ratios_and_service_life_are_the_mixed_arms(puma):
+    """Pin 2 (a2) carries the subtree's weight with the shoulder counterweight, no spring:
+    (23.45 + cm_1) / 23.45. Pin 3 (d4) carries |W_3 + F_s| + |F_s| with the elbow spring's
+    force F_s = k (lp z - lc w), averaged over the default region (41 x 41 postures); the
+    unbalanced pin carries |W_3|. Links wear at ratio x 1/1000 of their length in 12 years."""
+    from gravbal_analysis.analysis.analyzer import Analyzer
+    an = Analyzer(puma)
+    want = by_hand({'joint_2': 'counterweight', 'joint_3': 'parallelogram'})
+    cm1 = want['joint_2'][1]
+    a2 = (M_UPPER + M_FORE + cm1) / (M_UPPER + M_FORE)
+    model, springs = mixed_model(puma, CW_PG)
+    (jid, k, lp, lc, u), = springs
+    data = model.createData()
+    z = np.array([0.0, 0.0, 1.0])
+    W3 = M_FORE * G * -z
+    forces = []
+    for q2 in np.linspace(-0.8, 0.2, 41):
+        for q3 in np.linspace(1.9, 2.9, 41):
+            pin.forwardKinematics(model, data, np.array([0.0, q2, q3]))
+            F = k * (lp * z - lc * data.oMi[jid].rotation @ u)
+            forces.append(np.linalg.norm(W3 + F) + np.linalg.norm(F))
+    d4 = np.mean(forces) / np.linalg.norm(W3)
+    assert an.wear_ratios(CW_PG) == pytest.approx([a2, d4], rel=1e-9)
+    life = an.service_life(CW_PG, 12.0)
+    assert life.wear_ratios == pytest.approx([a2, d4], rel=1e-9)
+    assert life.maintenance_interval_years == pytest.approx(12.0 / max(a2, d4), rel=1e-9)
+    lengths = (0.4318, 0.4331)
+    for year, errors in zip(life.years, life.length_error):
+        assert errors == pytest.approx([r * 1e-3 * L * year / 12.0 for r, L in
+                                        zip((a2, d4), lengths)], rel=1e-9)
+    # the worn link passes 1/1000 of its length in year ceil(12 / ratio) = 7 (6.62 years)
+    first = int(np.ceil(12.0 / max(a2, d4)))
+    assert life.failure_year <= first
+    assert 'positioning' in life.failure_reason or 'dynamic' in life.failure_reason
+    assert life.acceptable[first - 1] is False
+    # and it is neither pure design's
+    for pure in ('counterweight', 'parallelogram'):
+        assert an.wear_ratios(pure) != pytest.approx([a2, d4], rel=1e-3)
+
+
+def test_one_mechanism_on_every_joint_is_the_pure_design(puma):
+    """The per-joint recursion with one mechanism on every joint its pure design balances gives
+    the pure design's parameters (its own tip-inward walk)."""
+    for pure in ('counterweight', 'parallelogram'):
+        mixed = params(puma, f'joint_2:{pure},joint_3:{pure}')
+        ref = {n: v for n, v in params(puma, pure).items() if n.startswith('physical.')}
+        assert mixed.keys() == ref.keys()
+        for n in ref:
+            assert mixed[n] == pytest.approx(ref[n], rel=1e-12, abs=1e-15), n
+
+
+UR5_SPECS = ['shoulder_lift_joint:counterweight,elbow_joint:parallelogram,'
+             'wrist_1_joint:counterweight',
+             'shoulder_lift_joint:parallelogram,elbow_joint:counterweight,'
+             'wrist_1_joint:parallelogram']
+
+
+@pytest.mark.parametrize('spec', UR5_SPECS)
+def test_mixed_ur5_leaves_no_standing_residual(spec):
+    """The UR5's own Pinocchio gravity (example_robots' reference model) against the code's
+    compensation, and the residual, over random postures."""
+    from example_robots import random_postures as ur_postures
+    ur5 = load_robot(urdf_path('ur5'))
+    bal = ur5.balanced(spec)
+    Q = ur_postures(ur5, np.random.default_rng(5), 200)
+    model = pin.buildModelFromUrdf(urdf_path('ur5'))
+    data = model.createData()
+    g = np.array([pin.computeGeneralizedGravity(model, data, q) for q in Q])
+    scale = np.max(np.abs(g))
+    assert np.max(np.abs(bal.residual_torque(Q))) <= 1e-9 * scale
+    assert np.max(np.abs(bal.compensation_torque(Q) - g)) <= 1e-9 * scale
+    V, A = np.random.default_rng(6).normal(size=(2,) + Q.shape)
+    for pure in ('counterweight', 'parallelogram'):
+        other = ur5.balanced(pure)
+        assert np.max(np.abs(bal.inverse_dynamics(Q, V, A)
+                             - other.inverse_dynamics(Q, V, A))) > 0.01 * scale, pure
+
+
+def test_mechanism_specs_are_parsed_once_with_clear_errors(puma):
+    known = ', '.join(registry.sized())
+    assert puma.check_mechanism('joint_3:parallelogram, joint_2:counterweight') == CW_PG
+    assert parse({'joint_3': 'parallelogram', 'joint_2': 'counterweight'},
+                 puma.joint_names).name == CW_PG        # a data file's map
+    assert puma.check_mechanism('counterweight') == 'counterweight'
+    cases = {
+        'joint_9:counterweight': ("unknown joint 'joint_9'", 'joint_1, joint_2, joint_3'),
+        'joint_2:spiral': ("unknown mechanism 'spiral' at 'joint_2'", f'use one of {known}'),
+        'joint_2:counterweight,joint_2:parallelogram': ('joint_2 is named twice',),
+        'joint_2:none': ('leave a joint without a mechanism out',),
+        'joint_2:counterweight,parallelogram': ("'parallelogram' is not a joint:mechanism",),
+        'spiral': ("unknown mechanism 'spiral'",
+                   f'use one of {", ".join(registry.names())}'),
+        # a joint no mechanism of that name can balance there
+        'joint_2:counterweight': ('moves with joint_3, not balanced',),
+        'joint_1:counterweight,joint_2:counterweight,joint_3:parallelogram': (
+            'joint_1: the counterweight cannot balance it: its axis is vertical',),
+    }
+    for spec, words in cases.items():
+        with pytest.raises(RequestError) as err:
+            puma.balanced(spec)
+        for w in words:
+            assert w in str(err.value), (spec, str(err.value))
+    with pytest.raises(RequestError, match='only the physical design'):
+        puma.balanced(CW_PG, 'thesis')
+
+
+def test_mixed_sweep_parameters_and_a_partial_design(puma):
+    """A sweep of the mixed design varies each joint's own mechanism; half the shoulder
+    counterweight leaves g of the arm with cm_1 / 2 minus g of the arm with cm_1 (the elbow
+    spring still supplies the forearm's torque)."""
+    names = [p.name for p in puma.sweep_parameters(CW_PG)]
+    assert names == ['mass_fraction_1', 'stiffness_fraction_2', 'distance_1', 'lp_2', 'lc_2']
+    half = puma.design_variant(CW_PG, {'mass_fraction_1': 0.5})
+    model, _ = mixed_model(puma, CW_PG)
+    jid = model.getJointId('joint_2')
+    kind, cm1, u = by_hand({'joint_2': 'counterweight', 'joint_3': 'parallelogram'})['joint_2']
+    halfm = pin.Model(model)
+    halfm.inertias[jid] = halfm.inertias[jid] + pin.Inertia(-0.5 * cm1, WC[0] * u,
+                                                            np.zeros((3, 3)))
+    d, dh = model.createData(), halfm.createData()
+    for q in random_postures(np.random.default_rng(3), 20):
+        want = (pin.computeGeneralizedGravity(halfm, dh, q)
+                - pin.computeGeneralizedGravity(model, d, q))
+        assert half.residual_torque(q[None])[0] == pytest.approx(want, abs=1e-9)
