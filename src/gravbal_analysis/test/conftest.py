@@ -63,3 +63,9 @@ def branch_postures(rng, n, margin=0.15):
     away from the singular stretched and folded postures."""
     th1 = rng.uniform(-np.pi, np.pi, n)
     return np.stack([th1, th1 - rng.uniform(margin, np.pi - margin, n)], axis=1)
+
+
+#: the PUMA 560 with mechanisms mixed per joint (issue 22): a shoulder counterweight with an
+#: elbow spring, and the reverse
+MIXED = ('joint_2:counterweight,joint_3:parallelogram',
+         'joint_2:parallelogram,joint_3:counterweight')

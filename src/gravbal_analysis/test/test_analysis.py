@@ -7,8 +7,9 @@ import pytest
 from gravbal_analysis.analysis.report import maneuverability_ratio
 from gravbal_analysis.analysis.requests import evaluate_posture
 from gravbal_analysis.core.errors import RequestError
+from gravbal_analysis.mechanisms import registry
 
-from conftest import random_postures
+from conftest import random_postures, MIXED
 
 
 @pytest.fixture(scope='module')
@@ -26,7 +27,7 @@ def test_balanced_radius_equals_ball_in_zero_gravity_ellipsoid(analyzers, rng):
     counterweighted inertia (eq. 54), and for parallelograms of the unchanged inertia (eq. 57)."""
     an = analyzers['puma560']
     Q = random_postures(rng, 40)
-    for mech in ('counterweight', 'parallelogram'):
+    for mech in registry.sized() + MIXED:
         _, ri, *_ = an.evaluate(mech, Q)
         t = an.balanced(mech).arm.terms(Q)
         W = np.linalg.solve(np.transpose(t.J, (0, 2, 1)), np.transpose(t.M, (0, 2, 1)))

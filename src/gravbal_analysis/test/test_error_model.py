@@ -4,8 +4,9 @@ import pytest
 
 from gravbal_analysis.analysis import deterioration as de
 from gravbal_analysis.analysis import error_model as em
+from gravbal_analysis.mechanisms import registry
 
-from conftest import random_postures
+from conftest import random_postures, MIXED
 
 
 def test_generators_are_the_derivatives_of_eq33():
@@ -85,7 +86,7 @@ def test_first_order_jacobian_error_shrinks_quadratically(puma, rng):
     assert errs[1] < 0.02 * errs[0]          # quadratic: 1/100 for 1/10 of the errors
 
 
-@pytest.mark.parametrize('mechanism', ['none', 'counterweight', 'parallelogram'])
+@pytest.mark.parametrize('mechanism', registry.names() + MIXED)
 def test_exact_and_first_order_dr_agree_to_first_order(analyzer, rng, mechanism):
     bal = analyzer.balanced(mechanism)
     Q = random_postures(rng, 20)
@@ -103,7 +104,7 @@ def test_dr_is_zero_as_built(analyzer, rng):
     Q = random_postures(rng, 20)
     st = de.ageing_state(analyzer.desc, 0.0, [1.0, 1.0])
     assert st.angular_error_deg == 0.0 and st.length_error == (0.0, 0.0)
-    for mech in ('none', 'counterweight', 'parallelogram'):
+    for mech in registry.names() + MIXED:
         dr, r_i, r_e, _ = de.deterioration_rate(analyzer.balanced(mech), Q, st)
         assert np.array_equal(r_i, r_e) and np.all(dr == 0.0)
 

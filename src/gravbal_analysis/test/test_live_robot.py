@@ -13,6 +13,9 @@ from gravbal_analysis.core.errors import RequestError
 from gravbal_analysis.live.joint_state import MalformedState, balance, check_joint_state
 from gravbal_analysis.live.stream import BalanceStream
 from gravbal_analysis.robots.loader import load_robot
+from gravbal_analysis.mechanisms import registry
+
+from conftest import MIXED
 
 
 def kinetic(arm):
@@ -67,7 +70,7 @@ def test_inverse_dynamics_batched_and_checked(puma, states):
         puma.inverse_dynamics(Q, V[:2], A)
 
 
-@pytest.mark.parametrize('mechanism', ['none', 'counterweight', 'parallelogram'])
+@pytest.mark.parametrize('mechanism', registry.names() + MIXED)
 def test_dynamic_residual_is_euler_lagrange_of_the_balanced_robot(robot, states, mechanism):
     bal = robot.balanced(mechanism)
     for q, v, a, j in states:
@@ -78,7 +81,7 @@ def test_dynamic_residual_is_euler_lagrange_of_the_balanced_robot(robot, states,
         assert s.gravity == pytest.approx(robot.model.gravity(q)[0], abs=1e-12)
 
 
-@pytest.mark.parametrize('mechanism', ['none', 'counterweight', 'parallelogram'])
+@pytest.mark.parametrize('mechanism', registry.names() + MIXED)
 def test_standing_identity_and_physical_balance(robot, states, mechanism):
     for q, *_ in states:
         s = balance(robot, mechanism, 'physical', q)

@@ -17,10 +17,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from conftest import MIXED
 from example_robots import urdf_path
 from gravbal_analysis.live import cdr
 from gravbal_analysis.live.stream import BalanceStream
 from gravbal_analysis.mechanisms import parallelogram as pg
+from gravbal_analysis.mechanisms import registry
 from gravbal_analysis.robots.loader import load_robot
 
 ROBOTS = {}
@@ -67,8 +69,8 @@ def reference(r, bal, mechanism, q, v, tau, moving):
     base, arm = r.model, bal.arm
     g = pin.computeGeneralizedGravity(base.model, base.model.createData(), q)
     data = arm.model.createData()
-    spring = (pg.spring_torque(arm, bal.design.springs, q[None])[0] if mechanism ==
-              'parallelogram' else np.zeros(len(q)))
+    spring = (pg.spring_torque(arm, bal.design.springs, q[None])[0] if bal.design.springs
+              else np.zeros(len(q)))
     S = pin.computeGeneralizedGravity(arm.model, data, q) - spring
     R = S
     if moving:
@@ -111,8 +113,11 @@ def test_the_springs_torque_is_minus_the_gradient_of_their_energy(rng):
     assert np.array_equal(pg.SpringTorque(bal.arm, bal.design.springs)(Q, R), tau)
 
 
-@pytest.mark.parametrize('mechanism', ['none', 'counterweight', 'parallelogram'])
-@pytest.mark.parametrize('design', ['physical', 'thesis'])
+STREAMS = ([(m, d) for m in registry.names() for d in ('physical', 'thesis')]
+           + [(m, 'physical') for m in MIXED])
+
+
+@pytest.mark.parametrize('mechanism, design', STREAMS)
 def test_serial_stream_against_an_independent_evaluation(rng, mechanism, design):
     r = robot('puma560')
     s = BalanceStream(r, mechanism, design=design)

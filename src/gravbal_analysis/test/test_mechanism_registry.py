@@ -174,11 +174,16 @@ def test_a_registered_mechanism_on_a_urdf_arm(torsion, rng=np.random.default_rng
 def test_the_lists_of_names_follow_the_registry(torsion):
     from gravbal_analysis.robots.loader import load_robot
     robot = load_robot('puma560')
-    assert robot.mechanisms == ('none', 'counterweight', 'parallelogram', NAME)
-    assert registry.sized() == ('counterweight', 'parallelogram', NAME)
-    with pytest.raises(RequestError, match='use one of none, counterweight, parallelogram, '
-                       f'{NAME}'):
+    assert robot.mechanisms == ('none',) + registry.BUILTIN + (NAME,)
+    assert registry.sized() == registry.BUILTIN + (NAME,)
+    with pytest.raises(RequestError, match=f'use one of {", ".join(registry.names())}$'):
         robot.balanced('spiral_spring')
+    # a mechanism that sizes its own joints is not mixed per joint with others
+    with pytest.raises(RequestError, match=f'the {NAME} cannot be fitted per joint'):
+        robot.balanced(f'joint_2:counterweight,joint_3:{NAME}')
+    with pytest.raises(RequestError, match=f"unknown mechanism 'spiral' at 'joint_3' for "
+                       f'puma560: use one of {", ".join(registry.sized())}$'):
+        robot.balanced('joint_2:counterweight,joint_3:spiral')
 
 
 def test_an_unknown_name_is_refused_with_the_known_ones():
@@ -187,8 +192,8 @@ def test_an_unknown_name_is_refused_with_the_known_ones():
     robot = load_robot('puma560')
     for call in (lambda: robot.balanced(NAME), lambda: robot.sweep_parameters(NAME),
                  lambda: robot.design_parameters(NAME)):
-        with pytest.raises(RequestError, match='unknown mechanism .*use one of none, '
-                           'counterweight, parallelogram$'):
+        with pytest.raises(RequestError, match='unknown mechanism .*use one of '
+                           f'{", ".join(registry.names())}$'):
             call()
     # a description's balancing section of a mechanism nobody registered is refused at load
     from gravbal_analysis.models.urdf import load_urdf
@@ -196,7 +201,7 @@ def test_an_unknown_name_is_refused_with_the_known_ones():
     desc.balancing['spiral_spring'] = {'k': 1.0}
     from gravbal_analysis.robots.serial import UrdfRobot
     with pytest.raises(RequestError, match="unknown mechanism 'spiral_spring'.*use one of "
-                       'counterweight, parallelogram'):
+                       f'{", ".join(registry.sized())}$'):
         UrdfRobot(desc)
 
 
@@ -208,4 +213,4 @@ def test_register_refuses_a_taken_or_reserved_name():
     Other.name = 'none'
     with pytest.raises(ValueError, match='a name other than'):
         registry.register(Other)
-    assert registry.names() == ('none', 'counterweight', 'parallelogram')
+    assert registry.names() == ('none',) + registry.BUILTIN

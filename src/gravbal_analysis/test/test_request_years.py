@@ -18,13 +18,14 @@ from gravbal_analysis.analysis import deterioration as de
 from gravbal_analysis.analysis.limits import NEAR_SINGULAR, hadamard_ratio
 from gravbal_analysis.analysis.requests import make_analyzer
 from gravbal_analysis.core.errors import RequestError
+from gravbal_analysis.mechanisms import registry
 
 from conftest import random_postures
 
 OPTIONS = [('physical', 'positive', 'exact'), ('thesis', 'positive', 'exact'),
            ('physical', 'worst', 'exact'), ('physical', 'positive', 'first_order'),
            ('physical', 'worst', 'first_order')]
-MECHANISMS = ('counterweight', 'parallelogram', 'none')
+MECHANISMS = registry.sized() + ('none',)
 RTOL = 1e-12
 
 

@@ -18,6 +18,9 @@ from gravbal_analysis.analysis.requests import (Analyzers, evaluate_workspace, m
 from gravbal_analysis.analysis.workspace import (default_region, grid, make_region,
                                                  region_postures)
 from gravbal_analysis.core.errors import RequestError
+from gravbal_analysis.mechanisms import registry
+
+from conftest import MIXED
 
 
 @pytest.fixture(scope='module')
@@ -34,7 +37,7 @@ def analyzers():
 
 
 # -- the partial designs, against closed forms ---------------------------------------------------
-@pytest.mark.parametrize('mechanism', ['counterweight', 'parallelogram'])
+@pytest.mark.parametrize('mechanism', registry.sized() + MIXED)
 def test_full_fractions_are_the_physical_design(puma, mechanism):
     var = puma.robot.design_variant(mechanism, {})
     phys = puma.robot.balanced(mechanism).design

@@ -10,6 +10,7 @@ from gravbal_analysis.analysis.analyzer import Analyzer
 from gravbal_analysis.core.errors import RequestError
 from gravbal_analysis.mechanisms import parallelogram as pg
 from gravbal_analysis.robots.loader import load_robot, robot_from_urdf
+from gravbal_analysis.mechanisms import registry
 
 from example_robots import EXPECTED, FullModel, random_postures, urdf_path
 
@@ -72,7 +73,7 @@ DEFAULT_BALANCED = {
 }
 
 
-@pytest.mark.parametrize('mechanism', ['counterweight', 'parallelogram'])
+@pytest.mark.parametrize('mechanism', registry.sized())
 def test_physical_designs_leave_no_gravity_torque_at_the_balanced_joints(arm, rng, mechanism):
     key, robot, _ = arm
     bal = robot.balanced(mechanism)
@@ -128,7 +129,7 @@ def test_requested_joints_that_cannot_be_balanced_are_reported(rng):
     links 0.09465 m along wrist 2's axis, across wrist 1's), so nothing can balance it exactly
     (Hou 1980's decoupling). Wrist 2 and 3 hold their centres on their axes already."""
     robot = load_robot(urdf_path('ur5'), balancing={'joints': ['shoulder_lift_joint']})
-    for mech in ('counterweight', 'parallelogram'):
+    for mech in registry.sized():
         d = robot.balanced(mech).design
         assert d.balanced_joints == ()
         assert any(n.startswith('shoulder_lift_joint: not balanced: what it carries moves '
