@@ -15,6 +15,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import rclpy
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
@@ -24,6 +26,7 @@ from gravbal_msgs.msg import BalanceTorque
 from gravbal_msgs.srv import DesignBalancer, EvaluatePosture, ProjectServiceLife
 
 from gravbal_analysis.analysis import sweep as sw
+from gravbal_analysis.mechanisms import registry
 from gravbal_analysis.nodes.client import ActionCaller, executable
 from gravbal_analysis.robots.loader import load_robot
 
@@ -101,7 +104,7 @@ def test_design_and_posture_through_the_analyser(nodes, caller):
     bad = caller.call(EvaluatePosture, f'{NS}/evaluate_posture', robot='puma560',
                       mechanism='spiral_spring', position=[0.0, 0.0, 0.0])
     assert not bad.success
-    assert f'use one of none, counterweight, parallelogram, {NAME}' in bad.message
+    assert f'use one of {", ".join(registry.names() + (NAME,))}' in bad.message
 
 
 def test_service_life_and_sweep_through_the_analyser(nodes, caller, ros_node):
@@ -127,6 +130,35 @@ def test_service_life_and_sweep_through_the_analyser(nodes, caller, ros_node):
         res = expected(Q, k, x)
         assert f[0] == pytest.approx(np.sqrt(np.sum(res ** 2) / len(res)), rel=1e-9)
         assert f[1] == pytest.approx(np.max(np.abs(res)), rel=1e-9)
+
+
+def test_the_plugin_gets_its_wear_ratio_parameter(nodes, caller):
+    """mechanism_modules' mechanisms get a <mechanism>_wear_ratio parameter like the built-in
+    ones: given, it replaces the joint-force model's ratios (here 1, 1) in the service life, and
+    the maintenance interval is the horizon over the largest (12 / 3 = 4 years)."""
+    name = f'{NS}/analyser'
+    got = caller.call(GetParameters, f'{name}/get_parameters', names=[f'{NAME}_wear_ratio'])
+    assert list(got.values[0].double_array_value) == []
+    msg = Parameter(f'{NAME}_wear_ratio', value=[2.0, 3.0]).to_parameter_msg()
+    (res,) = caller.call(SetParameters, f'{name}/set_parameters', parameters=[msg]).results
+    assert res.successful, res.reason
+    try:
+        life = caller.call(ProjectServiceLife, f'{NS}/project_service_life', 120.0,
+                           robot='puma560', mechanism=NAME, years=2.0)
+        assert life.success, life.message
+        assert life.maintenance_interval_years == pytest.approx(4.0, rel=1e-12)
+        assert list(life.length_error) == pytest.approx(
+            [r * 1e-3 * L * y / 12.0 for y in (1, 2) for r, L in zip((2.0, 3.0),
+                                                                     (0.4318, 0.4331))],
+            rel=1e-12)
+        bad = Parameter(f'{NAME}_wear_ratio', value=[2.0]).to_parameter_msg()
+        (res,) = caller.call(SetParameters, f'{name}/set_parameters', parameters=[bad]).results
+        assert not res.successful and 'wear ratio override needs 2' in res.reason, res.reason
+    finally:
+        msg = Parameter(f'{NAME}_wear_ratio', Parameter.Type.DOUBLE_ARRAY,
+                        []).to_parameter_msg()
+        (res,) = caller.call(SetParameters, f'{name}/set_parameters', parameters=[msg]).results
+        assert res.successful, res.reason
 
 
 def test_balance_torque_of_the_balancer(nodes, caller, ros_node):
