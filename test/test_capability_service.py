@@ -13,6 +13,9 @@ from scipy.optimize import minimize, minimize_scalar
 
 from gravbal_msgs.srv import DesignBalancer, EvaluatePosture, EvaluateWorkspace
 
+from gravbal_analysis.mechanisms import registry
+from gravbal_analysis.mechanisms.pantograph import MECHANISMS as DELTA_MECHANISMS
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/test'))
 from example_robots import urdf_path  # noqa: E402
 
@@ -199,7 +202,7 @@ def test_force_radius_and_payload_puma_brute_force(analyser, caller):
     lim = limits_of('puma560')
     for _ in range(4):
         q = [rng.uniform(-np.pi, np.pi), rng.uniform(-1.4, 0.3), rng.uniform(1.9, 3.4)]
-        for mech in ('none', 'counterweight', 'parallelogram'):
+        for mech in registry.names() + ('joint_2:counterweight,joint_3:parallelogram',):
             check_capability(caller, 'puma560', mech, q, (0, 1, 2), lim)
     # the thesis designs leave a residual (their printed masses and springs, Tables 5-6): the
     # static measures take it as it is (Cheng's idealisation is the acceleration radius's)
@@ -212,7 +215,7 @@ def test_force_radius_and_payload_delta_brute_force(analyser, caller):
     lim = limits_of('delta')
     model = delta_core().model
     for q in DELTA_POSTURES + [tuple(x) for x in model.inverse_kinematics(MIRROR)]:
-        for mech in ('none', 'pantograph'):
+        for mech in DELTA_MECHANISMS:
             check_capability(caller, 'delta', mech, q, (0, 1, 2), lim)
 
 

@@ -27,6 +27,8 @@ from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
 
+from gravbal_analysis.mechanisms import registry
+from gravbal_analysis.mechanisms.pantograph import MECHANISMS as DELTA_MECHANISMS
 from gravbal_analysis.nodes.client import executable, start_node
 from gravbal_msgs.srv import (DesignBalancer, EvaluatePosture, EvaluateWorkspace,
                               ProjectServiceLife)
@@ -202,10 +204,14 @@ def _bad_years(rng, _):
                        1e300, 1e4, 101.0])
 
 
+#: the PUMA's mechanisms: the registry's, and mixed per joint
+PUMA_MECHANISMS = list(registry.names()) + ['joint_2:counterweight,joint_3:parallelogram',
+                                            'joint_2:parallelogram,joint_3:counterweight']
+
+
 def _robot_mechanism(rng):
     robot = rng.choices(['puma560', 'delta'], [4, 1])[0]
-    mechs = ['none', 'pantograph'] if robot == 'delta' else ['none', 'counterweight',
-                                                             'parallelogram']
+    mechs = DELTA_MECHANISMS if robot == 'delta' else PUMA_MECHANISMS
     return robot, rng.choice(mechs)
 
 
@@ -214,7 +220,9 @@ def _good_years(rng, hi=100.0):
 
 
 BAD_ROBOT = _bad_string(['kuka', 'delta', 'puma560'])
-BAD_MECHANISM = _bad_string(['magnets', 'pantograph', 'parallelogram'])
+BAD_MECHANISM = _bad_string(['magnets', 'pantograph', 'parallelogram', 'joint_2:magnets',
+                             'joint_9:counterweight', 'joint_2:counterweight',
+                             'joint_2:counterweight,joint_2:parallelogram', ':,', ','])
 
 
 def posture_request(rng):
@@ -237,7 +245,7 @@ def posture_request(rng):
 
 
 def workspace_request(rng):
-    mech = rng.choice(['none', 'counterweight', 'parallelogram'])
+    mech = rng.choice(PUMA_MECHANISMS)
     if rng.random() < 0.97:             # a small region of the PUMA's q2 x q3
         lower = [rng.uniform(-2.5, 0.5), rng.uniform(-3.0, 3.0)]
         upper = [x + rng.uniform(0.01, 1.0) for x in lower]
@@ -260,7 +268,7 @@ def workspace_request(rng):
 
 
 def life_request(rng):
-    req = dict(robot='puma560', mechanism=rng.choice(['none', 'counterweight', 'parallelogram']),
+    req = dict(robot='puma560', mechanism=rng.choice(PUMA_MECHANISMS),
                years=rng.choice([1.0, 2.0, 2.5, 3.0]))
     return _corrupt(rng, req, {
         'robot': BAD_ROBOT, 'mechanism': BAD_MECHANISM,

@@ -242,3 +242,27 @@ def test_mixed_sweep_parameters_and_a_partial_design(puma):
         want = (pin.computeGeneralizedGravity(halfm, dh, q)
                 - pin.computeGeneralizedGravity(model, d, q))
         assert half.residual_torque(q[None])[0] == pytest.approx(want, abs=1e-9)
+
+
+def test_the_interfaces_mechanism_comments_name_the_registrys_names_and_the_pairs():
+    """Every ``string mechanism`` field of gravbal_msgs says the registry's names (serial arms
+    and each other robot kind's) and the joint:mechanism syntax, so no stale list remains."""
+    from pathlib import Path
+    from gravbal_analysis.robots import loader  # noqa: F401  (registers the robot kinds)
+    msgs = Path(__file__).resolve().parents[2] / 'gravbal_msgs'
+    files = sorted(p for d in ('srv', 'msg', 'action') for p in (msgs / d).iterdir())
+    fields = [(p.name, line) for p in files for line in p.read_text().splitlines()
+              if line.startswith('string mechanism ')]
+    assert len(fields) == 7, [f for f, _ in fields]
+    serial = ' | '.join(f'"{m}"' for m in registry.names())
+    kinds = {'delta': 'the Delta', 'parallel_drive': "Mahjoub's arms"}
+    assert set(registry.kinds()) == set(kinds)
+    for name, line in fields:
+        comment = line.split('#', 1)[1]
+        assert f'serial arms {serial} (and those a mechanism_modules plugin registers)' \
+            in comment, name
+        assert 'joint:mechanism pairs, e.g. "joint_2:counterweight,joint_3:parallelogram"' \
+            in comment, name
+        for kind, who in kinds.items():
+            names = ' | '.join(f'"{m}"' for m in registry.names_of_kind(kind))
+            assert f'{who} {names}' in comment, (name, kind)
