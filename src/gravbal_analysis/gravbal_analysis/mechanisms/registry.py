@@ -25,6 +25,8 @@ _REGISTRY: dict = {}
 #: imported), first in every list of names, in this order
 BUILTIN = ('counterweight', 'parallelogram')
 _MODULES: list = []              # the modules import_modules imported, in order
+#: (names(), sized()) as they are now; None after a change (every request asks for them)
+_NAMES = None
 #: robot kind -> the mechanisms of a robot that is not a serial arm (the Delta's pantograph,
 #: Mahjoub's counterweights), which live in their robot classes
 _KINDS: dict = {}
@@ -40,23 +42,37 @@ def register(cls):
     if _REGISTRY.get(name, cls) is not cls:
         raise ValueError(f'mechanism {name!r} is already registered ({_REGISTRY[name]!r})')
     _REGISTRY[name] = cls
+    _changed()
     return cls
+
+
+def _changed():
+    global _NAMES
+    _NAMES = None
 
 
 def unregister(name: str):
     """Remove the mechanism ``name`` (KeyError if it is not registered)."""
     del _REGISTRY[name]
+    _changed()
 
 
 def names() -> tuple:
     """('none', the registered mechanisms' names)."""
-    return (NONE,) + sized()
+    return (_NAMES or _names())[0]
 
 
 def sized() -> tuple:
     """The registered mechanisms' names (those that have a design to size)."""
-    return (tuple(n for n in BUILTIN if n in _REGISTRY)
-            + tuple(n for n in _REGISTRY if n not in BUILTIN))
+    return (_NAMES or _names())[1]
+
+
+def _names() -> tuple:
+    global _NAMES
+    sized = (tuple(n for n in BUILTIN if n in _REGISTRY)
+             + tuple(n for n in _REGISTRY if n not in BUILTIN))
+    _NAMES = ((NONE,) + sized, sized)
+    return _NAMES
 
 
 def find(name: str):

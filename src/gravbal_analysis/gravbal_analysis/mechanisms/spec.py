@@ -60,6 +60,27 @@ def parse(value, joint_names=None, robot: str = 'a serial arm') -> MechanismSpec
     defect is a RequestError naming it: an unknown mechanism (with the registered names), an
     unknown joint (with the arm's joints), a joint named twice, 'none' in a pair, a pair
     without its joint or its mechanism."""
+    names = registry.names()
+    if joint_names is not None:
+        joint_names = tuple(joint_names)
+    key = (value, joint_names, robot) if isinstance(value, str) else None
+    hit = _PARSED.get(key) if key is not None else None
+    if hit is not None and hit[0] is names:       # the same registry: the same answer
+        return hit[1]
+    spec = _parse(value, joint_names, robot)
+    if key is not None:
+        if len(_PARSED) >= 1024:
+            _PARSED.clear()
+        _PARSED[key] = (names, spec)
+    return spec
+
+
+#: (value, joint names, robot) -> (the registry's names then, MechanismSpec): a request names
+#: its mechanism several times on the way (the checks, the balanced robot's cache key)
+_PARSED: dict = {}
+
+
+def _parse(value, joint_names, robot) -> MechanismSpec:
     text = spelling(value)
     if not isinstance(text, str):
         raise RequestError(f'mechanism must be a name or joint:mechanism pairs, got '
@@ -105,6 +126,8 @@ class MechanismNames(tuple):
         return self
 
     def check(self, value) -> str:
+        if type(value) is str and tuple.__contains__(self, value):   # a plain name: itself
+            return value
         return parse(value, self.joint_names, self.robot).name
 
     def __contains__(self, value) -> bool:

@@ -33,7 +33,17 @@ class SerialRobot(Robot):
         """'none' and every registered mechanism (:mod:`mechanisms.registry`); it also takes
         mechanisms mixed per joint, joint:mechanism pairs (:mod:`mechanisms.spec`):
         ``check_mechanism`` gives a spec's canonical spelling."""
-        return MechanismNames(registry.names(), self.joint_names, self.name)
+        names = registry.names()
+        cached = self.__dict__.get('_mechanism_names')
+        if cached is None or cached[0] is not names:      # the registry changed
+            cached = self.__dict__['_mechanism_names'] = (
+                names, MechanismNames(names, self.joint_names, self.name))
+        return cached[1]
+
+    def check_mechanism(self, mechanism) -> str:
+        """The canonical spelling of a mechanism spec (a plain name is itself), or
+        RequestError naming the problem (:func:`mechanisms.spec.parse`)."""
+        return self.mechanisms.check(mechanism)
 
     def __init__(self, desc, counterweight_distances=None, model=None):
         for key in desc.balancing or {}:     # a section of a mechanism nobody registered
