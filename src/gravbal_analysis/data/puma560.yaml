@@ -72,6 +72,11 @@ balancing:
     lp: [0.2, 0.2]                  # m, height of the spring's upper end above the joint
     lc: [0.3, 0.2]                  # m, spring attachment along the link
     thesis_stiffness: [1074.34, 220.42]   # printed k_1, k_2 (N/m)
+  # Designs mixed per joint may be named here, {name: {joint: mechanism}}; the name is then one
+  # of this robot's mechanisms (the same as its pairs, "joint_2:counterweight,joint_3:
+  # parallelogram", which every mechanism field takes without a name; mechanisms/spec.py):
+  # mixed:
+  #   shoulder_weight_elbow_spring: {joint_2: counterweight, joint_3: parallelogram}
 # How the thesis reads its own tables when it sizes the balancers (eqs. 3, 9, 10), so that
 # gravbal can reproduce the printed numbers. Not used by the physical model.
 thesis_reading:

@@ -266,3 +266,37 @@ def test_the_interfaces_mechanism_comments_name_the_registrys_names_and_the_pair
         for kind, who in kinds.items():
             names = ' | '.join(f'"{m}"' for m in registry.names_of_kind(kind))
             assert f'{who} {names}' in comment, (name, kind)
+
+
+def test_a_description_names_mixed_designs_as_a_map():
+    """``balancing.mixed: {name: {joint: mechanism}}`` in a data file (here the UR5's URDF
+    options and the PUMA's description): the name is one of the robot's mechanisms, the same
+    design as its pairs; bad sections are refused at load with the reason."""
+    from gravbal_analysis.models.description import load_description
+    from gravbal_analysis.robots.serial import SerialRobot
+    pairs = dict(p.split(':') for p in UR5_SPECS[0].split(','))
+    ur5 = load_robot(urdf_path('ur5'), balancing={'mixed': {'industrial': pairs}})
+    assert ur5.mechanisms == registry.names() + ('industrial',)
+    assert ur5.check_mechanism('industrial') == UR5_SPECS[0]
+    assert ur5.design_parameters('industrial') == ur5.design_parameters(UR5_SPECS[0])
+    assert ur5.balanced('industrial') is ur5.balanced(UR5_SPECS[0])
+    assert [p.name for p in ur5.sweep_parameters('industrial')][:3] == [
+        'mass_fraction_1', 'stiffness_fraction_2', 'mass_fraction_3']
+    with pytest.raises(RequestError, match='use one of ' + ', '.join(
+            registry.names() + ('industrial',))):
+        ur5.balanced('spiral')
+    desc = load_description('puma560')
+    desc.balancing['mixed'] = {'shoulder_weight': {'joint_2': 'counterweight',
+                                                   'joint_3': 'parallelogram'}}
+    puma = SerialRobot(desc)
+    assert puma.design_parameters('shoulder_weight') == puma.design_parameters(CW_PG)
+    bad = {'counterweight': ({'joint_2': 'counterweight'}, 'needs a name of its own'),
+           'a:b': ({'joint_2': 'counterweight'}, 'needs a name of its own'),
+           'plain': ('counterweight', 'needs joint: mechanism pairs'),
+           'typo': ({'joint_2': 'counterwieght'}, "unknown mechanism 'counterwieght'"),
+           'nojoint': ({'joint_7': 'counterweight'}, "unknown joint 'joint_7'")}
+    for name, (section, words) in bad.items():
+        desc = load_description('puma560')
+        desc.balancing['mixed'] = {name: section}
+        with pytest.raises(RequestError, match=words):
+            SerialRobot(desc)

@@ -19,6 +19,9 @@ __all__ = ['NONE', 'register', 'unregister', 'get', 'find', 'names', 'sized', 'i
 
 #: the mechanism name of the arm without a mechanism
 NONE = 'none'
+#: the key of a description's balancing section that names designs mixed per joint
+#: (``{name: {joint: mechanism}}``, :mod:`.spec`); not a mechanism's name
+MIXED = 'mixed'
 
 _REGISTRY: dict = {}
 #: the built-in mechanisms (registered when the package :mod:`gravbal_analysis.mechanisms` is
@@ -36,9 +39,10 @@ def register(cls):
     """Register ``cls`` (a Mechanism subclass with a ``name``) and return it; ValueError for
     a name already taken by another class, 'none', or an empty name."""
     name = getattr(cls, 'name', '')
-    if not isinstance(name, str) or not name or name == NONE or ',' in name or ':' in name:
-        raise ValueError(f'a mechanism needs a name other than {NONE!r} without "," or ":", '
-                         f'got {name!r}')
+    if (not isinstance(name, str) or not name or name in (NONE, MIXED) or ',' in name
+            or ':' in name):
+        raise ValueError(f'a mechanism needs a name other than {NONE!r} and {MIXED!r} without '
+                         f'"," or ":", got {name!r}')
     if _REGISTRY.get(name, cls) is not cls:
         raise ValueError(f'mechanism {name!r} is already registered ({_REGISTRY[name]!r})')
     _REGISTRY[name] = cls

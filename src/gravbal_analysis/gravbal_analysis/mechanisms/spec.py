@@ -6,9 +6,12 @@ every joint it balances, or joint:mechanism pairs separated by commas,
 ``"joint_2:counterweight,joint_3:parallelogram"``: each named joint balanced by its mechanism,
 from the tip inward (:mod:`.mixed`), the other joints not balanced. In data files (YAML) the
 pairs are a map, ``{joint_2: counterweight, joint_3: parallelogram}``, which :func:`parse` takes
-as well. :func:`parse` is the one reader of a spec; its canonical spelling (``MechanismSpec.name``)
-lists the pairs in chain order, ``joint:mechanism`` joined by ``,`` without spaces, and is what a
-balanced robot is cached and named by. A plain name is its own canonical spelling.
+as well: a robot's description may name such designs in its ``balancing.mixed`` section
+(``{name: {joint: mechanism}}``), and the name is then one of that robot's mechanisms
+(:class:`MechanismNames`; :func:`named_designs` checks the section). :func:`parse` is the one
+reader of a spec; its canonical spelling (``MechanismSpec.name``) lists the pairs in chain
+order, ``joint:mechanism`` joined by ``,`` without spaces, and is what a balanced robot is
+cached and named by. A plain name is its own canonical spelling (a named design: its pairs').
 """
 from __future__ import annotations
 
@@ -18,7 +21,8 @@ from dataclasses import dataclass
 from ..core.errors import RequestError, check_mechanism, echo
 from . import registry
 
-__all__ = ['MechanismSpec', 'parse', 'spelling', 'MechanismNames', 'PAIRS', 'JOINT']
+__all__ = ['MechanismSpec', 'parse', 'spelling', 'MechanismNames', 'named_designs', 'PAIRS',
+           'JOINT']
 
 #: separates the pairs of a spec, and a pair's joint from its mechanism
 PAIRS, JOINT = ',', ':'
@@ -116,18 +120,22 @@ def _parse(value, joint_names, robot) -> MechanismSpec:
 
 
 class MechanismNames(tuple):
-    """A robot's mechanism names ('none' and the registry's, as every list shows them) that
-    also takes per-joint specs: ``check(spec)`` is the canonical spelling of a valid spec, or
-    RequestError (:func:`core.errors.check_mechanism` asks it)."""
+    """A robot's mechanism names ('none' and the registry's, as every list shows them, then
+    the designs its description names, ``named``: {name: canonical pairs}) that also takes
+    per-joint specs: ``check(spec)`` is the canonical spelling of a valid spec (a named design:
+    its pairs'), or RequestError (:func:`core.errors.check_mechanism` asks it)."""
 
-    def __new__(cls, names, joint_names, robot: str):
-        self = super().__new__(cls, names)
-        self.joint_names, self.robot = tuple(joint_names), robot
+    def __new__(cls, names, joint_names, robot: str, named=None):
+        named = dict(named or {})
+        self = super().__new__(cls, tuple(names) + tuple(named))
+        self.joint_names, self.robot, self.named = tuple(joint_names), robot, named
         return self
 
     def check(self, value) -> str:
         if type(value) is str and tuple.__contains__(self, value):   # a plain name: itself
-            return value
+            return self.named.get(value, value)
+        if isinstance(value, str) and JOINT not in value and PAIRS not in value:
+            check_mechanism(value, tuple(self), self.robot)        # unknown: these names
         return parse(value, self.joint_names, self.robot).name
 
     def __contains__(self, value) -> bool:
@@ -136,3 +144,28 @@ class MechanismNames(tuple):
         except RequestError:
             return False
         return True
+
+
+def named_designs(balancing: dict, joint_names, robot: str) -> dict:
+    """{name: canonical pairs} of a description's ``balancing.mixed`` section ({name: {joint:
+    mechanism}} or {name: "joint:mechanism,..."}); RequestError for a section that is not a
+    map, a name that is empty, has "," or ":" or is a registered one, or pairs :func:`parse`
+    refuses."""
+    section = (balancing or {}).get(registry.MIXED)
+    if section is None:
+        return {}
+    where = f'{robot}: balancing.{registry.MIXED}'
+    if not isinstance(section, Mapping):
+        raise RequestError(f'{where} needs {{name: {{joint: mechanism}}}}, got {echo(section)}')
+    out = {}
+    for name, pairs in section.items():
+        if (not isinstance(name, str) or not name or PAIRS in name or JOINT in name
+                or name in registry.names()):
+            raise RequestError(f'{where}: {echo(name)} needs a name of its own (not one of '
+                               f'{", ".join(registry.names())}; no "," or ":")')
+        spec = parse(pairs, joint_names, robot)
+        if not spec.mixed:
+            raise RequestError(f'{where}.{name}: needs joint: mechanism pairs, got '
+                               f'{echo(pairs)}')
+        out[name] = spec.name
+    return out

@@ -22,7 +22,8 @@ and from ``load_urdf``'s keyword arguments, which win: ``name``, ``base_link``, 
 ``end_point``, ``gravity``, ``torque_limits`` ({joint: N m}, replacing ``<limit effort>``),
 ``balancing`` (``joints``: the balanced joints; a section per mechanism, by its registered
 name (:mod:`mechanisms.registry`), e.g. ``counterweight: {distance}``, ``parallelogram: {lp,
-lc}``: a number for every balanced joint, a list, or {joint: value}),
+lc}``: a number for every balanced joint, a list, or {joint: value}; ``mixed``: designs mixed
+per joint by name, ``{name: {joint: mechanism}}``, :mod:`mechanisms.spec`),
 ``analysis_region`` and ``error_model`` (as in data/puma560.yaml; a URDF has neither).
 docs/urdf.md documents them.
 

@@ -14,7 +14,7 @@ from ..core.errors import check_mechanism
 from ..mechanisms import registry
 from ..mechanisms.balancer import BalancedArm, design_balancer, design_variant, sweep_parameters
 from ..mechanisms.decoupling import candidate_joints
-from ..mechanisms.spec import MechanismNames, parse
+from ..mechanisms.spec import MechanismNames, named_designs, parse
 from ..models.serial_arm import ArmModel, ExtraMass
 from ..models.urdf import UrdfArm
 from .base import Robot
@@ -37,7 +37,7 @@ class SerialRobot(Robot):
         cached = self.__dict__.get('_mechanism_names')
         if cached is None or cached[0] is not names:      # the registry changed
             cached = self.__dict__['_mechanism_names'] = (
-                names, MechanismNames(names, self.joint_names, self.name))
+                names, MechanismNames(names, self.joint_names, self.name, self.named_designs))
         return cached[1]
 
     def check_mechanism(self, mechanism) -> str:
@@ -47,7 +47,7 @@ class SerialRobot(Robot):
 
     def __init__(self, desc, counterweight_distances=None, model=None):
         for key in desc.balancing or {}:     # a section of a mechanism nobody registered
-            if key != 'joints':
+            if key not in ('joints', registry.MIXED):
                 check_mechanism(key, registry.sized(),
                                 f'{desc.name} (its description\'s balancing section)')
         if counterweight_distances:
@@ -62,6 +62,8 @@ class SerialRobot(Robot):
                 d = d * n
             desc.balancing.setdefault('counterweight', {})['distance'] = d
         super().__init__(desc, model or ArmModel(desc))
+        #: the designs mixed per joint its description names (balancing.mixed): {name: pairs}
+        self.named_designs = named_designs(desc.balancing, self.joint_names, self.name)
         self.error_model = desc.error_model or None
         self.analysis_region = desc.analysis_region or None
         self.position_limits = self.model.position_limits
@@ -76,7 +78,7 @@ class SerialRobot(Robot):
         return f'its description ({self.desc.path})'
 
     def designs_of(self, mechanism: str) -> tuple:
-        spec = parse(mechanism, self.joint_names, self.name)
+        spec = parse(self.check_mechanism(mechanism), self.joint_names, self.name)
         if spec.mixed:                      # mechanisms per joint: the physical design only
             return ('physical',)
         mech = registry.find(spec.name)
@@ -99,14 +101,16 @@ class SerialRobot(Robot):
         return self.balanced(mechanism).design.balanced_joints
 
     def sweep_parameters(self, mechanism: str) -> list:
+        joints = self._swept_joints(mechanism)
         try:
-            return sweep_parameters(self.model, mechanism, self._swept_joints(mechanism))
+            return sweep_parameters(self.model, self.check_mechanism(mechanism), joints)
         except ValueError as exc:
             raise RequestError(str(exc)) from exc
 
     def design_variant(self, mechanism: str, values: dict) -> BalancedArm:
-        return BalancedArm(self.model, design_variant(self.model, mechanism,
-                                                      self._swept_joints(mechanism), values))
+        joints = self._swept_joints(mechanism)
+        return BalancedArm(self.model, design_variant(self.model, self.check_mechanism(mechanism),
+                                                      joints, values))
 
 
 class UrdfRobot(SerialRobot):
