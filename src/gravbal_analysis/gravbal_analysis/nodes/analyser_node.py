@@ -108,7 +108,8 @@ PARAMETERS = (
           'the modelled arm) or thesis (Cheng Tables 5-6)', choices=DESIGNS),
     Param('mechanism_modules', [], 'Python modules imported at start, each registering '
           'serial-arm mechanisms (mechanisms.registry.register; docs/architecture.md, "A '
-          'mechanism"); [] = the built-in ones', type='string_array', read_only=True,
+          'mechanism"), each of which gets a <mechanism>_wear_ratio parameter as the built-in '
+          'ones; [] = the built-in ones', type='string_array', read_only=True,
           check=registry.import_modules),
     Param('counterweight_distances', [], 'counterweight distance wc_i behind each balanced joint '
           '(serial arms: one value per balanced joint, 2 for the PUMA, or one value for all of '
