@@ -15,45 +15,68 @@ import importlib
 from ..core.errors import check_mechanism, echo
 
 __all__ = ['NONE', 'register', 'unregister', 'get', 'find', 'names', 'sized', 'import_modules',
-           'modules']
+           'modules', 'register_robot_kind', 'names_of_kind', 'kinds']
 
 #: the mechanism name of the arm without a mechanism
 NONE = 'none'
+#: the key of a description's balancing section that names designs mixed per joint
+#: (``{name: {joint: mechanism}}``, :mod:`.spec`); not a mechanism's name
+MIXED = 'mixed'
 
 _REGISTRY: dict = {}
 #: the built-in mechanisms (registered when the package :mod:`gravbal_analysis.mechanisms` is
 #: imported), first in every list of names, in this order
 BUILTIN = ('counterweight', 'parallelogram')
 _MODULES: list = []              # the modules import_modules imported, in order
+#: (names(), sized()) as they are now; None after a change (every request asks for them)
+_NAMES = None
+#: robot kind -> the mechanisms of a robot that is not a serial arm (the Delta's pantograph,
+#: Mahjoub's counterweights), which live in their robot classes
+_KINDS: dict = {}
 
 
 def register(cls):
     """Register ``cls`` (a Mechanism subclass with a ``name``) and return it; ValueError for
     a name already taken by another class, 'none', or an empty name."""
     name = getattr(cls, 'name', '')
-    if not isinstance(name, str) or not name or name == NONE or ',' in name or ':' in name:
-        raise ValueError(f'a mechanism needs a name other than {NONE!r} without "," or ":", '
-                         f'got {name!r}')
+    if (not isinstance(name, str) or not name or name in (NONE, MIXED) or ',' in name
+            or ':' in name):
+        raise ValueError(f'a mechanism needs a name other than {NONE!r} and {MIXED!r} without '
+                         f'"," or ":", got {name!r}')
     if _REGISTRY.get(name, cls) is not cls:
         raise ValueError(f'mechanism {name!r} is already registered ({_REGISTRY[name]!r})')
     _REGISTRY[name] = cls
+    _changed()
     return cls
+
+
+def _changed():
+    global _NAMES
+    _NAMES = None
 
 
 def unregister(name: str):
     """Remove the mechanism ``name`` (KeyError if it is not registered)."""
     del _REGISTRY[name]
+    _changed()
 
 
 def names() -> tuple:
     """('none', the registered mechanisms' names)."""
-    return (NONE,) + sized()
+    return (_NAMES or _names())[0]
 
 
 def sized() -> tuple:
     """The registered mechanisms' names (those that have a design to size)."""
-    return (tuple(n for n in BUILTIN if n in _REGISTRY)
-            + tuple(n for n in _REGISTRY if n not in BUILTIN))
+    return (_NAMES or _names())[1]
+
+
+def _names() -> tuple:
+    global _NAMES
+    sized = (tuple(n for n in BUILTIN if n in _REGISTRY)
+             + tuple(n for n in _REGISTRY if n not in BUILTIN))
+    _NAMES = ((NONE,) + sized, sized)
+    return _NAMES
 
 
 def find(name: str):
@@ -68,6 +91,32 @@ def get(name: str, robot: str = 'a serial arm'):
     if name == NONE:
         raise ValueError(f'{robot}: mechanism {NONE} has no design to size')
     return _REGISTRY[name]
+
+
+def register_robot_kind(kind: str, mechanisms) -> tuple:
+    """Register the mechanisms of robots of ``kind`` other than the serial arms (their own
+    implementations: the Delta's pantograph, Mahjoub's counterweights) and return the kind's
+    names, ('none', ...): every list of that kind's names comes from here."""
+    names = tuple(mechanisms)
+    if any(not isinstance(n, str) or not n or n == NONE or ',' in n or ':' in n
+           for n in names):
+        raise ValueError(f'{kind}: mechanism names other than {NONE!r} without "," or ":", '
+                         f'got {names!r}')
+    _KINDS[kind] = names
+    return names_of_kind(kind)
+
+
+def names_of_kind(kind: str) -> tuple:
+    """('none', the mechanisms of robots of ``kind``); a serial arm's (kind 'serial' or
+    'urdf'): :func:`names`; KeyError for a kind nobody registered."""
+    if kind in ('serial', 'urdf'):
+        return names()
+    return (NONE,) + _KINDS[kind]
+
+
+def kinds() -> dict:
+    """{robot kind: its mechanisms' names} of the robots other than serial arms."""
+    return dict(_KINDS)
 
 
 def import_modules(modules) -> str | None:

@@ -1,6 +1,7 @@
 """Serial arms: the Pinocchio model of :mod:`models.serial_arm` (a D-H description, e.g.
 data/puma560.yaml) or of :mod:`models.urdf` (a URDF) with counterweights and springs with
-auxiliary parallelograms (Cheng 2011 ch. II-III), and the kinematic error, ageing and wear model
+auxiliary parallelograms (Cheng 2011 ch. II-III), or any registered mechanism, alone or mixed
+per joint (:mod:`mechanisms.spec`), and the kinematic error, ageing and wear model
 of ch. IV when the description has one."""
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from ..core.errors import check_mechanism
 from ..mechanisms import registry
 from ..mechanisms.balancer import BalancedArm, design_balancer, design_variant, sweep_parameters
 from ..mechanisms.decoupling import candidate_joints
+from ..mechanisms.spec import MechanismNames, named_designs, parse
 from ..models.serial_arm import ArmModel, ExtraMass
 from ..models.urdf import UrdfArm
 from .base import Robot
@@ -28,12 +30,24 @@ class SerialRobot(Robot):
 
     @property
     def mechanisms(self) -> tuple:
-        """'none' and every registered mechanism (:mod:`mechanisms.registry`)."""
-        return registry.names()
+        """'none' and every registered mechanism (:mod:`mechanisms.registry`); it also takes
+        mechanisms mixed per joint, joint:mechanism pairs (:mod:`mechanisms.spec`):
+        ``check_mechanism`` gives a spec's canonical spelling."""
+        names = registry.names()
+        cached = self.__dict__.get('_mechanism_names')
+        if cached is None or cached[0] is not names:      # the registry changed
+            cached = self.__dict__['_mechanism_names'] = (
+                names, MechanismNames(names, self.joint_names, self.name, self.named_designs))
+        return cached[1]
+
+    def check_mechanism(self, mechanism) -> str:
+        """The canonical spelling of a mechanism spec (a plain name is itself), or
+        RequestError naming the problem (:func:`mechanisms.spec.parse`)."""
+        return self.mechanisms.check(mechanism)
 
     def __init__(self, desc, counterweight_distances=None, model=None):
         for key in desc.balancing or {}:     # a section of a mechanism nobody registered
-            if key != 'joints':
+            if key not in ('joints', registry.MIXED):
                 check_mechanism(key, registry.sized(),
                                 f'{desc.name} (its description\'s balancing section)')
         if counterweight_distances:
@@ -48,6 +62,8 @@ class SerialRobot(Robot):
                 d = d * n
             desc.balancing.setdefault('counterweight', {})['distance'] = d
         super().__init__(desc, model or ArmModel(desc))
+        #: the designs mixed per joint its description names (balancing.mixed): {name: pairs}
+        self.named_designs = named_designs(desc.balancing, self.joint_names, self.name)
         self.error_model = desc.error_model or None
         self.analysis_region = desc.analysis_region or None
         self.position_limits = self.model.position_limits
@@ -62,7 +78,10 @@ class SerialRobot(Robot):
         return f'its description ({self.desc.path})'
 
     def designs_of(self, mechanism: str) -> tuple:
-        mech = registry.find(mechanism)
+        spec = parse(self.check_mechanism(mechanism), self.joint_names, self.name)
+        if spec.mixed:                      # mechanisms per joint: the physical design only
+            return ('physical',)
+        mech = registry.find(spec.name)
         return tuple(d for d in self.designs if mech is None or d in mech.designs)
 
     def _balance(self, mechanism: str, design: str) -> BalancedArm:
@@ -77,20 +96,21 @@ class SerialRobot(Robot):
         return BalancedArm(arm.with_masses([mass]), balanced.design)
 
     def _swept_joints(self, mechanism: str):
-        self.check_mechanism(mechanism)
-        if mechanism == 'none':
+        if self.check_mechanism(mechanism) == 'none':
             raise RequestError(f'{self.name}: mechanism none has no design parameters to sweep')
         return self.balanced(mechanism).design.balanced_joints
 
     def sweep_parameters(self, mechanism: str) -> list:
+        joints = self._swept_joints(mechanism)
         try:
-            return sweep_parameters(self.model, mechanism, self._swept_joints(mechanism))
+            return sweep_parameters(self.model, self.check_mechanism(mechanism), joints)
         except ValueError as exc:
             raise RequestError(str(exc)) from exc
 
     def design_variant(self, mechanism: str, values: dict) -> BalancedArm:
-        return BalancedArm(self.model, design_variant(self.model, mechanism,
-                                                      self._swept_joints(mechanism), values))
+        joints = self._swept_joints(mechanism)
+        return BalancedArm(self.model, design_variant(self.model, self.check_mechanism(mechanism),
+                                                      joints, values))
 
 
 class UrdfRobot(SerialRobot):
