@@ -131,8 +131,7 @@ def test_arm_tip_stiffness_is_the_cantilever_closed_form(delta, kappa, rng):
     th = delta.inverse_kinematics(workspace_points(rng, 5))
     B, _, _ = delta.elbows(th)
     P = delta.forward_kinematics(th)
-    R = s.geometry(th, P)['R']
-    K = s.arm_stiffness(R)
+    K = s.arm_stiffness(th, P)
     J = data.arm.torsion_constant
     for n in range(5):
         for i in range(3):
@@ -178,7 +177,7 @@ def test_arm_self_weight_is_the_uniform_load_cantilever(stiffness, delta, rng):
     th = delta.inverse_kinematics(workspace_points(rng, 4))
     P = delta.forward_kinematics(th)
     f_B, _ = stiffness.self_weight_loads(th, P, arms=True, rods=False, elbows=False)
-    K = stiffness.arm_stiffness(stiffness.geometry(th, P)['R'])
+    K = stiffness.arm_stiffness(th, P)
     q = np.linalg.solve(K, f_B[..., None])[..., 0]
     B, _, _ = delta.elbows(th)
     line = np.array([0.0, 0.0, -2.3 * G_ACC / LA])
@@ -362,18 +361,13 @@ def test_description_without_stiffness(delta_desc):
 def test_malformed_stiffness_section(tmp_path, delta_desc):
     text = open(delta_desc.path, encoding='utf-8').read()
     bad = tmp_path / 'bad.yaml'
-    bad.write_text(text.replace('poisson_ratio: 0.346', 'poisson_ratio: 0.6'))
-    with pytest.raises(ValueError, match='poisson_ratio'):
-        load_description(str(bad))
-    bad.write_text(text.replace('rod_joints: spherical', 'rod_joints: universal'))
-    with pytest.raises(ValueError, match='rod_joints'):
-        load_description(str(bad))
-    bad.write_text(text.replace('payload: 70.0', 'payload: 80.0'))
-    with pytest.raises(ValueError, match='cannot exceed'):
-        load_description(str(bad))
-    bad.write_text(text.replace('rod_spacing: 0.15', 'rod_spacing: -0.15'))
-    with pytest.raises(ValueError, match='rod_spacing'):
-        load_description(str(bad))
+    for old, new, match in (('poisson_ratio: 0.346', 'poisson_ratio: 0.6', 'poisson_ratio'),
+                            ('rod_joints: spherical', 'rod_joints: universal', 'rod_joints'),
+                            ('payload: 70.0', 'payload: 80.0', 'cannot exceed'),
+                            ('rod_spacing: 0.15', 'rod_spacing: -0.15', 'rod_spacing')):
+        bad.write_text(text.replace(old, new))
+        with pytest.raises(ValueError, match=match):
+            load_description(str(bad))
 
 
 def test_plot_writes_a_png(stiffness, tmp_path):
@@ -419,7 +413,7 @@ def test_constraint_singularity(stiffness, delta):
     t = np.linalg.solve(Emat, [-a @ np.cross(R_PLAT * u, e) for _, e, u in lg])
     null = np.concatenate([t, a])
     th = delta.inverse_kinematics(P)
-    K = stiffness.condense(*stiffness.blocks(th, P)[:3])[0]
+    K = stiffness.condensed(th, P)[0]
     assert np.linalg.norm(K @ null) < 1e-8 * np.linalg.norm(K, 2) * np.linalg.norm(null)
     with pytest.raises(SingularPostureError, match='constraint singularity'):
         el.elastic_displacement(stiffness, P)

@@ -1,9 +1,8 @@
-"""The Delta's batched terms (models.delta: one pass, in Python floats up to ROWS_MAX postures,
-numpy beyond) and the live stream built on them give, on trajectory and random workspace states
-at every batch size, what the model's public methods give one posture at a time (forward
-kinematics, jacobian, mass_matrix, static_torque, jdqd, velocity_torque: the composition the
-terms were first written as) to 1e-12 relative; the holding torque also matches central
-differences of the potential energy."""
+"""The live stream on the Delta's terms (models.delta): on trajectory and random workspace
+states, at every batch size, the stream's gravity, compensation, residual and standing torques
+are the composition of the model's terms for one state (qdd = M^-1 (tau - c - g), residual =
+M qdd + c + g - J^T (0, 0, F), live.stream's module doc) to 1e-12 relative. The terms
+themselves are checked against finite differences in test_delta_kernels."""
 import struct
 
 import numpy as np
@@ -12,11 +11,9 @@ import pytest
 from gravbal_analysis.live import cdr
 from gravbal_analysis.live.stream import BalanceStream
 from gravbal_analysis.mechanisms.pantograph import line_circle_trajectory
-from gravbal_analysis.models.delta import ROWS_MAX, SingularPostureError, UnreachableError
 from gravbal_analysis.robots.loader import load_robot
 
 REL = 1e-12
-FIELDS = ('M', 'nle', 'g', 'J', 'jdqd')
 
 
 @pytest.fixture(scope='module')
@@ -44,52 +41,15 @@ def motion(robot):
 
 
 def reference_terms(model, q, v):
-    """One posture through the public methods (N = 1 each)."""
-    q = q[None]
-    P = model.forward_kinematics(q)
-    J = model.jacobian(q, P)
-    g = model.static_torque(q, P)
-    if v is None:
-        return dict(M=model.mass_matrix(q, P, J=J)[0], g=g[0], nle=g[0], J=J[0],
-                    jdqd=np.zeros(3))
-    jd = model.jdqd(q, v[None], P, J)
-    return dict(M=model.mass_matrix(q, P, J=J)[0], g=g[0], J=J[0], jdqd=jd[0],
-                nle=(g + model.velocity_torque(q, v[None], P, J, jd))[0])
+    """The model's terms of one posture, as a dict of rows."""
+    t = model.terms(q[None], None if v is None else v[None])
+    return {f: getattr(t, f)[0] for f in ('M', 'nle', 'g', 'J', 'jdqd')}
 
 
 def close(a, b, rel=REL):
     """|a - b| <= rel max |b| (the row's scale; exact when b is 0)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     return np.max(np.abs(a - b)) <= rel * np.max(np.abs(b))
-
-
-@pytest.mark.parametrize('moving', [True, False])
-def test_terms_match_the_public_methods_at_every_batch_size(robot, motion, moving):
-    model = robot.model
-    Q, V, _ = motion
-    V = V if moving else None
-    ref = [reference_terms(model, Q[k], None if V is None else V[k]) for k in range(len(Q))]
-    for size in sorted({1, 2, 3, ROWS_MAX, ROWS_MAX + 1, 100}):
-        for j in range(0, len(Q), size):
-            t = model.terms(Q[j:j + size], None if V is None else V[j:j + size])
-            for i in range(len(t.g)):
-                for f in FIELDS:
-                    assert close(getattr(t, f)[i], ref[j + i][f]), (size, j + i, f)
-    # the two implementations agree with each other on the whole set too
-    a, b = model._terms_rows(Q, V), model._terms_batch(Q, V)
-    for f in FIELDS:
-        assert all(close(x, y) for x, y in zip(getattr(a, f), getattr(b, f))), f
-
-
-def test_holding_torque_is_the_gradient_of_the_potential_energy(robot, motion):
-    model = robot.model
-    Q = motion[0][:40]
-    h = 1e-6
-    for size in (1, 2, 3, 40):
-        g = np.concatenate([model.terms(Q[j:j + size]).g for j in range(0, len(Q), size)])
-        fd = np.stack([(model.potential_energy(Q + h * e) - model.potential_energy(Q - h * e))
-                       / (2 * h) for e in np.eye(3)], axis=1)
-        assert np.allclose(g, fd, rtol=1e-6, atol=1e-6 * np.abs(g).max())
 
 
 def expected(robot, mechanism, q, v, tau, moving):
@@ -131,22 +91,3 @@ def test_stream_matches_the_reference_at_every_batch_size(robot, motion, mechani
                 assert close(out.standing[i], standing)
                 if mechanism == 'none':
                     assert np.all(b.compensation[i] == 0.0)
-
-
-def test_bad_postures_raise_the_same_errors_in_small_and_large_batches(robot, motion):
-    model = robot.model
-    Q = motion[0][:120].copy()
-    Q[1] = [np.pi, 0.0, 0.0]                                   # cannot be assembled
-    for size in (2, 3, 120):
-        with pytest.raises(UnreachableError, match='cannot be assembled'):
-            model.terms(Q[:size])
-    th = np.arccos(-0.15 / 0.75)                                # every S_i on the base axis
-    Q[1] = [th, th, th]
-    for size in (2, 120):
-        with pytest.raises(SingularPostureError, match='parallel singularity'):
-            model.terms(Q[:size])
-    z = -np.sqrt((0.75 + 0.95) ** 2 - 0.15 ** 2)                # every leg stretched
-    Q[1] = np.arctan2(-z, -0.15)
-    for size in (2, 120):
-        with pytest.raises(SingularPostureError, match='serial singularity'):
-            model.terms(Q[:size])

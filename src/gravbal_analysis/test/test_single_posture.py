@@ -9,8 +9,6 @@ against the batched numpy path they stand in for, and against independent deriva
   brute force over the force set's boundary, the payload on the torque bound's boundary);
 * ``_nearest_boundary_3``: the generic one-row loop's floats exactly, and the vectorised
   solver's to rounding;
-* the Delta's one-posture geometry, loads and elastic errors: against the batched rows and the
-  flexibility method (test_delta_elastic);
 * ``ObjectCache`` by identity: an unhashable owner, values gone with their owner.
 """
 import gc
@@ -19,18 +17,15 @@ import inspect
 import numpy as np
 import pytest
 
-from gravbal_analysis.analysis import elastic as el
 from gravbal_analysis.analysis.force_capability import (capability_small, force_radius,
                                                         payload_capacity)
 from gravbal_analysis.analysis.generalized_weight import generalized_weight
 from gravbal_analysis.analysis.requests import make_analyzer
 from gravbal_analysis.core import acceleration_radius as ar
 from gravbal_analysis.core.memo import ObjectCache
-from gravbal_analysis.models.delta_stiffness import DeltaStiffness
 
 from conftest import random_postures
 from test_acceleration_radius import brute_box, brute_ellipsoid
-from test_delta_elastic import G_ACC, flexibility_solution, workspace_points
 
 N_BATCH = 3 * ar.SCALAR_ROWS          # a batch the numpy paths take
 
@@ -189,55 +184,6 @@ def test_capability_small_declines_what_it_does_not_cover(puma):
     assert capability_small(J, np.zeros((1, 3)), puma.limits, puma.desc.gravity) is None
     J = np.zeros((ar.SCALAR_ROWS + 1, 3, 3))              # a batch
     assert capability_small(J, np.zeros((len(J), 3)), puma.limits, puma.desc.gravity) is None
-
-
-# -- the Delta's elastic errors at one posture --------------------------------------------------
-
-@pytest.fixture(scope='module')
-def stiffness(delta):
-    return DeltaStiffness(delta)
-
-
-def test_delta_one_posture_geometry_and_loads_are_the_batched_rows(stiffness, delta, rng):
-    P = workspace_points(rng, 6)
-    th = delta.inverse_kinematics(P)
-    batch = stiffness.geometry(th, P)
-    f_B, f_P = stiffness.self_weight_loads(th, P)
-    cm = stiffness.constraint_measure(th, P)
-    for n in range(6):
-        one = stiffness.geometry(th[n:n + 1], P[n:n + 1])
-        assert one.keys() == batch.keys()
-        for key in batch:
-            _close(one[key][0], batch[key][n], rtol=1e-15)
-        b, p = stiffness.self_weight_loads(th[n:n + 1], P[n:n + 1])
-        _close(b[0], f_B[n], rtol=1e-15)
-        _close(p[0], f_P[n], rtol=1e-15)
-        _close(stiffness.constraint_measure(th[n:n + 1], P[n:n + 1]), cm[n:n + 1], rtol=1e-13)
-    b1, _ = stiffness.self_weight_loads(th[:1], P[:1])
-    b1[...] = 0.0                                       # the kept constants are not shared
-    _close(stiffness.self_weight_loads(th[:1], P[:1])[0][0], f_B[0], rtol=1e-15)
-
-
-def test_delta_one_posture_elastic_is_the_batch_and_the_flexibility_method(stiffness, delta,
-                                                                          rng):
-    d = stiffness.data.rod_spacing
-    g = np.array([0, 0, -G_ACC])
-    P = workspace_points(rng, 5)
-    th = delta.inverse_kinematics(P)
-    dg, d1 = el.elastic_parts(stiffness, th, P, payload=70.0)
-    for n in range(5):
-        og, o1 = el.elastic_parts(stiffness, th[n:n + 1], P[n:n + 1], payload=70.0)
-        _close(og[0], dg[n])
-        _close(o1[0], d1[n])
-        W = np.concatenate([79.0 * g, np.zeros(3)])
-        ref = flexibility_solution(th[n], P[n], W, d, 0.534, 1.5826e-6, arm_load=2.3 * g / LA,
-                                   tip_loads=3.1 * g, rod_weight=5.2 / 2 * g)
-        assert np.allclose(og[0], ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())
-        unit = flexibility_solution(th[n], P[n], np.eye(6)[2], d, 0.534, 1.5826e-6)
-        assert np.allclose(o1[0], unit, rtol=1e-8, atol=1e-10 * np.abs(unit).max())
-
-
-LA = 0.75
 
 
 # -- a request's answer: the kernels change nothing ----------------------------------------------

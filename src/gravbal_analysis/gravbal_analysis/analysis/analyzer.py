@@ -33,7 +33,7 @@ from ..mechanisms import registry
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, rate, request_errors, sign_vectors)
-from .elastic import _elastic_parts_one, elastic_parts
+from .elastic import elastic_parts
 from .force_capability import (capability_rows, capability_small, force_radius,
                                payload_capacity)
 from .generalized_weight import generalized_weight
@@ -215,12 +215,7 @@ class Analyzer:
         fx, fy, fz = np.asarray(self.balanced(mechanism).force, float).tolist()
         if fx or fy:
             raise RequestError(f'{mechanism}: the elastic model takes a vertical platform force')
-        Q = np.atleast_2d(Q)
-        if len(Q) == 1:                 # one request: the posture's geometry built once
-            _, _, legs = s.posture_one(Q)
-            dg, d1 = _elastic_parts_one(s, legs, payload=s.data.payload + payload)
-            return (dg + fz * d1)[None], dg[None]
-        theta, P = s.posture(theta=Q)
+        theta, P = s.posture(theta=np.atleast_2d(Q))
         dg, d1 = elastic_parts(s, theta, P, payload=s.data.payload + payload)
         return dg + fz * d1, dg
 

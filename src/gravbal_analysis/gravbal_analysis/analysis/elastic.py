@@ -30,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import RequestError
-from ..models.delta import SINGULAR_TOL
 
 __all__ = ['COMPONENTS', 'UNITS', 'MAX_MAP_POINTS', 'ElasticMaxima', 'ElasticMap',
            'elastic_displacement', 'elastic_parts', 'elastic_map', 'paper_table5',
@@ -64,49 +63,12 @@ def elastic_parts(stiffness, theta, P, *, payload=None, self_weight: bool = True
     when ``self_weight``, of the robot itself (platform with its joints at P, arms, elbows and
     parallelograms on the legs); dX_1 = K^-1 (0, 0, 1, 0, 0, 0), the displacement per newton
     of upward force at P. dX for a pantograph force F_bal is dX_gravity + F_bal dX_1 (eq. 23).
+    Both from ``DeltaStiffness.displacements`` (eq. 22's condensation, F the equivalent wrench).
     """
     s = stiffness
-    m = s.model
-    n = len(theta)
-    if n == 1:
-        return tuple(x[None] for x in _elastic_parts_one(
-            s, s._forearms_one(theta, P), payload=payload, self_weight=self_weight))
-    blocks = s.blocks(theta, P)
-    K = s.condense(*blocks[:3])
-    g = np.asarray(m.desc.gravity, float)
-    if self_weight:
-        f_B, f_P = s.self_weight_loads(theta, P)
-        f_P = f_P.copy()
-        f_P[:, :3] += _platform_own_mass(s) * g
-    else:
-        f_B, f_P = np.zeros((n, 3, 6)), np.zeros((n, 6))
-    f_P[:, :3] += _payload(s, payload) * g
-    F = s.equivalent_wrench(f_B, f_P, blocks)
-    unit = np.zeros((n, 6, 1))
-    unit[:, 2, 0] = 1.0
-    sol = np.linalg.solve(K, np.concatenate([F[..., None], unit], axis=2))
-    return sol[..., 0], sol[..., 1]
-
-
-def _elastic_parts_one(stiffness, legs, *, payload=None, self_weight: bool = True):
-    """``elastic_parts`` of one checked posture, whose legs (e, B) are given
-    (``DeltaStiffness.posture_one`` / ``_forearms_one``): (dX_gravity, dX_1), both (6,), the
-    same loads (F at P: the payload and, when ``self_weight``, the platform's own mass and the
-    rods' share; f_B on the elbows) built in Python floats, and eqs. 22-23's two solves with
-    two right-hand sides each (``DeltaStiffness.solve_one``)."""
-    s = stiffness
-    g = s.model.desc.gravity
-    mass = _payload(s, payload)
-    if self_weight:
-        f_B, f_P = s._self_weight_one(legs[1])
-        own = _platform_own_mass(s)
-        for k in range(3):
-            f_P[k] = (f_P[k] + own * g[k]) + mass * g[k]
-    else:
-        f_B, f_P = [[0.0] * 6] * 3, [0.0] * 6
-        for k in range(3):
-            f_P[k] = 0.0 + mass * g[k]
-    return s.solve_one(legs, f_B, f_P)
+    mass = _payload(s, payload) + (_platform_own_mass(s) if self_weight else 0.0)
+    return s.displacements(theta, P, arms=self_weight, rods=self_weight, elbows=self_weight,
+                           mass=mass)
 
 
 def elastic_displacement(stiffness, P=None, *, theta=None, payload=None, force: float = 0.0,
@@ -220,13 +182,8 @@ def elastic_map(stiffness, z=None, *, force: float, radius=None, spacing: float 
     inside = X.ravel() ** 2 + Y.ravel() ** 2 <= R ** 2 * (1 + 1e-12)
     theta = np.full_like(P, np.nan)
     if inside.any():
-        theta[inside] = m.inverse_kinematics(P[inside], check=False)
-    inside &= np.all(np.isfinite(theta), axis=1)
-    if inside.any():
-        serial, parallel = m.singularity_measures(theta[inside], P[inside])
-        ok = ((serial.min(axis=1) >= SINGULAR_TOL) & (parallel >= SINGULAR_TOL)
-              & (s.constraint_measure(theta[inside], P[inside]) >= SINGULAR_TOL))
         idx = np.flatnonzero(inside)
+        theta[idx], ok = s.regular_postures(P[idx])
         inside[idx[~ok]] = False
     unb = np.full((len(P), 6), np.nan)
     bal = np.full((len(P), 6), np.nan)
@@ -274,8 +231,8 @@ def plot_elastic_maps(path, emap: ElasticMap, title: str = '') -> Path:
         ax.set_title(labels[c])
         if k == 0:
             ax.legend(loc='upper left', fontsize=8)
-    load = f'payload {emap.payload:g} kg' + (" and the robot's own weight" if emap.self_weight
-                                              else '')
+    own = " and the robot's own weight" if emap.self_weight else ''
+    load = f'payload {emap.payload:g} kg' + own
     fig.suptitle(title or f'Delta: elastic errors at z = {emap.z:g} m, {load}; unbalanced (dark) '
                           f'and F = {emap.force:.0f} N (light) (Baradat et al. 2008, Fig. 11)')
     path = Path(path)

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.terms import DynamicTerms
 from ..core.vec3 import cross
 from .balancer import DESIGNS, BalancerDesign, SweepParameter
 
@@ -195,18 +194,9 @@ class PantographBalance:
         return t.g - t.J[:, 2, :] * self.F
 
     def terms(self, theta, thetad=None):
-        kept = getattr(self.model, '_terms_kept', None)
-        if kept is None:
-            t = self.model.terms(theta, thetad)
-            return t.with_static(t.g - t.J[:, 2, :] * self.F)
-        # the model's terms, read (not copied where with_static makes new arrays): the same
-        # floats as ``model.terms(...).with_static(...)``
-        t, shared = kept(theta, thetad)
-        static = t.g - t.J[:, 2, :] * self.F
-        if shared is None:
-            return t.with_static(static)
-        return DynamicTerms(M=t.M.copy(), nle=t.nle - t.g + static, g=static, J=t.J.copy(),
-                            jdqd=t.jdqd.copy())
+        """The Delta's terms with the standing torque tau_st - J^T (0, 0, F) (eq. 9)."""
+        t = self.model.terms(theta, thetad)
+        return t.with_static(t.g - t.J[:, 2, :] * self.F)
 
     def inverse_dynamics(self, theta, thetad, thetadd) -> np.ndarray:
         """The Delta's inverse dynamics (eqs. 13-14, lumped masses) minus J^T (0, 0, F)."""

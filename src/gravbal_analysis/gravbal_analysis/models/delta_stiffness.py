@@ -1,8 +1,9 @@
 """The Delta's Cartesian stiffness matrix (Baradat et al. 2008, sec. 5, eq. 22, Table 4).
 
-Matrix structural analysis (the direct stiffness method) of the Delta's legs, pure numpy and
-batched over postures like :mod:`gravbal_analysis.models.delta` (whose notation it uses:
-A_i, B_i, C_i = P + r u_i, the actuator axis v_i = e_z x u_i, e_i = C_i - B_i).
+Matrix structural analysis (the direct stiffness method) of the Delta's legs, numba kernels
+over postures (one posture and a map alike) like :mod:`gravbal_analysis.models.delta` (whose
+notation it uses: A_i, B_i, C_i = P + r u_i, the actuator axis v_i = e_z x u_i,
+e_i = C_i - B_i).
 
 The structure of leg i:
 
@@ -57,11 +58,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
-from ..core.vec3 import cross, cross3, det3
-from .delta import SINGULAR_TOL, DeltaModel, SingularPostureError, _fmt, _rows
+from .delta import SINGULAR_TOL, DeltaModel, SingularPostureError, _fmt, _legs_row, _rows
 
 __all__ = ['beam_element_stiffness', 'DeltaStiffness']
+
 
 def beam_element_stiffness(length: float, E: float, G: float, section) -> np.ndarray:
     """12 x 12 stiffness of a straight 3D beam in its local axes (x along the beam).
@@ -100,13 +102,227 @@ def beam_element_stiffness(length: float, E: float, G: float, section) -> np.nda
     return K
 
 
+# -- the kernels (numba): one implementation for one posture and for a map ------------------------
+
+@njit(cache=True)
+def _gauss_solve(K, rhs):
+    """Solves K X = rhs in place (X in ``rhs``; K is destroyed): Gaussian elimination with
+    partial pivoting. False when a pivot is zero or not finite (a singular system)."""
+    n, m = K.shape[0], rhs.shape[1]
+    for c in range(n):
+        p, best = c, abs(K[c, c])
+        for r in range(c + 1, n):
+            if abs(K[r, c]) > best:
+                p, best = r, abs(K[r, c])
+        if not (best > 0.0 and best < np.inf):
+            return False
+        if p != c:
+            for j in range(n):
+                K[c, j], K[p, j] = K[p, j], K[c, j]
+            for j in range(m):
+                rhs[c, j], rhs[p, j] = rhs[p, j], rhs[c, j]
+        for r in range(c + 1, n):
+            f = K[r, c] / K[c, c]
+            if f != 0.0:
+                for j in range(c, n):
+                    K[r, j] -= f * K[c, j]
+                for j in range(m):
+                    rhs[r, j] -= f * rhs[c, j]
+    for c in range(n - 1, -1, -1):
+        for j in range(m):
+            s = rhs[c, j]
+            for k in range(c + 1, n):
+                s -= K[c, k] * rhs[k, j]
+            rhs[c, j] = s / K[c, c]
+    return True
+
+
+@njit(cache=True)
+def _leg_blocks(A, v, ru, B, e, la, lb, hs, k_rod, arm_local, KA, KBB, KBP, KPP):
+    """One leg's blocks in the base frame (module docstring): the arm's tip stiffness
+    KA = R6^T K_22 R6, R's rows w = (B - A) / l_A, v, w x v; then K_BB = KA + k sum a_B a_B^T,
+    K_BP = -k sum a_B a_P^T, K_PP = k sum a_P a_P^T over the two rods, a_B = (e_hat, o x e_hat),
+    a_P = (e_hat, (r u + o) x e_hat), o = +-(d/2) v."""
+    R6 = np.zeros((6, 6))
+    for c in range(3):
+        w = (B[c] - A[c]) / la
+        R6[0, c] = R6[3, 3 + c] = w
+        R6[1, c] = R6[4, 3 + c] = v[c]
+    for c in range(3):
+        j, h = (c + 1) % 3, (c + 2) % 3
+        R6[2, c] = R6[5, 3 + c] = R6[0, j] * v[h] - R6[0, h] * v[j]
+    T = arm_local @ R6
+    for a in range(6):
+        for b in range(6):
+            s = 0.0
+            for c in range(6):
+                s += R6[c, a] * T[c, b]
+            KA[a, b] = s
+            KBB[a, b] = s
+            KBP[a, b] = 0.0
+            KPP[a, b] = 0.0
+    aB, aP = np.empty(6), np.empty(6)
+    for sign in (1.0, -1.0):
+        for c in range(3):
+            aB[c] = aP[c] = e[c] / lb
+        for c in range(3):
+            j, h = (c + 1) % 3, (c + 2) % 3
+            oj, oh = sign * hs * v[j], sign * hs * v[h]
+            aB[3 + c] = oj * aB[h] - oh * aB[j]
+            aP[3 + c] = (ru[j] + oj) * aP[h] - (ru[h] + oh) * aP[j]
+        for a in range(6):
+            for b in range(6):
+                KBB[a, b] += k_rod * aB[a] * aB[b]
+                KBP[a, b] -= k_rod * aB[a] * aP[b]
+                KPP[a, b] += k_rod * aP[a] * aP[b]
+
+
+@njit(cache=True)
+def _loads_row(A, B, c, flags, fB, fP):
+    """The consistent nodal loads of one posture (module docstring): fB (3 legs, 6) on the
+    elbows, fP (6) at P. ``flags`` = (arms, rods, elbows, mass at P): the arm's weight (half at
+    B_i, and the moment -(l_A^2 / 12) w_i x q of the uniform load q = m_1 g / l_A,
+    w_i = (B_i - A_i) / l_A), the rods' (the lever rule: (1 - f) m_2 g at B_i, f m_2 g at C_i,
+    i.e. at P with the moment r u_i x f m_2 g), the elbows' m_3 g at B_i, and a point mass at P."""
+    la, g = c[36], c[40:43]
+    m_arm, m_elbow, m_fore, fc = c[43], c[44], c[45], c[46]
+    ru = c[27:36].reshape(3, 3)
+    q = m_arm * g / la
+    fP[:] = 0.0
+    for i in range(3):
+        fB[i, :] = 0.0
+        for a in range(3):
+            fB[i, a] = (flags[0] * 0.5 * m_arm + flags[2] * m_elbow
+                        + flags[1] * (1.0 - fc) * m_fore) * g[a]
+            fP[a] += flags[1] * fc * m_fore * g[a]
+        for a in range(3):
+            j, h = (a + 1) % 3, (a + 2) % 3
+            wj, wh = (B[i, j] - A[i, j]) / la, (B[i, h] - A[i, h]) / la
+            fB[i, 3 + a] = flags[0] * -(la * la / 12.0) * (wj * q[h] - wh * q[j])
+            fP[3 + a] += flags[1] * fc * m_fore * (ru[i, j] * g[h] - ru[i, h] * g[j])
+    for a in range(3):
+        fP[a] += flags[3] * g[a]
+
+
+@njit(cache=True)
+def _self_weight(theta, flags, c):
+    """``_loads_row`` of every posture: (N, 24), f_B (3 x 6) then f_P (6) per row."""
+    n = theta.shape[0]
+    A, u = c[0:9].reshape(3, 3), c[9:18].reshape(3, 3)
+    out = np.empty((n, 24))
+    X, B, dB, fB, fP = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
+                        np.empty((3, 6)), np.empty(6))
+    for k in range(n):
+        _legs_row(theta[k], A, u, c[36], X, B, dB)
+        _loads_row(A, B, c, flags, fB, fP)
+        out[k, :18] = fB.ravel()
+        out[k, 18:] = fP
+    return out
+
+
+@njit(cache=True)
+def _stiffness(theta, P, flags, keep, c, arm_local):
+    """Eqs. 22-23 at every posture (theta, P): K (6 x 6) by static condensation of the elbows,
+    K = sum_i K_PP,i - K_BP,i^T K_BB,i^-1 K_BP,i; with the loads of ``flags``
+    (``_loads_row``; none when ``flags`` is empty) the equivalent platform wrench
+    F_eq = f_P - sum_i K_BP,i^T K_BB,i^-1 f_B,i and K^-1 [F_eq | e_z] (dX_gravity, dX_1).
+
+    ``c``: the constants of ``DeltaStiffness._c``. Returns (N, 49): K (36), dX_gravity (6),
+    dX_1 (6), ok (1: 0 where a system is singular, its row NaN); and, when ``keep``, the legs'
+    blocks (N, 4, 3 legs, 6, 6): the arm's tip stiffness, K_BB, K_BP, K_PP."""
+    n = theta.shape[0]
+    A, u, v, ru = (c[0:9].reshape(3, 3), c[9:18].reshape(3, 3), c[18:27].reshape(3, 3),
+                   c[27:36].reshape(3, 3))
+    la, lb, hs, k_rod = c[36], c[37], c[38], c[39]
+    loads = flags.shape[0] == 4
+    out = np.full((n, 49), np.nan)
+    kept = np.empty((n if keep else 0, 4, 3, 6, 6))
+    X, B, dB = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    e, fB, F = np.empty(3), np.zeros((3, 6)), np.zeros(6)
+    KA, KBB, KBP, KPP = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
+    K, rhs, sol = np.empty((6, 6)), np.empty((6, 7)), np.empty((6, 2))
+    for k in range(n):
+        _legs_row(theta[k], A, u, la, X, B, dB)
+        if loads:
+            _loads_row(A, B, c, flags, fB, F)
+        K[:] = 0.0
+        ok = True
+        for i in range(3):
+            for a in range(3):
+                e[a] = P[k, a] + ru[i, a] - B[i, a]
+            _leg_blocks(A[i], v[i], ru[i], B[i], e, la, lb, hs, k_rod, arm_local,
+                        KA, KBB, KBP, KPP)
+            if keep:
+                kept[k, 0, i] = KA
+                kept[k, 1, i] = KBB
+                kept[k, 2, i] = KBP
+                kept[k, 3, i] = KPP
+            rhs[:, :6] = KBP
+            rhs[:, 6] = fB[i]
+            if not _gauss_solve(KBB, rhs):          # rhs: K_BB^-1 [K_BP | f_B]
+                ok = False
+                break
+            for a in range(6):
+                for b in range(6):
+                    s = KPP[a, b]
+                    for q in range(6):
+                        s -= KBP[q, a] * rhs[q, b]
+                    K[a, b] += s
+                s = 0.0
+                for q in range(6):
+                    s += KBP[q, a] * rhs[q, 6]
+                F[a] -= s
+        if not ok:
+            continue
+        out[k, :36] = K.ravel()
+        out[k, 48] = 1.0
+        if loads:
+            sol[:, 0] = F
+            sol[:, 1] = 0.0
+            sol[2, 1] = 1.0
+            if not _gauss_solve(K, sol):
+                out[k, 48] = 0.0
+                continue
+            out[k, 36:42] = sol[:, 0]
+            out[k, 42:48] = sol[:, 1]
+        else:
+            out[k, 48] = 1.0
+    return out, kept
+
+
+@njit(cache=True)
+def _constraint(theta, P, c):
+    """|det(n_1, n_2, n_3)| (N,) of the parallelograms' unit normals n_i = v_i x e_i."""
+    m = theta.shape[0]
+    A, u, v, ru = (c[0:9].reshape(3, 3), c[9:18].reshape(3, 3), c[18:27].reshape(3, 3),
+                   c[27:36].reshape(3, 3))
+    out = np.empty(m)
+    X, B, dB, nrm, e = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
+                        np.empty(3))
+    for k in range(m):
+        _legs_row(theta[k], A, u, c[36], X, B, dB)
+        for i in range(3):
+            for a in range(3):
+                e[a] = P[k, a] + ru[i, a] - B[i, a]
+            c0 = v[i, 1] * e[2] - v[i, 2] * e[1]
+            c1 = v[i, 2] * e[0] - v[i, 0] * e[2]
+            c2 = v[i, 0] * e[1] - v[i, 1] * e[0]
+            s = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+            nrm[i, 0], nrm[i, 1], nrm[i, 2] = c0 / s, c1 / s, c2 / s
+        out[k] = abs(nrm[0, 0] * (nrm[1, 1] * nrm[2, 2] - nrm[1, 2] * nrm[2, 1])
+                     - nrm[0, 1] * (nrm[1, 0] * nrm[2, 2] - nrm[1, 2] * nrm[2, 0])
+                     + nrm[0, 2] * (nrm[1, 0] * nrm[2, 1] - nrm[1, 1] * nrm[2, 0]))
+    return out
+
+
 class DeltaStiffness:
     """Eq. 22's Cartesian stiffness K of a Delta (module docstring), batched over postures.
 
     ``model`` is a :class:`delta.DeltaModel`; ``data`` a :class:`description.DeltaStiffnessData`
     (default: the description's ``stiffness`` section). Postures are platform positions P (N, 3)
     or actuated angles theta (N, 3); unreachable and singular postures raise the model's
-    ``UnreachableError`` / ``SingularPostureError``.
+    ``UnreachableError`` / ``SingularPostureError``. Every quantity comes from the kernel
+    ``_stiffness`` (one implementation for one posture and for a map).
     """
 
     def __init__(self, model: DeltaModel, data=None):
@@ -120,30 +336,19 @@ class DeltaStiffness:
         self.model, self.data = model, data
         E, G = data.youngs_modulus, data.shear_modulus
         self.E, self.G = E, G
-        self.arm_local = beam_element_stiffness(model.la, E, G, data.arm)[6:, 6:]
+        self.arm_local = np.ascontiguousarray(
+            beam_element_stiffness(model.la, E, G, data.arm)[6:, 6:])
         self.k_rod = E * data.rod.area / model.lb
         self.half_spacing = 0.5 * data.rod_spacing
         if model.desc.masses.arm_centre != 0.5:
             raise ValueError('the stiffness model loads the arm by its weight as a uniform '
                              f'beam: arm_centre must be 0.5, not {model.desc.masses.arm_centre}')
-        # per-robot constants of the single-posture path (``_geometry_one``, self-weight loads)
-        m = model
-        self._u, self._v, self._A = m.u.tolist(), m.v.tolist(), m.A.tolist()
-        self._ru = (m.r * m.u).tolist()
-        self._loads = {}                         # (arms, rods, elbows) -> (f_B, f_P) constants
-        self._unit_rhs = np.zeros((6, 2))        # solve_one's right-hand sides: [F_eq | e_z]
-        self._unit_rhs[2, 1] = 1.0
-        # solve_one's per-leg constants: the rods' joint offsets rho from B (+-(d/2) v) and
-        # from P (r u +- (d/2) v)
-        hs = self.half_spacing
-        self._rho = []
-        for v, ru in zip(self._v, self._ru):
-            o1, o2 = [hs * x for x in v], [hs * -x for x in v]
-            self._rho.append((o1, [ru[k] + o1[k] for k in range(3)],
-                              o2, [ru[k] + o2[k] for k in range(3)]))
-        # and as one flat tuple per leg: A, v, then the offsets o1, q1, o2, q2
-        self._legc = [tuple(A) + tuple(v) + tuple(x for o in rho for x in o)
-                      for A, v, rho in zip(self._A, self._v, self._rho)]
+        m, md = model, model.desc.masses
+        self._c = np.concatenate([m.A.ravel(), m.u.ravel(), m.v.ravel(), m._ru.ravel(),
+                                  [m.la, m.lb, self.half_spacing, self.k_rod],
+                                  np.asarray(m.desc.gravity, float),
+                                  [md.arm, md.elbow, md.forearm, md.forearm_centre]])
+        self._no_loads = np.empty(0)
 
     # -- postures ------------------------------------------------------------------------------
     def posture(self, P=None, theta=None):
@@ -157,7 +362,7 @@ class DeltaStiffness:
         else:
             theta = _rows(theta, 'actuated angles')
             P = m.forward_kinematics(theta)
-        bad = np.flatnonzero(self.constraint_measure(theta, P) < SINGULAR_TOL)
+        bad = np.flatnonzero(_constraint(theta, P, self._c) < SINGULAR_TOL)
         if bad.size:
             k = bad[0]
             raise SingularPostureError(
@@ -165,253 +370,63 @@ class DeltaStiffness:
                 f'three parallelograms\' normals are coplanar, the platform can turn)')
         return theta, P
 
+    def regular_postures(self, P):
+        """``DeltaModel.regular_postures`` (theta (N, 3), mask (N,)) with the constraint
+        singularity also left out (``constraint_measure`` < SINGULAR_TOL)."""
+        theta, ok = self.model.regular_postures(P)
+        if ok.any():
+            idx = np.flatnonzero(ok)
+            ok[idx[_constraint(theta[idx], _rows(P, 'platform position')[idx], self._c)
+                   < SINGULAR_TOL]] = False
+        return theta, ok
+
     def constraint_measure(self, theta, P) -> np.ndarray:
         """|det(n_1, n_2, n_3)| (N,) of the parallelograms' unit normals n_i = v_i x e_i, in
         [0, 1]: zero at the constraint singularity (module docstring)."""
-        if len(theta) == 1:                      # a single request: Python floats
-            return np.array([self._constraint_one(self._forearms_one(theta, P)[0])])
-        e, _, _, _ = self.model.forearms(theta, P)
-        n = cross(self.model.v[None], e)
-        n = n / np.linalg.norm(n, axis=-1, keepdims=True)
-        return np.abs(np.linalg.det(n))
+        return _constraint(_rows(theta, 'actuated angles'), _rows(P, 'platform position'),
+                           self._c)
 
-    def posture_one(self, theta):
-        """``posture(theta=theta)`` of one posture (1, 3), checked the same way (the same
-        errors and messages): (theta, P) both (1, 3), and the legs (e, B) of ``_forearms_one``
-        for :meth:`solve_one`, so that the geometry is built once per request."""
-        m = self.model
-        theta = _rows(theta, 'actuated angles')
-        if len(theta) != 1:
-            raise ValueError(f'posture_one takes one posture, got {len(theta)}')
-        P = m.forward_kinematics(theta)
-        legs = m._legs_one(theta)               # the forward kinematics' own, if it made them
-        if legs is None:
-            legs = self._forearms_one(theta, P)
-        if self._constraint_one(legs[0]) < SINGULAR_TOL:
-            raise SingularPostureError(
-                f'singular posture at platform {_fmt(P[0])} m: constraint singularity (the '
-                f'three parallelograms\' normals are coplanar, the platform can turn)')
-        return theta, P, legs
-
-    def _constraint_one(self, e) -> float:
-        """``constraint_measure`` of one posture from its forearms e (lists), Python floats."""
-        n = []
-        for (v0, v1, v2), (e0, e1, e2) in zip(self._v, e):
-            c0, c1, c2 = v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0     # v x e
-            norm = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-            n.append((c0 / norm, c1 / norm, c2 / norm))
-        return abs(det3(n))
-
-    def _forearms_one(self, theta, P):
-        """``model.forearms`` (e, B) of one posture, as lists (legs, 3), in Python floats: the
-        same operations in the same order."""
-        m = self.model
-        th = np.asarray(theta, float)[0]
-        cs, sn = np.cos(th).tolist(), np.sin(th).tolist()
-        la, r = m.la, m.r
-        p = np.asarray(P, float)[0].tolist()
-        e, B = [], []
-        for A, u, c, s_ in zip(self._A, self._u, cs, sn):
-            b = [A[0] + la * (c * u[0] - s_ * 0.0), A[1] + la * (c * u[1] - s_ * 0.0),
-                 A[2] + la * (c * u[2] - s_ * 1.0)]
-            B.append(b)
-            e.append([p[k] + r * u[k] - b[k] for k in range(3)])
-        return e, B
-
-    def _geometry_one(self, theta, P):
-        """``geometry`` of one posture (N = 1): the same arrays, built in Python floats."""
-        m = self.model
-        la, lb, hs = m.la, m.lb, self.half_spacing
-        e, B = self._forearms_one(theta, P)
-        R, EH, AB, AP = [], [], [], []
-        for A, v, ru, b, ei in zip(self._A, self._v, self._ru, B, e):
-            w = [(b[k] - A[k]) / la for k in range(3)]
-            R.append([w, v, cross3(w, v)])
-            eh = [x / lb for x in ei]
-            EH.append(eh)
-            offs = ([hs * x for x in v], [hs * -x for x in v])
-            AB.append([eh + cross3(o, eh) for o in offs])
-            AP.append([eh + cross3([ru[k] + o[k] for k in range(3)], eh) for o in offs])
-        return {'R': np.array([R]), 'e_hat': np.array([EH]), 'B': np.array([B]),
-                'a_B': np.array([AB]), 'a_P': np.array([AP])}
-
-    def geometry(self, theta, P):
-        """Per leg (N, 3 legs, ...): arm rotation R (rows: local x, y, z), the rods' unit
-        direction e_hat and the joint rows a_B, a_P (N, 3, 2 rods, 6)."""
-        if len(theta) == 1:
-            return self._geometry_one(theta, P)
-        m = self.model
-        e, B, _, _ = m.forearms(theta, P)
-        w = (B - m.A[None]) / m.la
-        v = np.broadcast_to(m.v[None], w.shape)
-        R = np.stack([w, v, cross(w, v)], axis=-2)
-        eh = e / m.lb
-        off = self.half_spacing * np.stack([v, -v], axis=2)            # (N, 3, 2, 3)
-        rho_P = m.r * m.u[None, :, None, :] + off
-        ehr = np.broadcast_to(eh[:, :, None, :], off.shape)
-        a_B = np.concatenate([ehr, cross(off, ehr)], axis=-1)
-        a_P = np.concatenate([ehr, cross(rho_P, ehr)], axis=-1)
-        return {'R': R, 'e_hat': eh, 'B': B, 'a_B': a_B, 'a_P': a_P}
-
-    def arm_stiffness(self, R):
-        """The arms' tip stiffness in the base frame (N, 3, 6, 6): R6^T K_22 R6."""
-        R6 = np.zeros(R.shape[:-2] + (6, 6))
-        R6[..., :3, :3] = R
-        R6[..., 3:, 3:] = R
-        return np.swapaxes(R6, -1, -2) @ self.arm_local @ R6
+    def _run(self, theta, P, flags=None, keep=False):
+        """``_stiffness`` at checked postures (rows of 3 floats, as ``posture`` gives them);
+        a singular system raises LinAlgError."""
+        theta = np.ascontiguousarray(np.atleast_2d(theta), dtype=float)
+        P = np.ascontiguousarray(np.atleast_2d(P), dtype=float)
+        out, kept = _stiffness(theta, P, self._no_loads if flags is None else flags, keep,
+                               self._c, self.arm_local)
+        if not out[:, 48].all():
+            raise np.linalg.LinAlgError('Singular matrix')
+        return out, kept
 
     def blocks(self, theta, P):
-        """The legs' stiffness blocks: K_BB, K_BP (N, 3, 6, 6) and K_PP (N, 3, 6, 6)."""
-        g = self.geometry(theta, P)
-        k = self.k_rod
-        a_B, a_P = g['a_B'], g['a_P']
-        K_BB = self.arm_stiffness(g['R']) + k * np.einsum('nlri,nlrj->nlij', a_B, a_B)
-        K_BP = -k * np.einsum('nlri,nlrj->nlij', a_B, a_P)
-        K_PP = k * np.einsum('nlri,nlrj->nlij', a_P, a_P)
-        return K_BB, K_BP, K_PP, g
+        """The legs' stiffness blocks in the base frame: K_BB, K_BP, K_PP (N, 3, 6, 6)."""
+        kept = self._run(theta, P, keep=True)[1]
+        return kept[:, 1], kept[:, 2], kept[:, 3]
+
+    def arm_stiffness(self, theta, P):
+        """The arms' tip stiffness in the base frame (N, 3, 6, 6): R6^T K_22 R6."""
+        return self._run(theta, P, keep=True)[1][:, 0]
 
     # -- eq. 22 --------------------------------------------------------------------------------
     def matrix(self, P=None, theta=None) -> np.ndarray:
         """K (N, 6, 6) of eq. 22 at platform positions P or actuated angles theta: the wrench
         (F, M) at P, in the base frame, that holds the displacement (dx, dy, dz, dphi)."""
-        theta, P = self.posture(P, theta)
-        return self.condense(*self.blocks(theta, P)[:3])
+        return self.condensed(*self.posture(P, theta))
 
-    @staticmethod
-    def condense(K_BB, K_BP, K_PP):
-        """Eq. 22's K (N, 6, 6) from the legs' blocks: sum_i K_PP,i - K_BP,i^T K_BB,i^-1 K_BP,i."""
-        X = np.linalg.solve(K_BB, K_BP)
-        return (K_PP - np.swapaxes(K_BP, -1, -2) @ X).sum(axis=1)
+    def condensed(self, theta, P) -> np.ndarray:
+        """K (N, 6, 6) of eq. 22 at given postures (theta, P), not checked for singularity."""
+        return self._run(theta, P)[0][:, :36].reshape(-1, 6, 6)
+
+    def displacements(self, theta, P, *, arms=True, rods=True, elbows=True, mass=0.0):
+        """(K^-1 F_eq, K^-1 e_z), (N, 6) each, at checked postures (eqs. 22-23,
+        ``_stiffness``): F_eq the platform wrench equivalent to the legs' own weight (the
+        parts of ``self_weight_loads`` asked for) and ``mass`` kg at P."""
+        flags = np.array([float(arms), float(rods), float(elbows), float(mass)])
+        out = self._run(theta, P, flags)[0]
+        return out[:, 36:42].copy(), out[:, 42:48].copy()
 
     def self_weight_loads(self, theta, P, arms=True, rods=True, elbows=True):
         """Nodal loads of the legs' own weight: f_B (N, 3, 6) at the elbow nodes and f_P (N, 6)
-        at the platform node (consistent loads; module docstring)."""
-        m = self.model
-        g = np.asarray(m.desc.gravity, float)
-        n = len(theta)
-        if n == 1:                      # a single request: the posture-free parts are constants
-            _, B = self._forearms_one(theta, np.zeros((1, 3)))
-            f_B, f_P = self._self_weight_one(B, arms, rods, elbows)
-            return np.array([f_B]), np.array([f_P])
-        return self._self_weight_loads(theta, arms, rods, elbows, g)
-
-    def _self_weight_one(self, B, arms=True, rods=True, elbows=True):
-        """``self_weight_loads`` of one posture from its elbows B (lists, ``_forearms_one``):
-        f_B (3 legs x 6) and f_P (6), new lists in Python floats. The posture-free parts are
-        kept constants; the arm's consistent moment -(l_A^2 / 12) w_i x q depends on the
-        posture (module docstring)."""
-        m = self.model
-        key = (bool(arms), bool(rods), bool(elbows))
-        if key not in self._loads:
-            g = np.asarray(m.desc.gravity, float)
-            f_B, f_P = self._self_weight_loads(np.zeros((1, 3)), arms, rods, elbows, g)
-            self._loads[key] = ([row[:3] for row in f_B[0].tolist()], f_P[0].tolist(),
-                                (m.m_arm * g / m.la).tolist())
-        f_B3, f_P, q = self._loads[key]
-        if not arms:
-            return [row + [0.0, 0.0, 0.0] for row in f_B3], list(f_P)
-        la, c = m.la, -(m.la ** 2 / 12.0)
-        qx, qy, qz = q
-        f_B = []
-        for row, (a0, a1, a2), (b0, b1, b2) in zip(f_B3, self._A, B):
-            w0, w1, w2 = (b0 - a0) / la, (b1 - a1) / la, (b2 - a2) / la     # c (w x q)
-            f_B.append(row + [c * (w1 * qz - w2 * qy), c * (w2 * qx - w0 * qz),
-                              c * (w0 * qy - w1 * qx)])
-        return f_B, list(f_P)
-
-    def _self_weight_loads(self, theta, arms, rods, elbows, g):
-        m = self.model
-        n = len(theta)
-        f_B = np.zeros((n, 3, 6))
-        f_P = np.zeros((n, 6))
-        if arms:
-            B, _, _ = m.elbows(theta)
-            w = (B - m.A[None]) / m.la
-            q = m.m_arm * g / m.la
-            f_B[..., :3] += 0.5 * m.m_arm * g
-            f_B[..., 3:] += -(m.la ** 2 / 12.0) * cross(w, q)
-        if elbows:
-            f_B[..., :3] += m.m_elbow * g
-        if rods:
-            fc = m.fore_centre
-            f_B[..., :3] += (1.0 - fc) * m.m_fore * g      # the rods' joints sit symmetrically
-            f_P[:, :3] += 3 * fc * m.m_fore * g            # about B_i and C_i: no moment at B;
-            f_P[:, 3:] += cross(m.r * m.u, fc * m.m_fore * g).sum(axis=0)   # sum u_i = 0
-        return f_B, f_P
-
-    def equivalent_wrench(self, f_B, f_P, blocks):
-        """The platform wrench (N, 6) equivalent to nodal loads f_B on the elbows and f_P on
-        the platform: F_eq = f_P - sum_i K_BP,i^T K_BB,i^-1 f_B,i."""
-        K_BB, K_BP = blocks[0], blocks[1]
-        y = np.linalg.solve(K_BB, np.asarray(f_B, float)[..., None])[..., 0]
-        return np.asarray(f_P, float) - np.einsum('nlij,nli->nj', K_BP, y)
-
-    def solve_one(self, legs, f_B, f_P):
-        """Eqs. 22-23 at one posture, with two right-hand sides: (K^-1 F_eq, K^-1 e_z), both
-        (6,), F_eq the platform wrench equivalent to the elbow loads f_B (3 legs x 6) and the
-        platform load f_P (6) (``equivalent_wrench``), e_z = (0, 0, 1, 0, 0, 0).
-
-        ``legs`` is (e, B) of ``_forearms_one``. The same matrices as ``blocks`` and
-        ``condense`` (module docstring, eq. 22's static condensation): the rods' rows
-        a = (e_hat, rho x e_hat) of the three legs at once give K_BB, K_BP, K_PP from one
-        einsum sum_r [a_B | a_P]_r^T [a_B | a_P]_r; one LAPACK call solves
-        K_BB,i [X_i | y_i] = [K_BP,i | f_B,i] for the three legs, and one more
-        K [dX_g | dX_1] = [F_eq | e_z] (eq. 22, dX = K^-1 F; eq. 23's F_bal e_z term).
-
-        The operations are ``blocks``' and ``condense``'s, to the bit: K = sum K_PP - K_PB X
-        cancels most of K_PP (the arm is far softer than the rods), so one ulp moved in K_BB
-        (a BLAS product for the rods' Gram sums, fused multiply-adds, instead of einsum's)
-        moves dX by ~1e-11 relative."""
-        return self._solve_rows(self._rows_one(legs, f_B), f_P)
-
-    def _rows_one(self, legs, f_B):
-        """``solve_one``'s rows (3 legs x 11 x 6): R6 (6 rows), the two rods' [a_B | a_P]
-        (2 x 2 rows of 6) and f_B, in Python floats (``_geometry_one``'s operations)."""
-        la, lb = self.model.la, self.model.lb
-        e, B = legs
-        flat = []                 # per leg (11 x 6): R6, the 2 rods' a_B and a_P, f_B
-        for ((a0, a1, a2, v0, v1, v2, o1x, o1y, o1z, q1x, q1y, q1z, o2x, o2y, o2z, q2x, q2y,
-              q2z), (b0, b1, b2), (e0, e1, e2), fb) in zip(self._legc, B, e, f_B):
-            wx, wy, wz = (b0 - a0) / la, (b1 - a1) / la, (b2 - a2) / la
-            zx, zy, zz = wy * v2 - wz * v1, wz * v0 - wx * v2, wx * v1 - wy * v0    # w x v
-            hx, hy, hz = e0 / lb, e1 / lb, e2 / lb                                    # e_hat
-            # R6 = [[R, 0], [0, R]], R's rows w, v, w x v; then per rod a_B = (e_hat, o x
-            # e_hat), a_P = (e_hat, q x e_hat) (``cross3``'s operations)
-            flat += (wx, wy, wz, 0.0, 0.0, 0.0, v0, v1, v2, 0.0, 0.0, 0.0,
-                     zx, zy, zz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, wx, wy, wz,
-                     0.0, 0.0, 0.0, v0, v1, v2, 0.0, 0.0, 0.0, zx, zy, zz,
-                     hx, hy, hz, o1y * hz - o1z * hy, o1z * hx - o1x * hz, o1x * hy - o1y * hx,
-                     hx, hy, hz, q1y * hz - q1z * hy, q1z * hx - q1x * hz, q1x * hy - q1y * hx,
-                     hx, hy, hz, o2y * hz - o2z * hy, o2z * hx - o2x * hz, o2x * hy - o2y * hx,
-                     hx, hy, hz, q2y * hz - q2z * hy, q2z * hx - q2x * hz, q2x * hy - q2y * hx)
-            flat += fb
-        return np.fromiter(flat, float, 198).reshape(3, 11, 6)
-
-    def _solve_rows(self, rows, f_P):
-        """``solve_one``'s numpy part from its rows (3 legs x 11 x 6: R6, the rods' a_B | a_P,
-        f_B); a singular system raises LinAlgError (``np.linalg.solve``)."""
-        R6 = rows[:, :6]
-        a = rows[:, 6:10].reshape(3, 2, 12)                  # (3 legs, 2 rods, [a_B | a_P])
-        G = np.einsum('lri,lrj->lij', a, a)                  # (3, 12, 12)
-        k = self.k_rod
-        K_BB = R6.transpose(0, 2, 1) @ self.arm_local @ R6 + k * G[:, :6, :6]
-        K_BP = -k * G[:, :6, 6:]
-        X = np.linalg.solve(K_BB, np.concatenate((K_BP, rows[:, 10:].transpose(0, 2, 1)), 2))
-        K = (k * G[:, 6:, 6:] - K_BP.transpose(0, 2, 1) @ X[:, :, :6]).sum(axis=0)
-        rhs = self._unit_rhs.copy()                          # [0 | e_z]
-        rhs[:, 0] = f_P
-        rhs[:, 0] -= np.einsum('lij,li->j', K_BP, X[:, :, 6])
-        sol = np.linalg.solve(K, rhs)
-        return sol[:, 0], sol[:, 1]
-
-    def solve(self, theta, P, wrench, f_B=None):
-        """Displacements under a platform wrench (N, 6) plus optional elbow loads f_B (N, 3, 6):
-        returns dX (N, 6) at P and the elbows' q_B (N, 3, 6), both in the base frame."""
-        blocks = self.blocks(theta, P)
-        K_BB, K_BP, K_PP, _ = blocks
-        K = self.condense(K_BB, K_BP, K_PP)
-        f_B = np.zeros((len(theta), 3, 6)) if f_B is None else np.asarray(f_B, float)
-        F = self.equivalent_wrench(f_B, wrench, blocks)
-        dX = np.linalg.solve(K, F[..., None])[..., 0]
-        q_B = np.linalg.solve(K_BB, (f_B - np.einsum('nlij,nj->nli', K_BP, dX))[..., None])
-        return dX, q_B[..., 0]
+        at the platform node (consistent loads, ``_loads_row``; module docstring)."""
+        flags = np.array([float(arms), float(rods), float(elbows), 0.0])
+        out = _self_weight(_rows(theta, 'actuated angles'), flags, self._c)
+        return out[:, :18].reshape(-1, 3, 6), out[:, 18:].copy()

@@ -12,7 +12,7 @@ from ..core.errors import RequestError
 from ..mechanisms.pantograph import (MECHANISMS, PantographBalance, Workspace,
                                      design_pantograph, design_variant, static_study,
                                      sweep_parameters)
-from ..models.delta import SINGULAR_TOL, DeltaModel
+from ..models.delta import DeltaModel
 from ..models.delta_stiffness import DeltaStiffness
 from .base import Robot
 
@@ -78,16 +78,10 @@ class DeltaRobot(Robot):
         inside = ((P[:, 0] ** 2 + P[:, 1] ** 2 <= ws.radius ** 2 * (1 + 1e-12))
                   & (P[:, 2] >= ws.z_min - slack) & (P[:, 2] <= ws.z_max + slack))
         theta = np.full_like(P, np.nan)
-        m = self.model
-        if inside.any():
-            theta[inside] = m.inverse_kinematics(P[inside], check=False)
-        inside &= np.all(np.isfinite(theta), axis=1)
         if inside.any():
             idx = np.flatnonzero(inside)
-            serial, parallel = m.singularity_measures(theta[idx], P[idx])
-            ok = (serial.min(axis=1) >= SINGULAR_TOL) & (parallel >= SINGULAR_TOL)
-            if self.stiffness is not None:
-                ok &= self.stiffness.constraint_measure(theta[idx], P[idx]) >= SINGULAR_TOL
+            regular = (self.model if self.stiffness is None else self.stiffness).regular_postures
+            theta[idx], ok = regular(P[idx])
             inside[idx[~ok]] = False
         return theta[inside], inside
 
