@@ -5,8 +5,9 @@ data file's workspace grid (61,325 platform positions), three ways, in the same 
   kinematics, J, static torques (eqs. 5-8) for all positions at once, then eq. 12;
 * per-point loop (baseline): the same model called one position at a time, accumulating
   eq. 12's two sums;
-* scipy (baseline for the optimisation step alone): ``minimize_scalar`` on eq. 10's RMS, given
-  the batched torques, against eq. 12's closed form on the same arrays.
+* scipy (baseline for the optimisation step alone, when scipy is installed: it is not in the
+  project's venv): ``minimize_scalar`` on eq. 10's RMS, given the batched torques, against
+  eq. 12's closed form on the same arrays.
 
 Exits non-zero if the forces differ by more than 1e-4 N (scipy's bounded Brent stops about
 2e-6 N from the closed form). Run:
@@ -54,7 +55,10 @@ def per_point(model, P):
 
 
 def main(argv=None) -> int:
-    from scipy.optimize import minimize_scalar
+    try:
+        from scipy.optimize import minimize_scalar
+    except ImportError:              # not in the project's venv: that baseline is left out
+        minimize_scalar = None
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--repeat', type=int, default=5)
@@ -72,8 +76,10 @@ def main(argv=None) -> int:
     def rms(f):
         return np.sqrt(np.sum((tau - J3 * f) ** 2) / n)
 
-    t_scipy, res = best(lambda: minimize_scalar(rms, bounds=(0.0, 2000.0), method='bounded',
-                                                options={'xatol': 1e-9}), args.repeat)
+    t_scipy = res = None
+    if minimize_scalar is not None:
+        t_scipy, res = best(lambda: minimize_scalar(rms, bounds=(0.0, 2000.0), method='bounded',
+                                                    options={'xatol': 1e-9}), args.repeat)
     m = args.loop_points or n
     sub = P[np.linspace(0, n - 1, m).astype(int)] if m < n else P
     t_loop, F_loop = best(lambda: per_point(model, sub), 1)
@@ -85,11 +91,15 @@ def main(argv=None) -> int:
         'per_point_loop_measured_positions': len(sub),
         'loop_over_batched': t_loop_all / t_batch,
         'eq12_closed_form_s': t_eq12, 'scipy_minimize_scalar_s': t_scipy,
-        'scipy_evaluations': int(res.nfev), 'scipy_over_eq12': t_scipy / t_eq12,
-        'force_differences_N': {'scipy': abs(res.x - F12), 'loop': abs(F_loop - F_loop_ref)},
+        'scipy_evaluations': None if res is None else int(res.nfev),
+        'scipy_over_eq12': None if res is None else t_scipy / t_eq12,
+        'force_differences_N': {'scipy': None if res is None else abs(res.x - F12),
+                                'loop': abs(F_loop - F_loop_ref)},
+        'load_avg': os.getloadavg(),
     }
     print(json.dumps(out, indent=2))
-    ok = out['force_differences_N']['scipy'] < 1e-4 and out['force_differences_N']['loop'] < 1e-4
+    ok = (res is None or out['force_differences_N']['scipy'] < 1e-4) \
+        and out['force_differences_N']['loop'] < 1e-4
     if not ok:
         print('FORCES DIFFER', file=sys.stderr)
     return 0 if ok else 1

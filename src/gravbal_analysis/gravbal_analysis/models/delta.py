@@ -68,8 +68,9 @@ class SingularPostureError(DeltaPostureError):
 
 
 def _rows(x, what):
-    if not (type(x) is np.ndarray and x.ndim == 2 and x.dtype == np.float64):
-        x = np.atleast_2d(np.asarray(x, dtype=float))
+    if not (type(x) is np.ndarray and x.ndim == 2 and x.dtype == np.float64
+            and x.flags.c_contiguous):        # the kernels' one compiled layout
+        x = np.ascontiguousarray(np.atleast_2d(np.asarray(x, dtype=float)))
     if x.ndim != 2 or x.shape[1] != 3:
         raise DeltaPostureError(f'{what}: expected rows of 3 values, got shape {x.shape}')
     if not np.isfinite(x).all():
@@ -298,6 +299,9 @@ class DeltaModel:
         self.limits = np.asarray(desc.torque_limits, float)
         self.nq = 3
         self.joint_names = tuple(desc.joint_names)
+        # compile (or load from numba's cache) the kernels now, not in the first request
+        self.terms(np.full((1, 3), 0.7), np.zeros((1, 3)))
+        self.elbows(np.zeros((1, 3)))
 
     def _kin(self, theta, thetad=None, P=None, level=_FK, check=True):
         """``_kinematics`` (N, _COLS) of checked rows theta (and thetad, P); ``check``: raise

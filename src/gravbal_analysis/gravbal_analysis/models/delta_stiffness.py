@@ -349,6 +349,11 @@ class DeltaStiffness:
                                   np.asarray(m.desc.gravity, float),
                                   [md.arm, md.elbow, md.forearm, md.forearm_centre]])
         self._no_loads = np.empty(0)
+        # compile (or load from numba's cache) the kernels now, not in the first request
+        theta, P = self.posture(theta=np.full((1, 3), 0.7))
+        self.displacements(theta, P)
+        self.condensed(theta, P)
+        self.self_weight_loads(theta, P)
 
     # -- postures ------------------------------------------------------------------------------
     def posture(self, P=None, theta=None):
