@@ -238,3 +238,18 @@ def test_reply_at_the_constraint_singularity_has_no_elastic_errors():
         else:
             assert len(rep.elastic_displacement) == 6
             assert 'no elastic displacement' not in rep.message
+
+
+def test_a_singular_stiffness_system_raises(robot, postures):
+    """Rods that carry nothing (the kernel's rod stiffness E A / l_B set to 0): K = 0 and its
+    solve refuses (LinAlgError), one posture and many alike, instead of returning numbers."""
+    from gravbal_analysis.models.delta_stiffness import DeltaStiffness
+    s = DeltaStiffness(robot.model)
+    s._c = s._c.copy()
+    s._c[39] = 0.0                                   # k_rod in the kernel's constants
+    Q = postures[:5]
+    P = robot.model.forward_kinematics(Q)
+    for rows in (slice(0, 1), slice(0, 5)):
+        with pytest.raises(np.linalg.LinAlgError):
+            s.displacements(Q[rows], P[rows])
+    assert np.isfinite(DeltaStiffness(robot.model).displacements(Q, P)[0]).all()
