@@ -300,7 +300,8 @@ class DeltaModel:
         self.nq = 3
         self.joint_names = tuple(desc.joint_names)
         # compile (or load from numba's cache) the kernels now, not in the first request
-        self.terms(np.full((1, 3), 0.7), np.zeros((1, 3)))
+        # (unchecked: any posture of any geometry will do)
+        self._kin(np.full((1, 3), 0.7), np.zeros((1, 3)), level=_MOVING, check=False)
         self.elbows(np.zeros((1, 3)))
 
     def _kin(self, theta, thetad=None, P=None, level=_FK, check=True):

@@ -350,10 +350,13 @@ class DeltaStiffness:
                                   [md.arm, md.elbow, md.forearm, md.forearm_centre]])
         self._no_loads = np.empty(0)
         # compile (or load from numba's cache) the kernels now, not in the first request
-        theta, P = self.posture(theta=np.full((1, 3), 0.7))
-        self.displacements(theta, P)
-        self.condensed(theta, P)
-        self.self_weight_loads(theta, P)
+        # (unchecked: any posture of any geometry will do)
+        theta = np.full((1, 3), 0.7)
+        P = model.forward_kinematics(theta, check=False)
+        for flags, keep in ((np.zeros(4), False), (self._no_loads, True)):
+            _stiffness(theta, P, flags, keep, self._c, self.arm_local)
+        _self_weight(theta, np.zeros(4), self._c)
+        _constraint(theta, P, self._c)
 
     # -- postures ------------------------------------------------------------------------------
     def posture(self, P=None, theta=None):
