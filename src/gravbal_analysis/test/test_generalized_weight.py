@@ -6,7 +6,6 @@ import pytest
 
 from gravbal_analysis.analysis.generalized_weight import (
     generalized_gravitational_acceleration, generalized_inertia_tensor, generalized_weight)
-from gravbal_analysis.core.acceleration_radius import torque_map
 from gravbal_analysis.models.description import load_description
 from gravbal_analysis.models.parallel_drive import ParallelDriveModel
 
@@ -142,7 +141,7 @@ def test_singular_postures_are_flagged():
 
 def test_generalized_gravitational_acceleration_is_the_acceleration_radius_shift(rng, puma):
     """G = -J M^-1 g (eq. 5.15) is the centre -W_a^-1 h of the acceleration set that
-    core.acceleration_radius.torque_map builds (Cheng's shift), the end point's acceleration of
+    of eq. 28's form (Cheng's shift, W_a = L^-1 M J^-1, h = L^-1 g), the end point's acceleration of
     the arm released at rest (forward dynamics with tau = 0: Pinocchio's ABA for the PUMA),
     and W = Lambda G with Lambda = J^-T M J^-1 (eqs. 5.7, 5.14)."""
     cases = [(model('mahjoub_fig3_4'), branch_postures(rng, 40), ROWS),
@@ -151,8 +150,8 @@ def test_generalized_gravitational_acceleration_is_the_acceleration_radius_shift
     for arm, Q, rows in cases:
         t = arm.terms(Q)
         G = generalized_gravitational_acceleration(t.J, t.M, t.g)
-        Wa, h, singular = torque_map(t.M, t.J[:, rows, :], t.g, limits=arm.limits)
-        assert not singular.any()
+        Wa = t.M @ np.linalg.inv(t.J[:, rows, :]) / arm.limits[None, :, None]
+        h = t.g / arm.limits
         centre = -np.linalg.solve(Wa, h[..., None])[..., 0]
         assert np.allclose(G[:, rows], centre, rtol=1e-9, atol=1e-9)
         qdd = arm.forward_dynamics(Q, np.zeros_like(Q), np.zeros_like(Q))
@@ -195,11 +194,11 @@ def test_generalized_inertia_tensor_eigenvalues_eq_5_11_corrected(rng):
 def test_acceleration_ellipsoid_eqs_5_19_to_5_21_corrected(rng):
     """D = J^-T I K I J^-1 (eq. 5.17, K = diag(1 / limit^2)): eqs. 5.19-5.20 hold as printed,
     eq. 5.21 with -2 r12 C12 (the same sign typo as eq. 5.11). D is the acceleration set's
-    ellipsoid matrix of the acceleration radius: D = W_a^T W_a (core torque_map)."""
+    ellipsoid matrix of the acceleration radius: D = W_a^T W_a (eq. 28: W_a = L^-1 M J^-1)."""
     m = model('mahjoub_fig3_4')
     Q = branch_postures(rng, 30)
     t = m.terms(Q)
-    Wa, _, _ = torque_map(t.M, t.J[:, ROWS, :], t.g, limits=m.limits)
+    Wa = t.M @ np.linalg.inv(t.J[:, ROWS, :]) / m.limits[None, :, None]
     D = np.swapaxes(Wa, 1, 2) @ Wa
     S12, C12 = np.sin(Q[:, 0] - Q[:, 1]), np.cos(Q[:, 0] - Q[:, 1])
     S1, C1, S2, C2 = np.sin(Q[:, 0]), np.cos(Q[:, 0]), np.sin(Q[:, 1]), np.cos(Q[:, 1])

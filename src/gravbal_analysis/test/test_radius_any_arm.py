@@ -6,9 +6,9 @@ import numpy as np
 import pycapacity.robot as pyc
 import pytest
 
-from gravbal_analysis.core.acceleration_radius import (image_map, image_radius, radius_box,
-                                                       radius_box_image, radius_ellipsoid,
-                                                       radius_ellipsoid_image, torque_map)
+from gravbal_analysis.core.acceleration_radius import (image_map, image_radius, radius_box_image,
+                                                       radius_ellipsoid_image,
+                                                       radius_ellipsoid_set)
 from gravbal_analysis.robots.loader import load_robot
 
 from example_robots import FullModel, brute_box, brute_ellipsoid, image, random_postures, urdf_path
@@ -94,16 +94,21 @@ def test_radii_equal_pycapacity(arm, rng, velocity):
 
 
 def test_three_joints_give_eq28s_radii(puma, rng):
-    """n = 3: the image form equals eq. 28's W = L^-1 M J^-1, h (the code before issue 10)."""
+    """n = 3: the image {A u + a0} is eq. 28's set {a : ||W a + h|| <= 1}, W = L^-1 M J^-1 and
+    h = L^-1 (c + g - M J^-1 Jd qd) written out here: the same ellipsoid radius through W's SVD
+    instead of A's, and the box radius min_i (1 - |h_i|) / ||w_i|| of its slabs."""
     from conftest import random_postures as puma_postures
     Q = puma_postures(rng, 200)
     V = rng.uniform(-1.5, 1.5, Q.shape)
     t = puma.terms(Q, V)
-    A, a0, s1 = image_map(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits)
-    W, h, s2 = torque_map(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits)
-    assert np.array_equal(s1, s2)
-    assert radius_ellipsoid_image(A, a0) == pytest.approx(radius_ellipsoid(W, h), rel=1e-12)
-    assert radius_box_image(A, a0) == pytest.approx(radius_box(W, h), rel=1e-12)
+    A, a0, singular = image_map(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits)
+    assert not singular.any()
+    MJinv = t.M @ np.linalg.inv(t.J)
+    W = MJinv / puma.limits[None, :, None]
+    h = (t.nle - np.einsum('kij,kj->ki', MJinv, t.jdqd)) / puma.limits
+    assert radius_ellipsoid_image(A, a0) == pytest.approx(radius_ellipsoid_set(W, h), rel=1e-12)
+    box = np.min((1.0 - np.abs(h)) / np.linalg.norm(W, axis=2), axis=1)
+    assert radius_box_image(A, a0) == pytest.approx(np.where(box > 0, box, 0.0), rel=1e-12)
 
 
 def test_random_image_sets_against_brute_force(rng):

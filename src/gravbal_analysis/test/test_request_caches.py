@@ -17,7 +17,6 @@ from gravbal_analysis.analysis.deterioration import perturbed_balanced
 from gravbal_analysis.analysis.limits import Range
 from gravbal_analysis.analysis.radius import balanced_radius
 from gravbal_analysis.analysis.requests import evaluate_posture, make_analyzer
-from gravbal_analysis.core import acceleration_radius as ar
 from gravbal_analysis.models.delta import DeltaModel
 from gravbal_analysis.models.description import load_description
 
@@ -144,24 +143,3 @@ def test_range_checks_in_floats_decide_as_numpy_does():
             assert rng.why('x', seq) == expected
             assert rng.why('x', tuple(seq)) == expected
             assert rng.why('x', array.array('d', seq)) == expected
-
-
-def test_nearest_boundary_rows_alone_and_batched(rng):
-    """A few rows are solved one by one in floats, more in numpy: the same iteration, the same
-    distances (to rounding), and both the distance from a brute-force search of the boundary."""
-    n = ar.SCALAR_ROWS + 3
-    s = np.sort(rng.uniform(0.2, 3.0, (n, 3)), axis=1)[:, ::-1]
-    p = rng.normal(size=(n, 3))
-    p *= (rng.uniform(0.1, 0.95, n) / np.linalg.norm(p, axis=1))[:, None]
-    batched = ar._nearest_boundary(s, p)
-    alone = np.array([ar._nearest_boundary(s[k:k + 1], p[k:k + 1])[0] for k in range(n)])
-    pairs = np.concatenate([ar._nearest_boundary(s[k:k + 2], p[k:k + 2])
-                            for k in range(0, n, 2)])
-    assert np.array_equal(pairs, alone)          # both one row at a time in floats
-    np.testing.assert_allclose(batched, alone, rtol=1e-12)
-    # brute force: min over points z of the unit sphere of ||(z - p) / s||
-    u = rng.normal(size=(200000, 3))
-    z = u / np.linalg.norm(u, axis=1, keepdims=True)
-    for k in range(3):
-        brute = np.min(np.linalg.norm((z - p[k]) / s[k], axis=1))
-        assert batched[k] <= brute + 1e-12 and brute - batched[k] < 2e-2 * brute

@@ -1,123 +1,36 @@
-"""The single-request kernels (issue 8: a few rows in Python floats around one LAPACK call)
-against the batched numpy path they stand in for, and against independent derivations.
+"""One posture against independent derivations, and as a row of a batch.
 
-* ``image_radius_rows``: against ``image_map`` + ``image_radius`` on a batch large enough for
-  the vectorised secular solver (another implementation of the same iteration), and against
-  brute-force sampling of the torque set's image (test_acceleration_radius's ``brute_*``);
-* ``capability_small``: against ``generalized_weight``, ``force_radius``, ``payload_capacity``
-  on a large batch, and against their defining equations (J^T W = -static, the force radius by
-  brute force over the force set's boundary, the payload on the torque bound's boundary);
-* ``_nearest_boundary_3``: the generic one-row loop's floats exactly, and the vectorised
-  solver's to rounding;
+* the force capability of a few rows (``force_radius``, ``payload_capacity``,
+  ``generalized_weight``) against their defining equations (J^T W = -static, the force radius
+  by brute force over the force set's boundary, the payload on the torque bound's boundary);
 * the Delta's one-posture geometry, loads and elastic errors: against the batched rows and the
   flexibility method (test_delta_elastic);
+* a request's answer (``Analyzer.evaluate`` and ``capabilities`` at one posture) as a row of a
+  batch of postures: each equation has one implementation, so a row gets its numbers alone;
 * ``ObjectCache`` by identity: an unhashable owner, values gone with their owner.
 """
 import gc
-import inspect
 
 import numpy as np
 import pytest
 
 from gravbal_analysis.analysis import elastic as el
-from gravbal_analysis.analysis.force_capability import (capability_small, force_radius,
-                                                        payload_capacity)
+from gravbal_analysis.analysis.force_capability import force_radius, payload_capacity
 from gravbal_analysis.analysis.generalized_weight import generalized_weight
 from gravbal_analysis.analysis.requests import make_analyzer
-from gravbal_analysis.core import acceleration_radius as ar
 from gravbal_analysis.core.memo import ObjectCache
 from gravbal_analysis.models.delta_stiffness import DeltaStiffness
 
 from conftest import random_postures
-from test_acceleration_radius import brute_box, brute_ellipsoid
 from test_delta_elastic import G_ACC, flexibility_solution, workspace_points
 
-N_BATCH = 3 * ar.SCALAR_ROWS          # a batch the numpy paths take
+N_BATCH = 12                    # postures in the batches a single posture is a row of
 
 
 def _close(a, b, rtol=1e-12):
     a, b = np.asarray(a, float), np.asarray(b, float)
     scale = max(np.abs(b).max(), 1e-300)
     assert np.allclose(a, b, rtol=rtol, atol=rtol * scale), (a, b)
-
-
-def _radius_rows(M, J, static, velocity_terms, jdqd, limits, bound):
-    """``ar.image_radius_rows`` of arrays: (radius (K,), singular (K,) bool)."""
-    r, singular, _ = ar.image_radius_rows(
-        np.asarray(M, float).tolist(), np.asarray(J, float).tolist(),
-        (np.asarray(static, float) + velocity_terms).tolist(), np.asarray(jdqd, float).tolist(),
-        [float(x) for x in limits], bound)
-    return np.array(r, float), np.array(singular, bool)
-
-
-def _terms(puma, rng, n, with_velocity):
-    Q = random_postures(rng, n)
-    V = rng.uniform(-2, 2, (n, 3)) if with_velocity else None
-    return puma.terms(Q, V)
-
-
-@pytest.mark.parametrize('bound', ['ellipsoid', 'box'])
-@pytest.mark.parametrize('with_velocity', [False, True])
-def test_image_radius_rows_is_the_batched_radius(puma, rng, bound, with_velocity):
-    t = _terms(puma, rng, N_BATCH, with_velocity)
-    static = t.g * rng.uniform(0.0, 8.0, (N_BATCH, 1))     # some rows the arm cannot hold
-    A, a0, sing = ar.image_map(t.M, t.J, static, t.nle - t.g, t.jdqd, puma.limits)
-    ref = ar.image_radius(A, a0, bound)
-    assert (ref > 0).any() and (ref == 0).any()
-    for k in range(0, N_BATCH, 2):                       # two rows at a time, as a request
-        sl = slice(k, k + 2)
-        r, s = _radius_rows(t.M[sl], t.J[sl], static[sl], (t.nle - t.g)[sl],
-                         t.jdqd[sl], puma.limits, bound)
-        _close(r, ref[sl])
-        assert np.array_equal(s, sing[sl])
-
-
-@pytest.mark.parametrize('bound, brute', [('ellipsoid', brute_ellipsoid), ('box', brute_box)])
-def test_image_radius_rows_matches_brute_force(puma, rng, bound, brute):
-    t = _terms(puma, rng, 3, True)
-    r, _ = _radius_rows(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits, bound)
-    A, a0, _ = ar.image_map(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits)
-    for k in range(3):
-        if r[k] > 0:
-            assert r[k] == pytest.approx(brute(A[k], a0[k]), rel=1e-6)
-
-
-def test_image_radius_rows_singular_row_is_flagged(puma):
-    q3 = np.arctan2(-0.4331, 0.0203)            # test_acceleration_radius: the elbow singularity
-    t = puma.terms([[0.2, -0.4, q3], [0.0, -0.5, 3.0]])
-    for bound in ('ellipsoid', 'box'):
-        r, s = _radius_rows(t.M, t.J, t.g, t.nle - t.g, t.jdqd, puma.limits, bound)
-        assert s.tolist() == [True, False]
-        assert r[0] == 0.0 and r[1] > 0.0
-
-
-def test_nearest_boundary_3_is_the_generic_loop_exactly(rng):
-    src = inspect.getsource(ar._nearest_boundary_one).replace(
-        'def _nearest_boundary_one', 'def generic').replace(
-        '    if len(s) == 3:\n        return _nearest_boundary_3(s, p)\n', '')
-    assert 'def generic' in src and '_nearest_boundary_3' not in src
-    ns = dict(vars(ar))
-    exec(src, ns)                                         # the generic loop, for 3 coordinates
-    S, P = [], []
-    for k in range(3000):
-        s = np.sort(rng.uniform(0.01, 10, 3))[::-1]
-        if k % 5 == 0:
-            s[1] = s[0]                                   # a repeated largest s
-        p = rng.normal(size=3)
-        p /= np.linalg.norm(p) * rng.uniform(1.0, 3.0)
-        if k % 7 == 0:
-            p[0] = 0.0                                    # the hard case
-        if k % 11 == 0:
-            p[rng.integers(3)] = 0.0
-        if k % 13 == 0:
-            p[0] = 1e-14                                  # near it
-        S.append(s)
-        P.append(p)
-        assert ar._nearest_boundary_3(s.tolist(), p.tolist()) == ns['generic'](s.tolist(),
-                                                                            p.tolist())
-    vec = ar._nearest_boundary(np.array(S), np.array(P))  # the vectorised solver
-    one = [ar._nearest_boundary_3(s.tolist(), p.tolist()) for s, p in zip(S, P)]
-    _close(one, vec, rtol=1e-13)
 
 
 def _force_radius_brute(J, static, limits):
@@ -143,34 +56,13 @@ def _force_radius_brute(J, static, limits):
     return min(res.fun, d[k])
 
 
-@pytest.mark.parametrize('bound', ['ellipsoid', 'box'])
-def test_capability_small_is_the_batched_capability(puma, rng, bound):
-    Q = random_postures(rng, N_BATCH)
-    t = puma.terms(Q)
-    static = t.g * rng.uniform(-0.2, 1.2, (N_BATCH, 1))
-    g = puma.desc.gravity
-    W_ref, _ = generalized_weight(t.J, static)
-    fr_ref = force_radius(t.J, static, puma.limits, bound)
-    pc_ref = payload_capacity(t.J, static, puma.limits, g, bound)
-    for k in range(0, N_BATCH, 2):
-        sl = slice(k, k + 2)
-        J = np.concatenate([t.J[k:k + 1]] * 2)            # a request: the same J, two torques
-        for rows in ([k, k + 1], [k, k]):
-            W, fr, pc = capability_small(t.J[rows], static[rows], puma.limits, g, bound)
-            _close(W, W_ref[rows])
-            _close(fr, fr_ref[rows])
-            _close(pc, pc_ref[rows])
-        W, fr, pc = capability_small(J, static[sl], puma.limits, g, bound)   # SVDs shared
-        W1, _ = generalized_weight(J, static[sl])
-        _close(W, W1)
-        _close(fr, force_radius(J, static[sl], puma.limits, bound))
-
-
-def test_capability_small_against_its_definitions(puma, rng):
+def test_capability_of_a_few_rows_against_its_definitions(puma, rng):
     Q = random_postures(rng, 3)
     t = puma.terms(Q)
     g = np.asarray(puma.desc.gravity, float)
-    W, fr, pc = capability_small(t.J, t.g, puma.limits, g)
+    W, _ = generalized_weight(t.J, t.g)
+    fr = force_radius(t.J, t.g, puma.limits)
+    pc = payload_capacity(t.J, t.g, puma.limits, g)
     Linv = 1.0 / puma.limits
     for k in range(3):
         # the generalized weight: J^T W = -g(q) (Mahjoub sec. 3.3)
@@ -182,13 +74,6 @@ def test_capability_small_against_its_definitions(puma, rng):
         # the payload capacity: the torque of the arm holding it is on the bound's boundary
         tau = t.g[k] + pc[k] * (-t.J[k].T @ g)
         assert np.linalg.norm(Linv * tau) == pytest.approx(1.0, rel=1e-12)
-
-
-def test_capability_small_declines_what_it_does_not_cover(puma):
-    J = np.zeros((1, 3, 3))                               # rank 0: the batched branch
-    assert capability_small(J, np.zeros((1, 3)), puma.limits, puma.desc.gravity) is None
-    J = np.zeros((ar.SCALAR_ROWS + 1, 3, 3))              # a batch
-    assert capability_small(J, np.zeros((len(J), 3)), puma.limits, puma.desc.gravity) is None
 
 
 # -- the Delta's elastic errors at one posture --------------------------------------------------

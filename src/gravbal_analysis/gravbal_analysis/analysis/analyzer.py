@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.acceleration_radius import BOUNDS, SCALAR_ROWS
+from ..core.acceleration_radius import BOUNDS
 from ..core.errors import RequestError
 from ..core.memo import ObjectCache
 from ..mechanisms import registry
@@ -34,8 +34,7 @@ from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, rate, request_errors, sign_vectors)
 from .elastic import _elastic_parts_one, elastic_parts
-from .force_capability import (capability_rows, capability_small, force_radius,
-                               payload_capacity)
+from .force_capability import force_radius, payload_capacity
 from .generalized_weight import generalized_weight
 from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
                      hadamard_ratio, shown)
@@ -116,16 +115,14 @@ class Analyzer:
         """``evaluate``, and the RadiusResults of the balanced robots ``extra`` (a request's
         perturbed model, eq. 50's r_e) at the same postures, all in one ``balanced_radii``
         batch (each row gets the numbers it gets alone): (r_o, r_i, MR_p, balanced, unbalanced,
-        [extra results]). The force sets' SVDs come with the radii (``force_limits``), for
-        ``capabilities``."""
+        [extra results])."""
         if bound not in BOUNDS:
             raise RequestError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
         bals = [self.balanced('none', payload=payload)]
         if mechanism != 'none':
             bals.append(self.balanced(mechanism, payload=payload))
         out = balanced_radii(bals + list(extra), Q, V, bound,
-                             rows=getattr(self.robot, 'task_rows', None),
-                             force_limits=self.robot.torque_limits)
+                             rows=getattr(self.robot, 'task_rows', None))
         ro, ri = out[0], out[len(bals) - 1]
         if len(ro.radius) == 1:                 # a request: eq. 31 in floats, the same number
             o, i = float(ro.radius[0]), float(ri.radius[0])
@@ -157,24 +154,6 @@ class Analyzer:
                                         for r in results[1:]):
             return [self.capability(r, bound, Q) for r in results]
         n = len(J)
-        if (n * len(results) <= SCALAR_ROWS and J.shape[1:] == (3, 3)
-                and getattr(self.robot, 'task_rows', None) is None):
-            # a single request's rows, as lists (no concatenations): the same numbers, with
-            # the force sets' SVDs balanced_radii took if they are of these J and limits
-            lim = self.robot.torque_limits.tolist()
-            fs = results[0].force_svd
-            svd = (None if fs is None or len(fs) != n
-                   or not all(f[0] == Jk and f[1] == lim for f, Jk in zip(fs, Jl))
-                   else [f[2] for f in fs] * len(results))
-            small = capability_rows(Jl * len(results),
-                                    [x for r in results for x in r.residual.tolist()], lim,
-                                    self.robot.gravity_vector.tolist(), bound, svd)
-            if small is not None:
-                W, fr, pc = small
-                return [Capability(np.array(W[k * n:(k + 1) * n], float),
-                                   np.array(fr[k * n:(k + 1) * n], float),
-                                   np.array(pc[k * n:(k + 1) * n], float))
-                        for k in range(len(results))]
         cap = self._capability(np.concatenate([r.terms.J for r in results]),
                                np.concatenate([r.residual for r in results]), bound, Q)
         return [Capability(cap.generalized_weight[k * n:(k + 1) * n],
@@ -186,10 +165,6 @@ class Analyzer:
         """``capability`` of the rows of J and residual (Q's rows, repeated if they are more)."""
         rows = getattr(self.robot, 'task_rows', None)
         limits = self.robot.torque_limits
-        small = (capability_small(J, residual, limits, self.robot.gravity_vector, bound)
-                 if rows is None else None)
-        if small is not None:                   # a single request's rows: same numbers
-            return Capability(*small)
         W, _ = generalized_weight(J, residual, rows)
         fr = force_radius(J, residual, limits, bound, rows)
         pc = payload_capacity(J, residual, limits, self.robot.gravity_vector, bound)
@@ -254,9 +229,8 @@ class Analyzer:
         """(AgeingState, perturbed balanced robot) of a single request with ``years`` of
         service, when its r_e (eq. 50) can join the request's own ``balanced_radii`` batch and
         get the floats ``deterioration_rate`` gives it: the exact method, one sign
-        combination with a non-zero error state, all task rows, and a batch the small-row
-        kernel takes as it takes each part alone (a 3-joint arm, equal torque limits, at
-        most SCALAR_ROWS rows). Else None (``deterioration_rate`` then evaluates it)."""
+        combination with a non-zero error state, all task rows, equal torque limits. Else
+        None (``deterioration_rate`` then evaluates it)."""
         if (self.deterioration_method != 'exact' or type(years) not in (float, int)
                 or getattr(self.robot, 'task_rows', None) is not None):
             return None
@@ -275,8 +249,7 @@ class Analyzer:
             return None
         pbal = combos[0][2]
         bals = [self.balanced('none', payload=payload), bal, pbal][mechanism == 'none':]
-        if (len(bals) > SCALAR_ROWS or pbal.arm.nq != 3
-                or not all(np.array_equal(b.limits, bal.limits) for b in bals)):
+        if not all(np.array_equal(b.limits, bal.limits) for b in bals):
             return None
         return state, pbal
 

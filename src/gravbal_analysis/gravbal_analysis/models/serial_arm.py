@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from itertools import repeat
 
 import numpy as np
 import pinocchio as pin
@@ -79,7 +80,6 @@ class SerialArm:
         self.extra_masses = tuple(extra_masses)
         self.placements = placements
         self._lower = np.tril_indices(self.nq, -1)     # M's strict lower triangle (terms)
-        self._lower_pairs = tuple(zip(*(self._lower[0].tolist(), self._lower[1].tolist())))
         # each joint's motion axis in its own frame: rotation (revolute) or translation part
         data = model.createData()
         pin.computeJointJacobians(model, data, np.zeros(self.nq))
@@ -101,6 +101,20 @@ class SerialArm:
         if d is None:
             d = self._local.data = self.model.createData()
         return d
+
+    def _gravity_rows(self, Q) -> np.ndarray:
+        """g(q) for every row of Q (N, n), in one call of Pinocchio's batched RNEA at zero
+        velocity and acceleration, on one thread (``rneaInParallel`` with 1 thread; the
+        recursion of ``computeGeneralizedGravity``, whose floats it gives: it adds only zeros
+        to them). This thread's own model pool, as its ``data``."""
+        pool = getattr(self._local, 'pool', None)
+        if pool is None:
+            pool = self._local.pool = pin.ModelPool(self.model, 1)
+        N, n = Q.shape
+        zero = np.zeros((n, N), order='F')
+        tau = np.empty((n, N), order='F')
+        pin.rneaInParallel(1, pool, np.asfortranarray(Q.T), zero, zero, tau)
+        return tau.T
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -140,9 +154,7 @@ class SerialArm:
 
     def gravity(self, Q) -> np.ndarray:
         """g(q) for every posture, (N, n), N m."""
-        Q = self._postures(Q)
-        m, d = self.model, self.data
-        return np.array([pin.computeGeneralizedGravity(m, d, q) for q in Q])
+        return self._gravity_rows(self._postures(Q))
 
     def potential_energy(self, Q) -> np.ndarray:
         """Gravitational potential energy (J), relative to the base frame origin."""
@@ -152,18 +164,8 @@ class SerialArm:
 
     def terms(self, Q, V=None) -> DynamicTerms:
         """M, c + g, g, J and Jd qd for every posture (rows of Q, and of V when given): the terms
-        of Cheng eqs. 18-20 (tau = M qdd + c + g, xdd = J qdd + Jd qd). One standing posture (a
-        single request) takes the same Pinocchio calls without the row loop, the same floats."""
-        Q = self._postures(Q)
-        if V is None and len(Q) == 1 and self.nq > 1:   # a single request: the same calls
-            m, d, q = self.model, self.data, Q[0]
-            M = pin.crba(m, d, q)                 # a new (n, n) array, its upper triangle
-            for i, j in self._lower_pairs:
-                M[i, j] = M[j, i]
-            g = pin.computeGeneralizedGravity(m, d, q)[None]          # new arrays too
-            J = pin.computeFrameJacobian(m, d, q, self.end_frame, _LWA)[None, :3]
-            return DynamicTerms(M=M[None], nle=g.copy(), g=g, J=J, jdqd=np.zeros((1, 3)))
-        M, nle, g, J, jdqd, _ = self._row_pass(Q, V, end=True)
+        of Cheng eqs. 18-20 (tau = M qdd + c + g, xdd = J qdd + Jd qd)."""
+        M, nle, g, J, jdqd, _ = self._row_pass(self._postures(Q), V, end=True)
         return DynamicTerms(M=M, nle=nle, g=g, J=J, jdqd=jdqd)
 
     def batch_dynamics(self, Q, V=None, rotations: bool = False):
@@ -177,43 +179,52 @@ class SerialArm:
 
     def _row_pass(self, Q, V=None, dynamics: bool = True, end: bool = False,
                   rotations: bool = False):
-        """The one Pinocchio pass per row behind :meth:`terms`, :meth:`batch_dynamics` and
+        """The Pinocchio calls per row behind :meth:`terms`, :meth:`batch_dynamics` and
         :meth:`joint_rotations`: (M, c + g, g, J, Jd qd, R), each None when not asked for.
-        ``dynamics``: M (CRBA, its upper triangle mirrored), g (computeGeneralizedGravity) and
+        ``dynamics``: M (CRBA, its upper triangle mirrored), g (``_gravity_rows``) and
         c + g (nonLinearEffects where a row of V is not zero, else g); ``end``: the end
         point's linear J (computeFrameJacobian) and Jd qd (forwardKinematics with qdd = 0,
         classical acceleration; zero where the row of V is); ``rotations``: every joint
-        frame's world rotation (forwardKinematics)."""
+        frame's world rotation (forwardKinematics).
+
+        The loop over all rows makes the two calls a standing posture needs row by row (CRBA,
+        the frame Jacobian) and stores what they return, nothing else: it is most of
+        :meth:`terms`' time (storing by ``M[k] = x`` cost as much as the calls; a row view
+        from ``zip`` and ``[...] =``, a third of that). g(q) is one batched call for all rows.
+        The rows of V that are not zero get a second loop, rotations a third."""
         N, n = Q.shape
         m, d, fid = self.model, self.data, self.end_frame
-        moving = [False] * N
+        moving = ()
         if V is not None:
             V = self._rows_like(Q, V, 'velocity')
-            moving = (V != 0.0).any(axis=1).tolist()
+            moving = np.flatnonzero((V != 0.0).any(axis=1)).tolist()
         M = np.empty((N, n, n)) if dynamics else None
-        g = np.empty((N, n)) if dynamics else None
-        nle = np.empty((N, n)) if dynamics else None
-        J = np.empty((N, 3, n)) if end else None
-        jdqd = np.zeros((N, 3)) if end else None
+        J6 = np.empty((N, 6) if n == 1 else (N, 6, n)) if end else None   # (6,) when n = 1
         R = np.empty((N, n, 3, 3)) if rotations else None
-        crba, grav, nl, fk, oMi = (pin.crba, pin.computeGeneralizedGravity, pin.nonLinearEffects,
-                                   pin.forwardKinematics, d.oMi)
-        jac, zero = pin.computeFrameJacobian, np.zeros(n)
-        for k in range(N):
-            q = Q[k]
+        crba, jac, fk, oMi = pin.crba, pin.computeFrameJacobian, pin.forwardKinematics, d.oMi
+        none = repeat(None)
+        for q, Mk, Jk in zip(Q, none if M is None else M,
+                             none if J6 is None else J6) if dynamics or end else ():
             if dynamics:
-                M[k] = crba(m, d, q)                  # (n, n); (1,) or (1, 1) when n = 1
-                g[k] = grav(m, d, q)
-                nle[k] = nl(m, d, q, V[k]) if moving[k] else g[k]
+                Mk[...] = crba(m, d, q)               # (n, n); (1, 1) when n = 1
             if end:
-                J[k] = np.reshape(jac(m, d, q, fid, _LWA), (6, n))[:3]   # (6,) when n = 1
-                if moving[k]:
-                    fk(m, d, q, V[k], zero)
-                    jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
-            if rotations:
-                fk(m, d, q)
-                for j in range(n):
-                    R[k, j] = oMi[j + 1].rotation
+                Jk[...] = jac(m, d, q, fid, _LWA)
+        for q, Rk in zip(Q, R) if rotations else ():
+            fk(m, d, q)
+            for j in range(n):
+                Rk[j] = oMi[j + 1].rotation
+        g = self._gravity_rows(Q) if dynamics else None
+        nle = g.copy() if dynamics else None
+        J = np.ascontiguousarray(J6.reshape(N, 6, n)[:, :3]) if end else None
+        jdqd = np.zeros((N, 3)) if end else None
+        zero, nl = np.zeros(n), pin.nonLinearEffects
+        for k in moving:
+            q, v = Q[k], V[k]
+            if dynamics:
+                nle[k] = nl(m, d, q, v)
+            if end:
+                fk(m, d, q, v, zero)
+                jdqd[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear
         if dynamics:
             il = self._lower
             M[:, il[0], il[1]] = M[:, il[1], il[0]]   # CRBA fills the upper triangle only
@@ -286,9 +297,9 @@ class SerialArm:
         o = d.oMi[jid]
         mass, moment = 0.0, np.zeros(3)
         for k in m.subtrees[jid]:
-            I = m.inertias[k]
-            mass += I.mass
-            moment += I.mass * (d.oMi[k].act(I.lever) - o.translation)
+            inertia = m.inertias[k]
+            mass += inertia.mass
+            moment += inertia.mass * (d.oMi[k].act(inertia.lever) - o.translation)
         return float(mass), o.rotation.T @ moment
 
 
