@@ -1,9 +1,11 @@
 """Benchmark: the ellipsoid radius's secular equation, safeguarded Newton (gravbal since issue
-10) against the fixed 56-step bisection it replaced (copied below as the baseline), same run.
+10; a numba kernel since issue 22) against the fixed 56-step bisection it replaced (numpy,
+copied below as the baseline), same run.
 
-On PUMA 560 postures, from the same W and h (eq. 28; computed once, not timed): one posture per
-call, as a single /evaluate_posture request does, and 10^4 postures batched. Checks that the two
-agree to 1e-12 relative. Run:
+On PUMA 560 postures, from the same W and h (eq. 28, W = L^-1 M J^-1, h = L^-1 (c + g - M J^-1
+Jd qd); computed once, not timed), through ``radius_ellipsoid_set`` (the SVD of W and the
+secular equation): one posture per call, as a single /evaluate_posture request does, and 10^4
+postures batched. Checks that the two agree to 1e-12 relative. Run:
 
     source scripts/env.sh && python bench/bench_secular.py [--n 10000] [--single 2000]
 """
@@ -21,7 +23,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', 'src', 'gravbal_analysis'))
 
-from gravbal_analysis.core.acceleration_radius import radius_ellipsoid, torque_map  # noqa: E402
+from gravbal_analysis.core.acceleration_radius import radius_ellipsoid_set  # noqa: E402
 from gravbal_analysis.models.description import load_description  # noqa: E402
 from gravbal_analysis.models.serial_arm import ArmModel  # noqa: E402
 from timing import best  # noqa: E402
@@ -64,11 +66,13 @@ def main():
     Q = rng.uniform([-np.pi, -2.6, -0.8], [np.pi, 0.6, 3.9], (a.n, 3))
     V = rng.uniform(-1.0, 1.0, Q.shape)
     t = arm.terms(Q, V)
-    W, h, _ = torque_map(t.M, t.J, t.g, t.nle - t.g, t.jdqd, arm.limits)
+    MJinv = t.M @ np.linalg.inv(t.J)
+    W = MJinv / arm.limits[None, :, None]
+    h = (t.nle - np.einsum('kij,kj->ki', MJinv, t.jdqd)) / arm.limits
     k = a.single
-    t_nb, r_n = best(lambda: radius_ellipsoid(W, h), a.repeat)
+    t_nb, r_n = best(lambda: radius_ellipsoid_set(W, h), a.repeat)
     t_bb, r_b = best(lambda: bisection_radius(W, h), a.repeat)
-    t_n1, _ = best(lambda: [radius_ellipsoid(W[i:i + 1], h[i:i + 1]) for i in range(k)],
+    t_n1, _ = best(lambda: [radius_ellipsoid_set(W[i:i + 1], h[i:i + 1]) for i in range(k)],
                    a.repeat)
     t_b1, _ = best(lambda: [bisection_radius(W[i:i + 1], h[i:i + 1]) for i in range(k)],
                    a.repeat)

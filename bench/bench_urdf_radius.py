@@ -5,7 +5,8 @@ For every posture both get the same M, J and gravity torque (gravbal's Pinocchio
 once beforehand and not timed) and the same torque limits:
 
 - gravbal ellipsoid: ``image_map`` + ``radius_ellipsoid_image``, the exact radius of the
-  gravity-shifted ellipsoid (batched over all postures, and one posture per call);
+  gravity-shifted ellipsoid (batched over all postures, and one posture per call: the same
+  numba kernels either way);
 - gravbal box: ``image_map`` + ``radius_box_image`` (zonotope facets from pairs of generators),
   batched and one posture per call;
 - pycapacity ellipsoid: ``acceleration_ellipsoid(J, M, t_max)`` per posture, which gives the

@@ -1,6 +1,6 @@
 """Generalized weight (Mahjoub 1990 ch. 3) and generalized gravitational acceleration (ch. 5).
 
-Pure numpy, batched: J (N, 3, n) is the end point's linear Jacobian in the base frame, ``static``
+Batched: J (N, 3, n) is the end point's linear Jacobian in the base frame, ``static``
 (N, n) the torque the motors supply to hold the arm still: g(q) = dU/dq for the bare arm, the
 residual g(q) - tau_mechanism with a balancing mechanism (so the same functions give every
 quantity with and without the mechanism).
@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.acceleration_radius import solve_transpose
+
 __all__ = ['SINGULAR_TOL', 'task_jacobian', 'generalized_weight',
            'generalized_gravitational_acceleration', 'generalized_inertia_tensor']
 
@@ -51,24 +53,16 @@ def task_jacobian(J, rows=None):
         J = J[None]
     if J.ndim != 3:
         raise ValueError(f'J must be (N, rows, joints), got shape {J.shape}')
-    rows = tuple(range(J.shape[1])) if rows is None else tuple(int(r) for r in rows)
-    Jt = J[:, rows, :]
+    if rows is None:                                    # all rows: J itself, no copy
+        rows = tuple(range(J.shape[1]))
+        Jt = J
+    else:
+        rows = tuple(int(r) for r in rows)
+        Jt = J[:, rows, :]
     if Jt.shape[1] > Jt.shape[2]:
         raise ValueError(f'{Jt.shape[1]} task coordinates {rows} for {Jt.shape[2]} joints: pick '
                          f'the rows the arm moves in (a planar arm in x-z: rows=(0, 2))')
     return Jt, rows
-
-
-def _svd_solve_transpose(Jt, rhs, singular_tol):
-    """Minimum-norm least-squares X of Jt^T X = rhs, (N, m), and the singular mask."""
-    U, s, Vt = np.linalg.svd(Jt, full_matrices=False)      # Jt = U diag(s) Vt, U (N, m, m)
-    smax = s[:, :1]
-    keep = s > singular_tol * smax
-    singular = ~np.all(keep, axis=1) | ~(smax[:, 0] > 0.0)
-    inv = np.divide(1.0, s, out=np.zeros_like(s), where=keep)
-    # Jt^T = Vt^T diag(s) U^T  =>  (Jt^T)^+ = U diag(1/s) Vt
-    y = np.einsum('kij,kj->ki', Vt, rhs) * inv
-    return np.einsum('kij,kj->ki', U, y), singular
 
 
 def generalized_weight(J, static, rows=None, singular_tol: float = SINGULAR_TOL):
@@ -84,8 +78,11 @@ def generalized_weight(J, static, rows=None, singular_tol: float = SINGULAR_TOL)
     static = np.atleast_2d(np.asarray(static, float))
     if static.shape != (Jt.shape[0], Jt.shape[2]):
         raise ValueError(f'static torque shape {static.shape} does not match J {Jt.shape}')
-    Wt, singular = _svd_solve_transpose(Jt, -static, singular_tol)
-    W = np.zeros((Jt.shape[0], np.asarray(J).shape[-2]))
+    Wt, singular = solve_transpose(Jt, -static, singular_tol)
+    m = np.shape(J)[-2]
+    if rows == tuple(range(m)):                     # every row of J: W is Wt
+        return Wt, singular
+    W = np.zeros((Jt.shape[0], m))
     W[:, rows] = Wt
     return W, singular
 

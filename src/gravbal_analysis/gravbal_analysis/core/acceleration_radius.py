@@ -37,7 +37,10 @@ posture and 10^6 postures take the same code, and every row gets the numbers it 
 The small linear algebra is in the kernels too: LU with partial pivoting for M^-1 (Golub and
 Van Loan alg. 3.4.1) and the one-sided Jacobi SVD (Hestenes 1958; Demmel and Veselic 1992: the
 singular values to high relative accuracy), whose per-call cost at 3 x 3 is far below a LAPACK
-call's.
+call's; ``solve_transpose`` (the minimum-norm J^T X = rhs of Mahjoub's generalized weight,
+:mod:`analysis.generalized_weight`) is here with the SVD it takes, because numba's cache does
+not follow a kernel's calls into another file (a kernel there would keep an edited SVD's old
+code).
 """
 from __future__ import annotations
 
@@ -46,7 +49,7 @@ from numba import njit
 
 __all__ = ['BOUNDS', 'SINGULAR_TOL', 'singular_postures', 'image_map', 'image_radius',
            'radius_ellipsoid_image', 'radius_box_image', 'radius_ellipsoid_set',
-           'radius_box_set']
+           'radius_box_set', 'solve_transpose']
 
 BOUNDS = ('ellipsoid', 'box')
 
@@ -563,3 +566,41 @@ def radius_box_set(W, h):
     nearest of the slabs' planes, min_i (1 - |h_i|) / ||w_i||; 0 if 0 is not inside (and where
     a zero row w_i leaves the min undefined)."""
     return _box_set_rows(_rows(W), _rows(h))
+
+
+# -- the minimum-norm solution of J^T X = rhs (the generalized weight, Mahjoub sec. 3.3) -------
+
+@_kernel
+def _solve_transpose_rows(J, rhs, tol):
+    N, m, n = J.shape
+    X = np.zeros((N, m))
+    singular = np.zeros(N, np.bool_)
+    V = np.empty((m, m))
+    R = np.empty((m, n))
+    sigma = np.empty(m)
+    y = np.empty(m)
+    for k in range(N):
+        _row_svd(J[k], V, R, sigma)                  # J = V diag(sigma) U^T, U^T = R / sigma
+        singular[k] = not sigma[0] > 0.0
+        for i in range(m):                           # y = diag(1/sigma^2) R rhs
+            if sigma[i] > tol * sigma[0]:
+                x = 0.0
+                for j in range(n):
+                    x += R[i, j] * rhs[k, j]
+                y[i] = x / sigma[i] / sigma[i]
+            else:
+                y[i] = 0.0
+                singular[k] = True
+        for i in range(m):                           # X = V y
+            x = 0.0
+            for t in range(m):
+                x += V[i, t] * y[t]
+            X[k, i] = x
+    return X, singular
+
+
+def solve_transpose(J, rhs, singular_tol: float):
+    """The minimum-norm least-squares X (N, m) of J^T X = rhs for J (N, m, n), m <= n, and a
+    singular mask (N,): J = V diag(sigma) U^T gives (J^T)^+ = V diag(1/sigma) U^T, with the
+    singular values at most ``singular_tol`` sigma_max left out (and the row flagged)."""
+    return _solve_transpose_rows(_rows(J), _rows(rhs), float(singular_tol))

@@ -26,6 +26,7 @@ from .description import RobotDescription
 __all__ = ['ExtraMass', 'SerialArm', 'ArmModel', 'dh_placement']
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_WORLD = pin.Convention.WORLD
 
 
 def dh_placement(alpha_prev: float, a_prev: float, d: float) -> pin.SE3:
@@ -183,12 +184,13 @@ class SerialArm:
         :meth:`joint_rotations`: (M, c + g, g, J, Jd qd, R), each None when not asked for.
         ``dynamics``: M (CRBA, its upper triangle mirrored), g (``_gravity_rows``) and
         c + g (nonLinearEffects where a row of V is not zero, else g); ``end``: the end
-        point's linear J (computeFrameJacobian) and Jd qd (forwardKinematics with qdd = 0,
+        point's linear J (the frame Jacobian) and Jd qd (forwardKinematics with qdd = 0,
         classical acceleration; zero where the row of V is); ``rotations``: every joint
         frame's world rotation (forwardKinematics).
 
-        The loop over all rows makes the two calls a standing posture needs row by row (CRBA,
-        the frame Jacobian) and stores what they return, nothing else: it is most of
+        The loop over all rows makes the two calls a standing posture needs row by row (CRBA in
+        the world convention, which leaves the joint Jacobians in ``data``, then the end
+        frame's Jacobian read from them) and stores what they return, nothing else: it is most of
         :meth:`terms`' time (storing by ``M[k] = x`` cost as much as the calls; a row view
         from ``zip`` and ``[...] =``, a third of that). g(q) is one batched call for all rows.
         The rows of V that are not zero get a second loop, rotations a third."""
@@ -202,13 +204,13 @@ class SerialArm:
         J6 = np.empty((N, 6) if n == 1 else (N, 6, n)) if end else None   # (6,) when n = 1
         R = np.empty((N, n, 3, 3)) if rotations else None
         crba, jac, fk, oMi = pin.crba, pin.computeFrameJacobian, pin.forwardKinematics, d.oMi
-        none = repeat(None)
+        frame_jac, none = pin.getFrameJacobian, repeat(None)
         for q, Mk, Jk in zip(Q, none if M is None else M,
                              none if J6 is None else J6) if dynamics or end else ():
-            if dynamics:
-                Mk[...] = crba(m, d, q)               # (n, n); (1, 1) when n = 1
-            if end:
-                Jk[...] = jac(m, d, q, fid, _LWA)
+            if dynamics:                              # (n, n); (1, 1) when n = 1
+                Mk[...] = crba(m, d, q, _WORLD)       # and the joint Jacobians, world frame
+            if end:                                   # the end frame's, from them
+                Jk[...] = frame_jac(m, d, fid, _LWA) if dynamics else jac(m, d, q, fid, _LWA)
         for q, Rk in zip(Q, R) if rotations else ():
             fk(m, d, q)
             for j in range(n):
