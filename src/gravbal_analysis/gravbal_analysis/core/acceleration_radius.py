@@ -321,16 +321,17 @@ def _image_map_rows(M, J, tau0, jdqd, limits, tol):
 
 
 @_kernel
+def _ellipsoid_scratch(m, n):
+    """The work arrays of a row's SVD (V, R, sigma) and secular equation (s, p, z, rho)."""
+    return (np.empty((m, m)), np.empty((m, n)), np.empty(m), np.empty(m), np.empty(m),
+            np.empty(m), np.empty(m))
+
+
+@_kernel
 def _ellipsoid_image_rows(A, a0):
     N, m, n = A.shape
     out = np.zeros(N)
-    V = np.empty((m, m))
-    R = np.empty((m, n))
-    sigma = np.empty(m)
-    s = np.empty(m)
-    p = np.empty(m)
-    z = np.empty(m)
-    w = np.empty(m)
+    V, R, sigma, s, p, z, w = _ellipsoid_scratch(m, n)
     for k in range(N):
         _row_svd(A[k], V, R, sigma)                    # A = V diag(sigma) U^T
         if not sigma[m - 1] > 0.0:
@@ -481,14 +482,8 @@ def _ellipsoid_set_rows(W, h, rank_tol):
     N, n, m = W.shape
     out = np.zeros(N)
     Wt = np.empty((m, n))
-    V = np.empty((m, m))
-    R = np.empty((m, n))
-    sigma = np.empty(m)
-    s = np.empty(m)
-    p = np.empty(m)
-    z = np.empty(m)
-    w = np.empty(m)
     e = np.empty(n)
+    V, R, sigma, s, p, z, w = _ellipsoid_scratch(m, n)
     for k in range(N):
         for i in range(m):
             for j in range(n):
