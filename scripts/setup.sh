@@ -136,5 +136,11 @@ else
     exit 1
   fi
   say "built in $((SECONDS - t)) s"
+  # numba compiles the analysis kernels on their first call and caches them beside the
+  # installed modules: compile them here, not in a node's first request (tens of seconds)
+  t=$SECONDS
+  bash -c 'source scripts/env.sh && python -c "from gravbal_analysis.analysis.radius import compile_kernels; compile_kernels()"' \
+    || { say "compiling the numba kernels FAILED"; exit 1; }
+  say "numba kernels ready in $((SECONDS - t)) s"
 fi
 say "done in $((SECONDS - t_start)) s; use: source scripts/env.sh"

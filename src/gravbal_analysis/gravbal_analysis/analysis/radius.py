@@ -17,7 +17,8 @@ import numpy as np
 
 from ..core.acceleration_radius import image_map, image_radius
 
-__all__ = ['RadiusResult', 'balanced_radius', 'balanced_radii', 'idealised_static']
+__all__ = ['RadiusResult', 'balanced_radius', 'balanced_radii', 'idealised_static',
+           'compile_kernels']
 
 
 @dataclass
@@ -59,3 +60,19 @@ def idealised_static(bal, t) -> np.ndarray:
     if w is None:
         return np.zeros_like(t.g)
     return -np.einsum('kij,i->kj', t.J, np.asarray(w, float))
+
+
+def compile_kernels() -> None:
+    """Call every numba kernel of the radius and the force capability once, on a tiny input:
+    numba compiles a kernel on its first call (tens of seconds for all of them on a busy
+    machine) and caches it next to its module, so that the processes after this one only load
+    it. scripts/setup.sh calls this after the build, so that no node's first request compiles."""
+    from ..core import acceleration_radius as ar
+    from . import force_capability as fc
+    M, J = np.eye(3)[None], np.eye(3)[None]
+    A, a0, _ = ar.image_map(M, J, np.zeros((1, 3)), limits=np.ones(3))
+    for bound in ar.BOUNDS:
+        ar.image_radius(A, a0, bound)
+        fc.force_radius(J, np.zeros((1, 3)), np.ones(3), bound)
+        fc.payload_interval(J, np.zeros((1, 3)), np.ones(3), np.array([0.0, 0.0, -9.81]), bound)
+    ar.solve_transpose(J, np.zeros((1, 3)), 1e-8)
