@@ -142,3 +142,20 @@ def test_batch_decoding_equals_one_by_one(ts, rng):
         want = (d.names, d.header, d.stamp_ns) + tuple(
             np.frombuffer(b, '<f8').tolist() for b in (d.position, d.velocity, d.effort))
         assert got == want
+
+
+@pytest.mark.parametrize('count', [1, 2, 17, 300])
+def test_batch_stamps_are_the_headers(ts, rng, count):
+    """The grouped decoder's stamps, one message or many of a layout, against the (sec,
+    nanosec) the serializer wrote, sec * 10^9 + nanosec: negative seconds and nanoseconds at
+    the top of uint32 included."""
+    secs = rng.integers(-2 ** 31, 2 ** 31, count)
+    nsecs = rng.integers(0, 2 ** 32, count)
+    secs[0], nsecs[0] = -1, 2 ** 32 - 1
+    datas = [bytes(ts.serialize_cdr(joint_state(ts, int(s), int(n), 'f', ['a', 'b'],
+                                                [1.0, 2.0], [], []), JS))
+             for s, n in zip(secs, nsecs)]
+    cdr.decode_joint_states(datas[:1])           # the layout is learnt from the first
+    groups, errors = cdr.decode_joint_states(datas)
+    assert not errors and len(groups) == 1 and groups[0].rows == list(range(count))
+    assert groups[0].stamps_ns == [int(s) * 10 ** 9 + int(n) for s, n in zip(secs, nsecs)]

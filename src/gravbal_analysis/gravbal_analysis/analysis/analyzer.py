@@ -26,16 +26,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.acceleration_radius import BOUNDS, SCALAR_ROWS
+from ..core.acceleration_radius import BOUNDS
 from ..core.errors import RequestError
 from ..core.memo import ObjectCache
 from ..mechanisms import registry
 from . import wear
 from .deterioration import (METHODS, ageing_state, deterioration_rate, error_state,
                             perturbed_balanced, rate, request_errors, sign_vectors)
-from .elastic import _elastic_parts_one, elastic_parts
-from .force_capability import (capability_rows, capability_small, force_radius,
-                               payload_capacity)
+from .elastic import elastic_parts
+from .force_capability import force_radius, payload_capacity
 from .generalized_weight import generalized_weight
 from .limits import (MAX_RELATIVE_LENGTH_ERROR, NEAR_SINGULAR, check_request as check_fields,
                      hadamard_ratio, shown)
@@ -124,15 +123,10 @@ class Analyzer:
         if mechanism != 'none':
             bals.append(self.balanced(mechanism, payload=payload))
         out = balanced_radii(bals + list(extra), Q, V, bound,
-                             rows=getattr(self.robot, 'task_rows', None),
-                             force_limits=self.robot.torque_limits)
+                             rows=getattr(self.robot, 'task_rows', None))
         ro, ri = out[0], out[len(bals) - 1]
-        if len(ro.radius) == 1:                 # a request: eq. 31 in floats, the same number
-            o, i = float(ro.radius[0]), float(ri.radius[0])
-            mr = np.array([(i - o) / o if o > 0.0 else 0.0])
-        else:
-            mr = maneuverability_ratio(ri.radius, ro.radius)
-        return ro.radius, ri.radius, mr, ri, ro, out[len(bals):]
+        return (ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro,
+                out[len(bals):])
 
     def capability(self, res: RadiusResult, bound: str = 'ellipsoid', Q=None) -> Capability:
         """Generalized weight (Mahjoub sec. 3.3), force radius and payload capacity (ch. 4) of a
@@ -149,32 +143,11 @@ class Analyzer:
 
     def capabilities(self, results, bound: str = 'ellipsoid', Q=None) -> list:
         """``capability`` of several RadiusResults at the same postures Q (a request's robot with
-        and without its mechanism): one stacked batch when their Jacobians are equal (then every
-        row takes the same branches, and gets the same numbers, as alone), else one by one."""
-        J = results[0].terms.J
-        Jl = J.tolist()
-        if len(results) == 1 or not all(r.terms.J is J or r.terms.J.tolist() == Jl
-                                        for r in results[1:]):
-            return [self.capability(r, bound, Q) for r in results]
-        n = len(J)
-        if (n * len(results) <= SCALAR_ROWS and J.shape[1:] == (3, 3)
-                and getattr(self.robot, 'task_rows', None) is None):
-            # a single request's rows, as lists (no concatenations): the same numbers, with
-            # the force sets' SVDs balanced_radii took if they are of these J and limits
-            lim = self.robot.torque_limits.tolist()
-            fs = results[0].force_svd
-            svd = (None if fs is None or len(fs) != n
-                   or not all(f[0] == Jk and f[1] == lim for f, Jk in zip(fs, Jl))
-                   else [f[2] for f in fs] * len(results))
-            small = capability_rows(Jl * len(results),
-                                    [x for r in results for x in r.residual.tolist()], lim,
-                                    self.robot.gravity_vector.tolist(), bound, svd)
-            if small is not None:
-                W, fr, pc = small
-                return [Capability(np.array(W[k * n:(k + 1) * n], float),
-                                   np.array(fr[k * n:(k + 1) * n], float),
-                                   np.array(pc[k * n:(k + 1) * n], float))
-                        for k in range(len(results))]
+        and without its mechanism), evaluated as one stacked batch (row by row: each row gets
+        the numbers it gets alone)."""
+        if len(results) == 1:
+            return [self.capability(results[0], bound, Q)]
+        n = len(results[0].terms.J)
         cap = self._capability(np.concatenate([r.terms.J for r in results]),
                                np.concatenate([r.residual for r in results]), bound, Q)
         return [Capability(cap.generalized_weight[k * n:(k + 1) * n],
@@ -186,10 +159,6 @@ class Analyzer:
         """``capability`` of the rows of J and residual (Q's rows, repeated if they are more)."""
         rows = getattr(self.robot, 'task_rows', None)
         limits = self.robot.torque_limits
-        small = (capability_small(J, residual, limits, self.robot.gravity_vector, bound)
-                 if rows is None else None)
-        if small is not None:                   # a single request's rows: same numbers
-            return Capability(*small)
         W, _ = generalized_weight(J, residual, rows)
         fr = force_radius(J, residual, limits, bound, rows)
         pc = payload_capacity(J, residual, limits, self.robot.gravity_vector, bound)
@@ -215,12 +184,7 @@ class Analyzer:
         fx, fy, fz = np.asarray(self.balanced(mechanism).force, float).tolist()
         if fx or fy:
             raise RequestError(f'{mechanism}: the elastic model takes a vertical platform force')
-        Q = np.atleast_2d(Q)
-        if len(Q) == 1:                 # one request: the posture's geometry built once
-            _, _, legs = s.posture_one(Q)
-            dg, d1 = _elastic_parts_one(s, legs, payload=s.data.payload + payload)
-            return (dg + fz * d1)[None], dg[None]
-        theta, P = s.posture(theta=Q)
+        theta, P = s.posture(theta=np.atleast_2d(Q))
         dg, d1 = elastic_parts(s, theta, P, payload=s.data.payload + payload)
         return dg + fz * d1, dg
 
@@ -252,11 +216,10 @@ class Analyzer:
 
     def _stacked_error_model(self, mechanism: str, years: float, payload: float):
         """(AgeingState, perturbed balanced robot) of a single request with ``years`` of
-        service, when its r_e (eq. 50) can join the request's own ``balanced_radii`` batch and
-        get the floats ``deterioration_rate`` gives it: the exact method, one sign
-        combination with a non-zero error state, all task rows, and a batch the small-row
-        kernel takes as it takes each part alone (a 3-joint arm, equal torque limits, at
-        most SCALAR_ROWS rows). Else None (``deterioration_rate`` then evaluates it)."""
+        service, when its r_e (eq. 50) can join the request's own ``balanced_radii`` batch
+        (each row of which gets the numbers it gets alone): the exact method, one sign
+        combination with a non-zero error state, and all task rows (``deterioration_rate``
+        takes every task row). Else None (``deterioration_rate`` then evaluates it)."""
         if (self.deterioration_method != 'exact' or type(years) not in (float, int)
                 or getattr(self.robot, 'task_rows', None) is not None):
             return None
@@ -273,12 +236,7 @@ class Analyzer:
         combos = request_errors(bal, state, self.error_signs)
         if len(combos) != 1 or combos[0][2] is None:
             return None
-        pbal = combos[0][2]
-        bals = [self.balanced('none', payload=payload), bal, pbal][mechanism == 'none':]
-        if (len(bals) > SCALAR_ROWS or pbal.arm.nq != 3
-                or not all(np.array_equal(b.limits, bal.limits) for b in bals)):
-            return None
-        return state, pbal
+        return state, combos[0][2]
 
     def model_wear_ratios(self, mechanism: str, design: str | None = None) -> list:
         """The joint-force model's wear ratios (mean normal force over the default region)."""
@@ -365,7 +323,7 @@ class Analyzer:
         if stacked is not None:         # r_e from the batch above: DR_p, eq. 50
             state = stacked[0]
             r_e, residual = pres[0].radius[0], pres[0].residual[0]   # the perturbed model's
-            dr = rate(ri[0], r_e)
+            dr = rate(ri, pres[0].radius)[0]
             angular, lengths = state.angular_error_deg, list(state.length_error)
         elif service_years > 0:
             state = ageing_state(self.desc, service_years, self.wear_ratios(mechanism))

@@ -122,8 +122,8 @@ def sign_vectors(desc, signs) -> list:
                            f'or {m} values of +1/-1')
     s = np.asarray(signs, float)
     if s.shape != (m,) or not np.all(np.abs(s) == 1.0):
-        raise RequestError(f'error signs need {m} values of +1/-1 '
-                           f'({", ".join(c[2] for c in error_components(desc))}), got {list(signs)}')
+        names = ', '.join(c[2] for c in error_components(desc))
+        raise RequestError(f'error signs need {m} values of +1/-1 ({names}), got {list(signs)}')
     return [s]
 
 
@@ -162,10 +162,11 @@ def _request_errors(bal, state, signs) -> tuple:
     return tuple(out)
 
 
-def rate(r_i: float, r_e: float) -> float:
-    """DR_p = (r_i - r_e) / r_i (eq. 50) of one posture, 0 where r_i = 0 (the floats of
-    ``deterioration_rate``'s arrays)."""
-    return (r_i - r_e) / r_i if r_i > 0 else 0.0
+def rate(r_i, r_e) -> np.ndarray:
+    """DR_p = (r_i - r_e) / r_i (eq. 50) of every posture (arrays of radii), 0 where r_i = 0."""
+    r_i, r_e = np.asarray(r_i, float), np.asarray(r_e, float)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return np.where(r_i > 0, (r_i - r_e) / r_i, 0.0)
 
 
 def _perturbed_balanced(bal: BalancedArm, E) -> BalancedArm:
@@ -203,8 +204,7 @@ def deterioration_rate(bal: BalancedArm, Q, state: AgeingState, V=None, bound='e
     for s, E, pbal in combos:
         r_e = (_r_e(bal, Q, V, bound, E, method, pbal) if np.any(E)
                else r_i)                                # as built: DR = 0
-        with np.errstate(divide='ignore', invalid='ignore'):
-            dr = np.where(r_i > 0, (r_i - r_e) / r_i, 0.0)
+        dr = rate(r_i, r_e)
         if best is None:
             best = (dr, r_e, np.tile(s, (len(Q), 1)))
         elif per == 'posture':

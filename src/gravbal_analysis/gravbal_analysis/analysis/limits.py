@@ -42,7 +42,7 @@ The limits, and why:
 """
 from __future__ import annotations
 
-import array
+import itertools
 import math
 import re
 import threading
@@ -54,7 +54,6 @@ import numpy as np
 
 from ..core.errors import RequestError, echo as shown
 from ..core.share import package_file
-from ..core.vec3 import hadamard_ratio_3
 
 __all__ = ['MAX_YEARS', 'MAX_RELATIVE_LENGTH_ERROR', 'MAX_JOINT_ANGLE', 'MAX_JOINT_SPEED',
            'MAX_PAYLOAD', 'MAX_POINTS', 'NEAR_SINGULAR', 'Range', 'REQUESTS', 'REPLIES',
@@ -78,8 +77,13 @@ def _num(x: float) -> str:
     return f'{x:g}'
 
 
-_SCALARS = (float, int, np.float64)
-_SEQUENCES = (list, tuple, array.array)
+def _outside(v: np.ndarray, lo, hi, open_lo, open_hi) -> np.ndarray:
+    """The elements of ``v`` that are not finite or outside [lo, hi] (an open end where
+    ``open_lo``/``open_hi``); the bounds are numbers or arrays of v's length (a whole reply's
+    fields at once: ``check_reply``)."""
+    with np.errstate(invalid='ignore'):
+        return ~(np.isfinite(v) & np.where(open_lo, v > lo, v >= lo)
+                 & np.where(open_hi, v < hi, v <= hi))
 
 
 @dataclass(frozen=True)
@@ -101,34 +105,13 @@ class Range:
         hi = ')' if self.open_hi or self.hi == math.inf else ']'
         return f'range {lo}{_num(self.lo)}, {_num(self.hi)}{hi}'
 
-    def allows(self, x: float) -> bool:
-        """The same test as :meth:`why` for one Python float (no array built)."""
-        return (math.isfinite(x)
-                and (x > self.lo if self.open_lo else x >= self.lo)
-                and (x < self.hi if self.open_hi else x <= self.hi))
-
     def why(self, name: str, value) -> str | None:
         """None when every element is allowed, else the reason naming ``name``."""
-        # a number or a flat sequence of numbers (what a reply's fields hold) is checked in
-        # Python floats; anything else, and every refusal's message, goes through numpy below
-        if type(value) in _SCALARS:
-            if self.allows(float(value)):
-                return None
-        elif type(value) in _SEQUENCES and all(type(x) in _SCALARS and self.allows(float(x))
-                                                for x in value):
-            return None
-        elif (type(value) is np.ndarray and value.dtype.char == 'd'
-              and all(map(self.allows, value.ravel().tolist()))):
-            return None                         # a float64 array (a checked position)
         try:
             v = np.asarray(value, float).ravel()
         except (TypeError, ValueError):
             return f'{name}: expected numbers, got {shown(value)}'
-        bad = ~np.isfinite(v)
-        if self.lo > -math.inf:
-            bad |= (v <= self.lo) if self.open_lo else (v < self.lo)
-        if self.hi < math.inf:
-            bad |= (v >= self.hi) if self.open_hi else (v > self.hi)
+        bad = _outside(v, self.lo, self.hi, self.open_lo, self.open_hi)
         if not bad.any():
             return None
         first = float(v[np.argmax(bad)])
@@ -282,20 +265,20 @@ def check_request(service: str, **values):
 def check_reply(service: str, reply) -> str | None:
     """The reason ``reply`` (any object with the reply's fields) may not be sent as a success,
     or None. Also checks that the workspace arrays have the shape's size."""
-    for name, rng in REPLIES[service].items():
-        value = getattr(reply, name)
-        kind = type(value)
-        # what a reply holds (Python floats, float64 arrays) passes here without ``why``'s
-        # checks of element types; anything else, and every refusal, is ``why``'s
-        if kind is float:
-            if rng.allows(value):
-                continue
-        elif kind is array.array and value.typecode == 'd':
-            if all(map(rng.allows, value)):
-                continue
-        why = rng.why(name, value)
-        if why:
-            return f'the reply is not meaningful: {why}'
+    ranges = REPLIES[service]
+    values = [getattr(reply, name) for name in ranges]
+    try:        # every field at once, each element against its field's Range (_outside)
+        sizes = [1 if type(x) in (float, int) else len(x) for x in values]
+        flat = np.fromiter(itertools.chain.from_iterable(
+            (x,) if n == 1 and type(x) in (float, int) else x
+            for x, n in zip(values, sizes)), float, sum(sizes))
+    except (TypeError, ValueError):
+        flat = None                 # not numbers: ``why`` says which field
+    if flat is None or _bounds(ranges, sizes, flat).any():
+        for (name, rng), value in zip(ranges.items(), values):
+            why = rng.why(name, value)
+            if why:
+                return f'the reply is not meaningful: {why}'
     if service == 'EvaluateWorkspace':
         size = math.prod(int(s) for s in reply.shape)
         sizes = {name: (size,) for name in WORKSPACE_MAPS}
@@ -315,13 +298,24 @@ def check_reply(service: str, reply) -> str | None:
     return None
 
 
+_FIELD_BOUNDS = {}      # id of a {field: Range} -> (it, its bounds as arrays)
+
+
+def _bounds(ranges: dict, sizes, flat) -> np.ndarray:
+    """``_outside`` of a reply's fields flattened into ``flat`` (``sizes`` elements each, in
+    the order of ``ranges``, {field: Range}): each element against its field's Range."""
+    kept = _FIELD_BOUNDS.get(id(ranges))
+    if kept is None or kept[0] is not ranges:
+        rs = ranges.values()
+        kept = _FIELD_BOUNDS[id(ranges)] = (ranges, tuple(
+            np.array([getattr(r, k) for r in rs]) for k in ('lo', 'hi', 'open_lo', 'open_hi')))
+    return _outside(flat, *(np.repeat(x, sizes) for x in kept[1]))
+
+
 def hadamard_ratio(J) -> np.ndarray:
     """|det J| / prod of the column norms of each (N, n, n) Jacobian: 0 at a singular posture, 1
     for orthogonal columns (the measure core.acceleration_radius flags singular below 1e-8)."""
     J = np.asarray(J, float)
-    if J.shape == (1, 3, 3):                 # one request: the same ratio in Python floats
-        h = hadamard_ratio_3(J[0].tolist())
-        return np.array([h if math.isfinite(h) else 0.0])
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         h = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)
     return np.where(np.isfinite(h), h, 0.0)

@@ -17,6 +17,7 @@ import struct
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 __all__ = ['CdrError', 'DecodedJointState', 'decode_joint_state', 'decode_joint_states',
            'JointStateGroup', 'encode_joint_states',
@@ -25,7 +26,6 @@ __all__ = ['CdrError', 'DecodedJointState', 'decode_joint_state', 'decode_joint_
 ENCAPSULATION = b'\x00\x01\x00\x00'          # CDR little endian, no options
 _LE, _BE = b'\x00\x01', b'\x00\x00'
 _FORCE = struct.Struct('<3d')
-_STAMP = struct.Struct('<iI')               # std_msgs/Header stamp: sec, nanosec
 
 
 class CdrError(ValueError):
@@ -182,6 +182,26 @@ class _Layout:
 _LAYOUTS: dict = {}      # (length, frame_id length bytes) -> [_Layout]
 
 
+@njit(cache=True)
+def _u32(buf, k, o):
+    """The little-endian uint32 at byte ``o`` of row ``k`` of a (N, length) uint8 array."""
+    return (np.int64(buf[k, o]) | (np.int64(buf[k, o + 1]) << 8)
+            | (np.int64(buf[k, o + 2]) << 16) | (np.int64(buf[k, o + 3]) << 24))
+
+
+@njit(cache=True)
+def _stamps_ns(buf):
+    """The header stamps (int32 sec, uint32 nanosec at payload offset 0, bytes 4-11) of a
+    (N, length) uint8 array of little-endian messages, in ns (N,) int64."""
+    out = np.empty(buf.shape[0], np.int64)
+    for k in range(buf.shape[0]):
+        sec = _u32(buf, k, 4)
+        if sec >= 2 ** 31:
+            sec -= 2 ** 32
+        out[k] = sec * 1_000_000_000 + _u32(buf, k, 8)
+    return out
+
+
 def decode_joint_states(datas):
     """Decode a batch of raw JointStates: ([JointStateGroup], [(index, CdrError)]).
 
@@ -210,13 +230,7 @@ def decode_joint_states(datas):
     groups = []
     for lay, rows in by_layout.values():
         buf = np.frombuffer(b''.join([datas[i] for i in rows]), np.uint8).reshape(len(rows), -1)
-        if len(rows) <= 16:          # a few messages: their stamps with struct, not numpy
-            stamps = [s * 1_000_000_000 + ns
-                      for s, ns in (_STAMP.unpack_from(datas[i], 4) for i in rows)]
-        else:
-            sec = buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
-            nsec = buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
-            stamps = (sec * 1_000_000_000 + nsec).tolist()
+        stamps = _stamps_ns(buf).tolist()
         arrays = [buf[:, q:q + 8 * n].copy().view('<f8') if n else np.zeros((len(rows), 0))
                   for q, n in lay.arrays]
         h = 4 + lay.h
