@@ -128,22 +128,34 @@ def test_perturbed_models_follow_the_error_state(analyzer, puma):
     assert math.isclose(np.linalg.norm(d), 1e-3, rel_tol=1e-9)
 
 
-def test_range_checks_in_floats_decide_as_numpy_does():
-    """Range.why's Python-float shortcut (numbers, lists, array.array) gives the answer of its
-    numpy path (an ndarray) for every value, at the ends of open and closed ranges."""
+def _allowed(rng, x) -> bool:
+    """The Range's definition, written out: finite, lo <= x <= hi (strict at an open end)."""
+    x = float(x)
+    return (math.isfinite(x) and (x > rng.lo if rng.open_lo else x >= rng.lo)
+            and (x < rng.hi if rng.open_hi else x <= rng.hi))
+
+
+def test_range_checks_are_the_definition():
+    """Range.why of numbers, lists, tuples, array.array and ndarrays against the definition at
+    the ends of open and closed ranges: None exactly when every element is allowed, else the
+    first element that is not, named in the message."""
     ranges = [Range(), Range(0.0), Range(-1.0, 1.0), Range(0.0, open_lo=True),
               Range(1, 10 ** 6), Range(0.0, 180.0, open_hi=True)]
     values = [0.0, -0.0, 1.0, -1.0, 180.0, 1e6, 1e6 + 1, 5e-324, -5e-324, math.inf, -math.inf,
               math.nan, 3, 0, -2, 10 ** 6, np.float64(0.5)]
     for rng in ranges:
         for v in values:
-            assert rng.why('x', v) == rng.why('x', np.array(v, float))
+            assert (rng.why('x', v) is None) == _allowed(rng, v), (rng, v)
         for seq in ([0.5, 0.25], [0.5, math.nan], [1.0, -1.0, 180.0], [], [3, 4],
                     [0.0, 1e6 + 1]):
-            expected = rng.why('x', np.array(seq, float))
-            assert rng.why('x', seq) == expected
-            assert rng.why('x', tuple(seq)) == expected
-            assert rng.why('x', array.array('d', seq)) == expected
+            bad = [x for x in seq if not _allowed(rng, x)]
+            for form in (seq, tuple(seq), array.array('d', seq), np.array(seq, float)):
+                why = rng.why('x', form)
+                assert (why is None) == (not bad), (rng, seq)
+                if bad:
+                    shown = 'nan' if math.isnan(bad[0]) else f'{bad[0]:g}'
+                    assert why.startswith(f'x: {shown} ') or why.startswith(
+                        f'x: {int(bad[0])} '), (why, bad[0])
 
 
 def test_nearest_boundary_rows_alone_and_batched(rng):

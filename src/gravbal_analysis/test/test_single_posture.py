@@ -286,15 +286,17 @@ def test_object_cache_takes_unhashable_owners_and_drops_them():
     assert len(cache._data) == 1                                       # a's values went
 
 
-def test_hadamard_ratio_of_one_jacobian_is_its_batch_row(puma, rng):
+def test_hadamard_ratio_is_its_closed_form(puma, rng):
+    """|det J| / the product of J's column norms, written out per posture (cofactor expansion
+    of the 3 x 3 determinant), for one Jacobian and a batch alike; 0 for a zero Jacobian."""
     from gravbal_analysis.analysis.limits import hadamard_ratio
     J = puma.terms(random_postures(rng, 6)).J
-    J[5] = 0.0                                            # a zero Jacobian: 0, not NaN
-    ref = hadamard_ratio(J)
+    J[5] = 0.0
     for k in range(6):
-        _close(hadamard_ratio(J[k:k + 1]), ref[k:k + 1], rtol=1e-13)
+        (a, b, c), (d, e, f), (g, h, i) = J[k].tolist()
+        det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+        norms = np.prod([np.sqrt(sum(J[k][r, j] ** 2 for r in range(3))) for j in range(3)])
+        want = abs(det) / norms if norms > 0 else 0.0
+        assert hadamard_ratio(J[k:k + 1])[0] == pytest.approx(want, rel=1e-12, abs=1e-15)
+        assert hadamard_ratio(J)[k] == pytest.approx(want, rel=1e-12, abs=1e-15)
     assert hadamard_ratio(J[5:]).tolist() == [0.0]
-    # the closed form of one 3 x 3: |det| / the product of the column norms
-    k = 0
-    _close(hadamard_ratio(J[:1])[0], abs(np.linalg.det(J[k])) / np.prod(
-        [np.linalg.norm(J[k][:, j]) for j in range(3)]), rtol=1e-13)

@@ -144,7 +144,8 @@ def perturbed_placements(arm: ArmModel, errors) -> tuple:
     rows = nominal_rows(arm.desc)
     errors = np.asarray(errors, float)
     if errors.shape != rows.shape:
-        raise ValueError(f'error state must be {rows.shape} (rows x {PARAMETERS}), got {errors.shape}')
+        raise ValueError(f'error state must be {rows.shape} (rows x {PARAMETERS}), '
+                         f'got {errors.shape}')
     X = _craig_offsets(nominal, rows)
     P = rows + errors
 
