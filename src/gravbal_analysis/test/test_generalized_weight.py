@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from gravbal_analysis.analysis.generalized_weight import (
-    generalized_gravitational_acceleration, generalized_inertia_tensor, generalized_weight)
+    SINGULAR_TOL, generalized_gravitational_acceleration, generalized_inertia_tensor,
+    generalized_weight)
 from gravbal_analysis.core.acceleration_radius import torque_map
 from gravbal_analysis.models.description import load_description
 from gravbal_analysis.models.parallel_drive import ParallelDriveModel
@@ -217,3 +218,25 @@ def test_acceleration_ellipsoid_eqs_5_19_to_5_21_corrected(rng):
         root = np.sqrt(tr ** 2 - 4 * (r11 * r22 - r12 ** 2) * S12 ** 2)
         assert np.allclose(np.stack([(tr - root) / 2, (tr + root) / 2], 1), ev,
                            rtol=1e-3 if not agrees else 1e-10) == agrees
+
+
+@pytest.mark.parametrize('shape', [(1, 3, 3), (200, 3, 3), (50, 2, 3), (50, 3, 7), (50, 2, 2)])
+def test_weight_is_the_pseudo_inverse_solution_one_posture_and_many(rng, shape):
+    """W = -(J^T)^+ g with numpy's pseudo-inverse (LAPACK's SVD, another algorithm than the
+    Jacobi rotations), one posture or a batch, rank-deficient and zero Jacobians included
+    (their pseudo-inverse over the non-singular directions, flagged)."""
+    J = rng.normal(size=shape) * 10.0 ** rng.uniform(-2, 2, (shape[0], 1, 1))
+    g = rng.normal(size=(shape[0], shape[2]))
+    if shape[0] > 2:
+        J[0] = 0.0
+        J[1, -1] = 2.0 * J[1, 0]                 # rank m - 1
+    W, singular = generalized_weight(J, g)
+    for k in range(shape[0]):
+        s = np.linalg.svd(J[k], compute_uv=False)
+        assert singular[k] == (not s[0] > 0 or s[-1] <= SINGULAR_TOL * s[0])
+        ref = -np.linalg.pinv(J[k].T, rcond=SINGULAR_TOL) @ g[k]
+        # the size of the solution, ||g|| / the smallest singular value kept; cond(J) of
+        # these random Jacobians stays below ~1e4, so both agree to 1e-16 * 1e4 * that size
+        kept = s[s > SINGULAR_TOL * s[0]] if s[0] > 0 else np.ones(1)
+        scale = np.linalg.norm(g[k]) / kept[-1]
+        np.testing.assert_allclose(W[k, :shape[1]], ref, rtol=0, atol=1e-11 * scale)

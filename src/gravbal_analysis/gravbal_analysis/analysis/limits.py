@@ -42,6 +42,7 @@ The limits, and why:
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import re
@@ -51,6 +52,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from ..core.errors import RequestError, echo as shown
 from ..core.share import package_file
@@ -77,13 +79,28 @@ def _num(x: float) -> str:
     return f'{x:g}'
 
 
-def _outside(v: np.ndarray, lo, hi, open_lo, open_hi) -> np.ndarray:
-    """The elements of ``v`` that are not finite or outside [lo, hi] (an open end where
-    ``open_lo``/``open_hi``); the bounds are numbers or arrays of v's length (a whole reply's
-    fields at once: ``check_reply``)."""
-    with np.errstate(invalid='ignore'):
-        return ~(np.isfinite(v) & np.where(open_lo, v > lo, v >= lo)
-                 & np.where(open_hi, v < hi, v <= hi))
+@njit(cache=True)
+def _first_outside(v, sizes, lo, hi, open_lo, open_hi) -> int:
+    """The index of the first element of ``v`` that is not finite or outside its field's range,
+    or -1. ``v`` holds fields one after the other, ``sizes[f]`` elements each; field f's range
+    is [lo[f], hi[f]], an open end where ``open_lo[f]``/``open_hi[f]`` (one Range: one field;
+    a whole reply: ``check_reply``)."""
+    k = 0
+    for f in range(len(sizes)):
+        for _ in range(sizes[f]):
+            x = v[k]
+            if not (np.isfinite(x) and (x > lo[f] if open_lo[f] else x >= lo[f])
+                    and (x < hi[f] if open_hi[f] else x <= hi[f])):
+                return k
+            k += 1
+    return -1
+
+
+def _bounds_of(ranges) -> tuple:
+    """(lo, hi, open_lo, open_hi) arrays of a sequence of Ranges, for ``_first_outside``."""
+    return (np.array([r.lo for r in ranges], float), np.array([r.hi for r in ranges], float),
+            np.array([r.open_lo for r in ranges], np.bool_),
+            np.array([r.open_hi for r in ranges], np.bool_))
 
 
 @dataclass(frozen=True)
@@ -105,16 +122,20 @@ class Range:
         hi = ')' if self.open_hi or self.hi == math.inf else ']'
         return f'range {lo}{_num(self.lo)}, {_num(self.hi)}{hi}'
 
+    @functools.cached_property
+    def _bounds(self) -> tuple:
+        return _bounds_of([self])
+
     def why(self, name: str, value) -> str | None:
         """None when every element is allowed, else the reason naming ``name``."""
         try:
             v = np.asarray(value, float).ravel()
         except (TypeError, ValueError):
             return f'{name}: expected numbers, got {shown(value)}'
-        bad = _outside(v, self.lo, self.hi, self.open_lo, self.open_hi)
-        if not bad.any():
+        k = _first_outside(v, np.array([len(v)]), *self._bounds)
+        if k < 0:
             return None
-        first = float(v[np.argmax(bad)])
+        first = float(v[k])
         first = int(first) if first.is_integer() and abs(first) < 2 ** 53 else first
         unit = f' {self.unit}' if self.unit else ''
         allowed = (f'the allowed {self.text}{unit}' if self.text != 'finite'
@@ -267,14 +288,14 @@ def check_reply(service: str, reply) -> str | None:
     or None. Also checks that the workspace arrays have the shape's size."""
     ranges = REPLIES[service]
     values = [getattr(reply, name) for name in ranges]
-    try:        # every field at once, each element against its field's Range (_outside)
+    try:        # every field at once, each element against its field's Range
         sizes = [1 if type(x) in (float, int) else len(x) for x in values]
         flat = np.fromiter(itertools.chain.from_iterable(
             (x,) if n == 1 and type(x) in (float, int) else x
             for x, n in zip(values, sizes)), float, sum(sizes))
     except (TypeError, ValueError):
         flat = None                 # not numbers: ``why`` says which field
-    if flat is None or _bounds(ranges, sizes, flat).any():
+    if flat is None or _first_outside(flat, np.array(sizes, np.int64), *_bounds(ranges)) >= 0:
         for (name, rng), value in zip(ranges.items(), values):
             why = rng.why(name, value)
             if why:
@@ -298,18 +319,15 @@ def check_reply(service: str, reply) -> str | None:
     return None
 
 
-_FIELD_BOUNDS = {}      # id of a {field: Range} -> (it, its bounds as arrays)
+_FIELD_BOUNDS = {}      # id of a {field: Range} -> (it, _bounds_of its Ranges)
 
 
-def _bounds(ranges: dict, sizes, flat) -> np.ndarray:
-    """``_outside`` of a reply's fields flattened into ``flat`` (``sizes`` elements each, in
-    the order of ``ranges``, {field: Range}): each element against its field's Range."""
+def _bounds(ranges: dict) -> tuple:
+    """``_bounds_of`` the Ranges of {field: Range} (kept while that dict lives)."""
     kept = _FIELD_BOUNDS.get(id(ranges))
     if kept is None or kept[0] is not ranges:
-        rs = ranges.values()
-        kept = _FIELD_BOUNDS[id(ranges)] = (ranges, tuple(
-            np.array([getattr(r, k) for r in rs]) for k in ('lo', 'hi', 'open_lo', 'open_hi')))
-    return _outside(flat, *(np.repeat(x, sizes) for x in kept[1]))
+        kept = _FIELD_BOUNDS[id(ranges)] = (ranges, _bounds_of(list(ranges.values())))
+    return kept[1]
 
 
 def hadamard_ratio(J) -> np.ndarray:
