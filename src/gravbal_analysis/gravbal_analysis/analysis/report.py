@@ -153,9 +153,9 @@ def maneuverability_ratio(r_balanced, r_unbalanced):
     """Eq. 31: (r_g - r_o) / r_o; 0 where r_o = 0 (singular posture)."""
     r_balanced = np.asarray(r_balanced, float)
     r_unbalanced = np.asarray(r_unbalanced, float)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        mr = (r_balanced - r_unbalanced) / r_unbalanced
-    return np.where(r_unbalanced > 0.0, mr, 0.0)
+    return np.divide(r_balanced - r_unbalanced, r_unbalanced,
+                     out=np.zeros(np.broadcast_shapes(r_balanced.shape, r_unbalanced.shape)),
+                     where=r_unbalanced > 0.0)
 
 
 def check_request(mechanism: str, mechanisms, service_years: float, torque_bound: str,
