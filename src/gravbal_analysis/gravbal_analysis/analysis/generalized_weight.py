@@ -47,15 +47,19 @@ SINGULAR_TOL = 1e-8
 def task_jacobian(J, rows=None):
     """J restricted to the task rows: (N, m, n), and the rows as a tuple.
 
-    ``rows`` None: all rows of J. A task needs at most as many coordinates as the arm has joints.
+    ``rows`` None: all rows of J (then J itself, not a copy: read it only). A task needs at most
+    as many coordinates as the arm has joints.
     """
     J = np.asarray(J, float)
     if J.ndim == 2:
         J = J[None]
     if J.ndim != 3:
         raise ValueError(f'J must be (N, rows, joints), got shape {J.shape}')
-    rows = tuple(range(J.shape[1])) if rows is None else tuple(int(r) for r in rows)
-    Jt = J[:, rows, :]
+    if rows is None:
+        rows, Jt = tuple(range(J.shape[1])), J
+    else:
+        rows = tuple(int(r) for r in rows)
+        Jt = J[:, rows, :]
     if Jt.shape[1] > Jt.shape[2]:
         raise ValueError(f'{Jt.shape[1]} task coordinates {rows} for {Jt.shape[2]} joints: pick '
                          f'the rows the arm moves in (a planar arm in x-z: rows=(0, 2))')
@@ -143,7 +147,9 @@ def generalized_weight(J, static, rows=None, singular_tol: float = SINGULAR_TOL)
     if static.shape != (Jt.shape[0], Jt.shape[2]):
         raise ValueError(f'static torque shape {static.shape} does not match J {Jt.shape}')
     Wt, singular = _svd_solve_transpose(Jt, -static, float(singular_tol))
-    W = np.zeros((Jt.shape[0], np.asarray(J).shape[-2]))
+    if rows == tuple(range(np.shape(J)[-2])):   # every row a task coordinate, in order
+        return Wt, singular
+    W = np.zeros((Jt.shape[0], np.shape(J)[-2]))
     W[:, rows] = Wt
     return W, singular
 
