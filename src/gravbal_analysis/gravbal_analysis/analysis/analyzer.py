@@ -162,8 +162,8 @@ class Analyzer:
         W, _ = generalized_weight(J, residual, rows)
         fr = force_radius(J, residual, limits, bound, rows)
         pc = payload_capacity(J, residual, limits, self.robot.gravity_vector, bound)
-        bad = ~np.isfinite(pc) | ~np.isfinite(fr)
-        if np.any(bad):
+        bad = ~(np.isfinite(pc) & np.isfinite(fr))
+        if bad.any():
             k = int(np.argmax(bad))
             k = k if Q is None else k % len(np.atleast_2d(Q))
             at = '' if Q is None else f' at {shown(list(np.asarray(Q)[k]))}'

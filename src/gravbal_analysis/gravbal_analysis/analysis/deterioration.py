@@ -165,8 +165,8 @@ def _request_errors(bal, state, signs) -> tuple:
 def rate(r_i, r_e) -> np.ndarray:
     """DR_p = (r_i - r_e) / r_i (eq. 50) of every posture (arrays of radii), 0 where r_i = 0."""
     r_i, r_e = np.asarray(r_i, float), np.asarray(r_e, float)
-    return np.divide(r_i - r_e, r_i, out=np.zeros(np.broadcast_shapes(r_i.shape, r_e.shape)),
-                     where=r_i > 0)
+    d = r_i - r_e
+    return np.divide(d, r_i, out=np.zeros_like(d), where=r_i > 0)
 
 
 def _perturbed_balanced(bal: BalancedArm, E) -> BalancedArm:

@@ -153,9 +153,8 @@ def maneuverability_ratio(r_balanced, r_unbalanced):
     """Eq. 31: (r_g - r_o) / r_o; 0 where r_o = 0 (singular posture)."""
     r_balanced = np.asarray(r_balanced, float)
     r_unbalanced = np.asarray(r_unbalanced, float)
-    return np.divide(r_balanced - r_unbalanced, r_unbalanced,
-                     out=np.zeros(np.broadcast_shapes(r_balanced.shape, r_unbalanced.shape)),
-                     where=r_unbalanced > 0.0)
+    d = r_balanced - r_unbalanced
+    return np.divide(d, r_unbalanced, out=np.zeros_like(d), where=r_unbalanced > 0.0)
 
 
 def check_request(mechanism: str, mechanisms, service_years: float, torque_bound: str,
