@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 
 from gravbal_analysis.analysis.generalized_weight import (
-    SINGULAR_TOL, generalized_gravitational_acceleration, generalized_inertia_tensor,
-    generalized_weight)
+    generalized_gravitational_acceleration, generalized_inertia_tensor, generalized_weight)
 from gravbal_analysis.core.acceleration_radius import torque_map
 from gravbal_analysis.models.description import load_description
 from gravbal_analysis.models.parallel_drive import ParallelDriveModel
@@ -225,6 +224,7 @@ def test_weight_is_the_pseudo_inverse_solution_one_posture_and_many(rng, shape):
     """W = -(J^T)^+ g with numpy's pseudo-inverse (LAPACK's SVD, another algorithm than the
     Jacobi rotations), one posture or a batch, rank-deficient and zero Jacobians included
     (their pseudo-inverse over the non-singular directions, flagged)."""
+    from gravbal_analysis.analysis.generalized_weight import SINGULAR_TOL
     J = rng.normal(size=shape) * 10.0 ** rng.uniform(-2, 2, (shape[0], 1, 1))
     g = rng.normal(size=(shape[0], shape[2]))
     if shape[0] > 2:

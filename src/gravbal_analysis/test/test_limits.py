@@ -1,6 +1,7 @@
 """analysis.limits: the documented ranges of the services' fields, the request checks and the
 reply check, and what the analyser answers near singular postures (against an independent
 finite-difference Jacobian and the closed-form elbow singularity)."""
+import array
 import math
 import re
 from pathlib import Path
@@ -178,8 +179,8 @@ def test_reply_check_of_the_workspace_arrays():
                          elastic_displacement_unbalanced_max=[])
     assert check_reply('EvaluateWorkspace', ok) is None
     ok.acceleration_radius = [1.0] * 5
-    assert 'acceleration_radius has 5 values for a grid of 6' in check_reply('EvaluateWorkspace',
-                                                                               ok)
+    assert 'acceleration_radius has 5 values for a grid of 6' in check_reply(
+        'EvaluateWorkspace', ok)
     ok.acceleration_radius = [1.0] * 6
     ok.elastic_displacement = [0.0] * 35               # six per grid point, or none
     assert 'elastic_displacement has 35 values' in check_reply('EvaluateWorkspace', ok)
@@ -358,3 +359,34 @@ def test_a_deterioration_rate_beyond_minus_1_is_refused_by_the_reply_check(analy
     r = evaluate_posture(analyzers, 'puma560', 'none', q, (), 50.0)
     assert r.deterioration_rate < -1.0
     assert 'deterioration_rate' in check_reply('EvaluatePosture', r)
+
+
+def _allowed(rng, x) -> bool:
+    """The Range's definition, written out: finite, lo <= x <= hi (strict at an open end)."""
+    x = float(x)
+    return (math.isfinite(x) and (x > rng.lo if rng.open_lo else x >= rng.lo)
+            and (x < rng.hi if rng.open_hi else x <= rng.hi))
+
+
+def test_range_checks_are_the_definition():
+    """Range.why of numbers, lists, tuples, array.array and ndarrays against the definition at
+    the ends of open and closed ranges: None exactly when every element is allowed, else the
+    first element that is not, named in the message."""
+    R = limits.Range
+    ranges = [R(), R(0.0), R(-1.0, 1.0), R(0.0, open_lo=True), R(1, 10 ** 6),
+              R(0.0, 180.0, open_hi=True)]
+    values = [0.0, -0.0, 1.0, -1.0, 180.0, 1e6, 1e6 + 1, 5e-324, -5e-324, math.inf, -math.inf,
+              math.nan, 3, 0, -2, 10 ** 6, np.float64(0.5)]
+    for rng in ranges:
+        for v in values:
+            assert (rng.why('x', v) is None) == _allowed(rng, v), (rng, v)
+        for seq in ([0.5, 0.25], [0.5, math.nan], [1.0, -1.0, 180.0], [], [3, 4],
+                    [0.0, 1e6 + 1]):
+            bad = [x for x in seq if not _allowed(rng, x)]
+            for form in (seq, tuple(seq), array.array('d', seq), np.array(seq, float)):
+                why = rng.why('x', form)
+                assert (why is None) == (not bad), (rng, seq)
+                if bad:
+                    shown = 'nan' if math.isnan(bad[0]) else f'{bad[0]:g}'
+                    assert why.startswith(f'x: {shown} ') or why.startswith(
+                        f'x: {int(bad[0])} '), (why, bad[0])

@@ -6,7 +6,6 @@ the answer changes with it, and that asking again for an earlier input gives tha
 answer, the one a freshly built robot gives. The numbers themselves are held to the papers and
 closed forms by the other tests (test_analysis, test_delta*, test_ageing_wear, ...).
 """
-import array
 import math
 
 import numpy as np
@@ -14,7 +13,6 @@ import pytest
 
 from gravbal_analysis.analysis import error_model
 from gravbal_analysis.analysis.deterioration import perturbed_balanced
-from gravbal_analysis.analysis.limits import Range
 from gravbal_analysis.analysis.radius import balanced_radius
 from gravbal_analysis.analysis.requests import evaluate_posture, make_analyzer
 from gravbal_analysis.core import acceleration_radius as ar
@@ -126,36 +124,6 @@ def test_perturbed_models_follow_the_error_state(analyzer, puma):
     # the error state moves the end point by the a2 error along the forearm's direction
     d = p2.arm.end_position(q)[0] - p1.arm.end_position(q)[0]
     assert math.isclose(np.linalg.norm(d), 1e-3, rel_tol=1e-9)
-
-
-def _allowed(rng, x) -> bool:
-    """The Range's definition, written out: finite, lo <= x <= hi (strict at an open end)."""
-    x = float(x)
-    return (math.isfinite(x) and (x > rng.lo if rng.open_lo else x >= rng.lo)
-            and (x < rng.hi if rng.open_hi else x <= rng.hi))
-
-
-def test_range_checks_are_the_definition():
-    """Range.why of numbers, lists, tuples, array.array and ndarrays against the definition at
-    the ends of open and closed ranges: None exactly when every element is allowed, else the
-    first element that is not, named in the message."""
-    ranges = [Range(), Range(0.0), Range(-1.0, 1.0), Range(0.0, open_lo=True),
-              Range(1, 10 ** 6), Range(0.0, 180.0, open_hi=True)]
-    values = [0.0, -0.0, 1.0, -1.0, 180.0, 1e6, 1e6 + 1, 5e-324, -5e-324, math.inf, -math.inf,
-              math.nan, 3, 0, -2, 10 ** 6, np.float64(0.5)]
-    for rng in ranges:
-        for v in values:
-            assert (rng.why('x', v) is None) == _allowed(rng, v), (rng, v)
-        for seq in ([0.5, 0.25], [0.5, math.nan], [1.0, -1.0, 180.0], [], [3, 4],
-                    [0.0, 1e6 + 1]):
-            bad = [x for x in seq if not _allowed(rng, x)]
-            for form in (seq, tuple(seq), array.array('d', seq), np.array(seq, float)):
-                why = rng.why('x', form)
-                assert (why is None) == (not bad), (rng, seq)
-                if bad:
-                    shown = 'nan' if math.isnan(bad[0]) else f'{bad[0]:g}'
-                    assert why.startswith(f'x: {shown} ') or why.startswith(
-                        f'x: {int(bad[0])} '), (why, bad[0])
 
 
 def test_nearest_boundary_rows_alone_and_batched(rng):
