@@ -332,8 +332,46 @@ def _bounds(ranges: dict) -> tuple:
 
 def hadamard_ratio(J) -> np.ndarray:
     """|det J| / prod of the column norms of each (N, n, n) Jacobian: 0 at a singular posture, 1
-    for orthogonal columns (the measure core.acceleration_radius flags singular below 1e-8)."""
+    for orthogonal columns (the measure core.acceleration_radius flags singular below 1e-8); 0
+    where it is not a finite number (a zero column)."""
     J = np.asarray(J, float)
-    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
-        h = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)
-    return np.where(np.isfinite(h), h, 0.0)
+    if J.ndim != 3 or J.shape[1] != J.shape[2]:
+        raise ValueError(f'hadamard_ratio takes (N, n, n) Jacobians, got shape {J.shape}')
+    return _hadamard_ratio(J)
+
+
+@njit(cache=True, error_model='numpy')      # 0 / 0 (a zero column): NaN, then 0
+def _hadamard_ratio(J):
+    """``hadamard_ratio`` row by row: det J by Gaussian elimination with partial pivoting."""
+    N, n, _ = J.shape
+    out = np.zeros(N)
+    A = np.empty((n, n))
+    for k in range(N):
+        norms = 1.0
+        for j in range(n):
+            acc = 0.0
+            for i in range(n):
+                A[i, j] = J[k, i, j]
+                acc += J[k, i, j] * J[k, i, j]
+            norms *= math.sqrt(acc)
+        det = 1.0
+        for c in range(n):
+            p = c
+            for i in range(c + 1, n):
+                if abs(A[i, c]) > abs(A[p, c]):
+                    p = i
+            if A[p, c] == 0.0:
+                det = 0.0
+                break
+            if p != c:
+                for j in range(n):
+                    A[c, j], A[p, j] = A[p, j], A[c, j]
+                det = -det
+            det *= A[c, c]
+            for i in range(c + 1, n):
+                f = A[i, c] / A[c, c]
+                for j in range(c + 1, n):
+                    A[i, j] -= f * A[c, j]
+        h = abs(det) / norms
+        out[k] = h if math.isfinite(h) else 0.0
+    return out
