@@ -31,10 +31,7 @@ and W = Lambda G with the generalized inertia tensor Lambda = J^-T M J^-1 (eqs. 
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
 
 __all__ = ['SINGULAR_TOL', 'task_jacobian', 'generalized_weight',
            'generalized_gravitational_acceleration', 'generalized_inertia_tensor']
@@ -47,90 +44,31 @@ SINGULAR_TOL = 1e-8
 def task_jacobian(J, rows=None):
     """J restricted to the task rows: (N, m, n), and the rows as a tuple.
 
-    ``rows`` None: all rows of J (then J itself, not a copy: read it only). A task needs at most
-    as many coordinates as the arm has joints.
+    ``rows`` None: all rows of J. A task needs at most as many coordinates as the arm has joints.
     """
     J = np.asarray(J, float)
     if J.ndim == 2:
         J = J[None]
     if J.ndim != 3:
         raise ValueError(f'J must be (N, rows, joints), got shape {J.shape}')
-    if rows is None:
-        rows, Jt = tuple(range(J.shape[1])), J
-    else:
-        rows = tuple(int(r) for r in rows)
-        Jt = J[:, rows, :]
+    rows = tuple(range(J.shape[1])) if rows is None else tuple(int(r) for r in rows)
+    Jt = J[:, rows, :]
     if Jt.shape[1] > Jt.shape[2]:
         raise ValueError(f'{Jt.shape[1]} task coordinates {rows} for {Jt.shape[2]} joints: pick '
                          f'the rows the arm moves in (a planar arm in x-z: rows=(0, 2))')
     return Jt, rows
 
 
-@njit(cache=True)
 def _svd_solve_transpose(Jt, rhs, singular_tol):
-    """Minimum-norm least-squares X of Jt^T X = rhs, (N, m), and the singular mask, row by row
-    (one posture and 10^6 alike).
-
-    One-sided Jacobi (Hestenes): plane rotations R (m, m) make the columns of C = Jt^T R
-    orthogonal; then Jt^T = C R^T is its SVD, the singular values s_i are the column norms of
-    C, and (Jt^T)^+ rhs = sum_i r_i (c_i . rhs) / s_i^2 over the s_i above ``singular_tol`` of
-    the largest (r_i, c_i the columns of R and C). A posture is singular when one is not, or
-    when J is zero (or not finite: X is then 0 there)."""
-    N, m, n = Jt.shape
-    X = np.zeros((N, m))
-    singular = np.zeros(N, np.bool_)
-    C = np.empty((n, m))
-    R = np.empty((m, m))
-    s = np.empty(m)
-    for k in range(N):
-        for i in range(m):
-            for j in range(n):
-                C[j, i] = Jt[k, i, j]
-            for j in range(m):
-                R[i, j] = 1.0 if i == j else 0.0
-        for _ in range(60):                 # sweeps: a 3 x 3 converges in about 5
-            rotated = False
-            for p in range(m - 1):
-                for q in range(p + 1, m):
-                    alpha = beta = gamma = 0.0
-                    for j in range(n):
-                        alpha += C[j, p] * C[j, p]
-                        beta += C[j, q] * C[j, q]
-                        gamma += C[j, p] * C[j, q]
-                    if not abs(gamma) > 1e-15 * math.sqrt(alpha * beta):
-                        continue
-                    rotated = True
-                    zeta = (beta - alpha) / (2.0 * gamma)
-                    t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                    c = 1.0 / math.sqrt(1.0 + t * t)
-                    sn = c * t
-                    for j in range(n):
-                        cp, cq = C[j, p], C[j, q]
-                        C[j, p], C[j, q] = c * cp - sn * cq, sn * cp + c * cq
-                    for j in range(m):
-                        rp, rq = R[j, p], R[j, q]
-                        R[j, p], R[j, q] = c * rp - sn * rq, sn * rp + c * rq
-            if not rotated:
-                break
-        smax = 0.0
-        for i in range(m):
-            acc = 0.0
-            for j in range(n):
-                acc += C[j, i] * C[j, i]
-            s[i] = math.sqrt(acc)
-            smax = max(smax, s[i])
-        singular[k] = not smax > 0.0
-        for i in range(m):
-            if not s[i] > singular_tol * smax:
-                singular[k] = True
-                continue
-            y = 0.0
-            for j in range(n):
-                y += C[j, i] * rhs[k, j]
-            y /= s[i] * s[i]
-            for j in range(m):
-                X[k, j] += R[j, i] * y
-    return X, singular
+    """Minimum-norm least-squares X of Jt^T X = rhs, (N, m), and the singular mask."""
+    U, s, Vt = np.linalg.svd(Jt, full_matrices=False)      # Jt = U diag(s) Vt, U (N, m, m)
+    smax = s[:, :1]
+    keep = s > singular_tol * smax
+    singular = ~np.all(keep, axis=1) | ~(smax[:, 0] > 0.0)
+    inv = np.divide(1.0, s, out=np.zeros_like(s), where=keep)
+    # Jt^T = Vt^T diag(s) U^T  =>  (Jt^T)^+ = U diag(1/s) Vt
+    y = np.einsum('kij,kj->ki', Vt, rhs) * inv
+    return np.einsum('kij,kj->ki', U, y), singular
 
 
 def generalized_weight(J, static, rows=None, singular_tol: float = SINGULAR_TOL):
@@ -146,10 +84,8 @@ def generalized_weight(J, static, rows=None, singular_tol: float = SINGULAR_TOL)
     static = np.atleast_2d(np.asarray(static, float))
     if static.shape != (Jt.shape[0], Jt.shape[2]):
         raise ValueError(f'static torque shape {static.shape} does not match J {Jt.shape}')
-    Wt, singular = _svd_solve_transpose(Jt, -static, float(singular_tol))
-    if rows == tuple(range(np.shape(J)[-2])):   # every row a task coordinate, in order
-        return Wt, singular
-    W = np.zeros((Jt.shape[0], np.shape(J)[-2]))
+    Wt, singular = _svd_solve_transpose(Jt, -static, singular_tol)
+    W = np.zeros((Jt.shape[0], np.asarray(J).shape[-2]))
     W[:, rows] = Wt
     return W, singular
 
