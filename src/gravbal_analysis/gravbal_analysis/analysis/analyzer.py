@@ -228,10 +228,9 @@ class Analyzer:
         signs = self.error_signs
         # a pure function of these (and of bal, the owner): kept, as its parts are
         key = (type(years), years, ratios, signs if isinstance(signs, str) else tuple(signs))
-        return _STACKED.get(bal, key, lambda: self._stacked_make(mechanism, bal, years, ratios,
-                                                                 payload))
+        return _STACKED.get(bal, key, lambda: self._stacked_make(bal, years, ratios))
 
-    def _stacked_make(self, mechanism, bal, years, ratios, payload):
+    def _stacked_make(self, bal, years, ratios):
         state = ageing_state(self.desc, years, ratios)
         combos = request_errors(bal, state, self.error_signs)
         if len(combos) != 1 or combos[0][2] is None:
