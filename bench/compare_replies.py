@@ -275,6 +275,12 @@ PAIRED = {'residual_torque': 'gravity_torque', 'compensation_torque': 'gravity_t
           'elastic_displacement': 'elastic_displacement_unbalanced'}
 
 
+#: ratios of a difference of radii to a radius (MR, eq. 31; DR, eq. 50; their region means):
+#: zero where the radii are equal, and their rounding is that of the radii, relative to 1
+RATIOS = ('maneuverability_ratio', 'deterioration_rate', 'maneuverability_ratio_mean',
+          'deterioration_rate_mean')
+
+
 def _norm(x):
     return math.sqrt(sum(v * v for v in x)) if isinstance(x, list) and x and all(
         isinstance(v, float) and math.isfinite(v) for v in x) else 0.0
@@ -294,7 +300,7 @@ def compare(pa, pb):
     """Every reply field of the two records: the same non-numbers exactly, each number to
     1e-9 relative, relative to the larger of the two values and, in a vector field, of the
     vector's norm (and of its ``PAIRED`` field's norm: a residual of zero is a difference of
-    gravity torques)."""
+    gravity torques); the ``RATIOS`` (MR, DR) relative to at least 1."""
     with open(pa, 'rb') as f:
         A = pickle.load(f)
     with open(pb, 'rb') as f:
@@ -314,10 +320,10 @@ def compare(pa, pb):
                     diffs.append((sa, fa, k, f'length {len(x)} != {len(y)}'))
                     continue
                 scale = max(_norm(x), _norm(y), _norm(ra.get(PAIRED.get(k))),
-                            _norm(rb.get(PAIRED.get(k))))
+                            _norm(rb.get(PAIRED.get(k))), float(k in RATIOS))
                 pairs = [(u, v, scale) for u, v in zip(x, y)]
             elif isinstance(x, float):
-                pairs = [(x, y, 0.0)]
+                pairs = [(x, y, float(k in RATIOS))]
             else:
                 if x != y or type(x) is not type(y):
                     diffs.append((sa, fa, k, (x, y)))
