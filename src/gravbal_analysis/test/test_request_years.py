@@ -127,9 +127,13 @@ def test_years_report_takes_the_stacked_batch(analyzers):
         dr, r_i, r_e, used = de.deterioration_rate(bal, q, st)
         E = de.error_state(an.desc, st, used[0])
         res = de.perturbed_balanced(bal, E).residual_torque(q)[0]
-        assert rep.acceleration_radius == r_e[0] and rep.deterioration_rate == dr[0]
-        assert rep.acceleration_radius_as_built == r_i[0]
-        assert rep.residual_torque == res.tolist()
+        # the same equations on the same rows, in another batch: equal to rounding (DR, a
+        # ratio of a difference of radii, to RTOL absolute)
+        assert rep.acceleration_radius == pytest.approx(r_e[0], rel=RTOL)
+        assert rep.deterioration_rate == pytest.approx(dr[0], rel=RTOL, abs=RTOL)
+        assert rep.acceleration_radius_as_built == pytest.approx(r_i[0], rel=RTOL)
+        np.testing.assert_allclose(rep.residual_torque, res, rtol=0,
+                                   atol=RTOL * np.abs(res).max())
         assert rep.angular_error_deg == st.angular_error_deg
         assert rep.length_error == list(st.length_error)
 
