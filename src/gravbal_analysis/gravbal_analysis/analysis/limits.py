@@ -375,3 +375,9 @@ def _hadamard_ratio(J):
         h = abs(det) / norms
         out[k] = h if math.isfinite(h) else 0.0
     return out
+
+
+# compiled (or loaded from numba's cache) on import, for the arrays requests pass, not in the
+# first request
+_first_outside(np.zeros(1), np.ones(1, np.int64), *_bounds_of([Range()]))
+_hadamard_ratio(np.eye(3)[None])

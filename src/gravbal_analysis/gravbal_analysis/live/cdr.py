@@ -202,6 +202,11 @@ def _stamps_ns(buf):
     return out
 
 
+# compiled (or loaded from numba's cache) on import, for a batch's read-only bytes, not in the
+# balancer's first batch
+_stamps_ns(np.frombuffer(bytes(12), np.uint8).reshape(1, -1))
+
+
 def decode_joint_states(datas):
     """Decode a batch of raw JointStates: ([JointStateGroup], [(index, CdrError)]).
 
