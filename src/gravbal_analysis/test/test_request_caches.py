@@ -6,7 +6,6 @@ the answer changes with it, and that asking again for an earlier input gives tha
 answer, the one a freshly built robot gives. The numbers themselves are held to the papers and
 closed forms by the other tests (test_analysis, test_delta*, test_ageing_wear, ...).
 """
-import array
 import math
 
 import numpy as np
@@ -14,7 +13,6 @@ import pytest
 
 from gravbal_analysis.analysis import error_model
 from gravbal_analysis.analysis.deterioration import perturbed_balanced
-from gravbal_analysis.analysis.limits import Range
 from gravbal_analysis.analysis.radius import balanced_radius
 from gravbal_analysis.analysis.requests import evaluate_posture, make_analyzer
 from gravbal_analysis.models.delta import DeltaModel
@@ -127,19 +125,3 @@ def test_perturbed_models_follow_the_error_state(analyzer, puma):
     assert math.isclose(np.linalg.norm(d), 1e-3, rel_tol=1e-9)
 
 
-def test_range_checks_in_floats_decide_as_numpy_does():
-    """Range.why's Python-float shortcut (numbers, lists, array.array) gives the answer of its
-    numpy path (an ndarray) for every value, at the ends of open and closed ranges."""
-    ranges = [Range(), Range(0.0), Range(-1.0, 1.0), Range(0.0, open_lo=True),
-              Range(1, 10 ** 6), Range(0.0, 180.0, open_hi=True)]
-    values = [0.0, -0.0, 1.0, -1.0, 180.0, 1e6, 1e6 + 1, 5e-324, -5e-324, math.inf, -math.inf,
-              math.nan, 3, 0, -2, 10 ** 6, np.float64(0.5)]
-    for rng in ranges:
-        for v in values:
-            assert rng.why('x', v) == rng.why('x', np.array(v, float))
-        for seq in ([0.5, 0.25], [0.5, math.nan], [1.0, -1.0, 180.0], [], [3, 4],
-                    [0.0, 1e6 + 1]):
-            expected = rng.why('x', np.array(seq, float))
-            assert rng.why('x', seq) == expected
-            assert rng.why('x', tuple(seq)) == expected
-            assert rng.why('x', array.array('d', seq)) == expected

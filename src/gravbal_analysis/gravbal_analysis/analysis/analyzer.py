@@ -115,7 +115,8 @@ class Analyzer:
         """``evaluate``, and the RadiusResults of the balanced robots ``extra`` (a request's
         perturbed model, eq. 50's r_e) at the same postures, all in one ``balanced_radii``
         batch (each row gets the numbers it gets alone): (r_o, r_i, MR_p, balanced, unbalanced,
-        [extra results])."""
+        [extra results]). The force sets' SVDs come with the radii (``force_limits``), for
+        ``capabilities``."""
         if bound not in BOUNDS:
             raise RequestError(f'unknown torque_bound {bound!r}: use one of {", ".join(BOUNDS)}')
         bals = [self.balanced('none', payload=payload)]
@@ -124,12 +125,8 @@ class Analyzer:
         out = balanced_radii(bals + list(extra), Q, V, bound,
                              rows=getattr(self.robot, 'task_rows', None))
         ro, ri = out[0], out[len(bals) - 1]
-        if len(ro.radius) == 1:                 # a request: eq. 31 in floats, the same number
-            o, i = float(ro.radius[0]), float(ri.radius[0])
-            mr = np.array([(i - o) / o if o > 0.0 else 0.0])
-        else:
-            mr = maneuverability_ratio(ri.radius, ro.radius)
-        return ro.radius, ri.radius, mr, ri, ro, out[len(bals):]
+        return (ro.radius, ri.radius, maneuverability_ratio(ri.radius, ro.radius), ri, ro,
+                out[len(bals):])
 
     def capability(self, res: RadiusResult, bound: str = 'ellipsoid', Q=None) -> Capability:
         """Generalized weight (Mahjoub sec. 3.3), force radius and payload capacity (ch. 4) of a
@@ -146,14 +143,11 @@ class Analyzer:
 
     def capabilities(self, results, bound: str = 'ellipsoid', Q=None) -> list:
         """``capability`` of several RadiusResults at the same postures Q (a request's robot with
-        and without its mechanism): one stacked batch when their Jacobians are equal (then every
-        row takes the same branches, and gets the same numbers, as alone), else one by one."""
-        J = results[0].terms.J
-        Jl = J.tolist()
-        if len(results) == 1 or not all(r.terms.J is J or r.terms.J.tolist() == Jl
-                                        for r in results[1:]):
-            return [self.capability(r, bound, Q) for r in results]
-        n = len(J)
+        and without its mechanism), evaluated as one stacked batch (row by row: each row gets
+        the numbers it gets alone)."""
+        if len(results) == 1:
+            return [self.capability(results[0], bound, Q)]
+        n = len(results[0].terms.J)
         cap = self._capability(np.concatenate([r.terms.J for r in results]),
                                np.concatenate([r.residual for r in results]), bound, Q)
         return [Capability(cap.generalized_weight[k * n:(k + 1) * n],
@@ -168,8 +162,8 @@ class Analyzer:
         W, _ = generalized_weight(J, residual, rows)
         fr = force_radius(J, residual, limits, bound, rows)
         pc = payload_capacity(J, residual, limits, self.robot.gravity_vector, bound)
-        bad = ~np.isfinite(pc) | ~np.isfinite(fr)
-        if np.any(bad):
+        bad = ~(np.isfinite(pc) & np.isfinite(fr))
+        if bad.any():
             k = int(np.argmax(bad))
             k = k if Q is None else k % len(np.atleast_2d(Q))
             at = '' if Q is None else f' at {shown(list(np.asarray(Q)[k]))}'
@@ -222,10 +216,10 @@ class Analyzer:
 
     def _stacked_error_model(self, mechanism: str, years: float, payload: float):
         """(AgeingState, perturbed balanced robot) of a single request with ``years`` of
-        service, when its r_e (eq. 50) can join the request's own ``balanced_radii`` batch and
-        get the floats ``deterioration_rate`` gives it: the exact method, one sign
-        combination with a non-zero error state, all task rows, equal torque limits. Else
-        None (``deterioration_rate`` then evaluates it)."""
+        service, when its r_e (eq. 50) can join the request's own ``balanced_radii`` batch
+        (each row of which gets the numbers it gets alone): the exact method, one sign
+        combination with a non-zero error state, and all task rows (``deterioration_rate``
+        takes every task row). Else None (``deterioration_rate`` then evaluates it)."""
         if (self.deterioration_method != 'exact' or type(years) not in (float, int)
                 or getattr(self.robot, 'task_rows', None) is not None):
             return None
@@ -234,19 +228,14 @@ class Analyzer:
         signs = self.error_signs
         # a pure function of these (and of bal, the owner): kept, as its parts are
         key = (type(years), years, ratios, signs if isinstance(signs, str) else tuple(signs))
-        return _STACKED.get(bal, key, lambda: self._stacked_make(mechanism, bal, years, ratios,
-                                                                 payload))
+        return _STACKED.get(bal, key, lambda: self._stacked_make(bal, years, ratios))
 
-    def _stacked_make(self, mechanism, bal, years, ratios, payload):
+    def _stacked_make(self, bal, years, ratios):
         state = ageing_state(self.desc, years, ratios)
         combos = request_errors(bal, state, self.error_signs)
         if len(combos) != 1 or combos[0][2] is None:
             return None
-        pbal = combos[0][2]
-        bals = [self.balanced('none', payload=payload), bal, pbal][mechanism == 'none':]
-        if not all(np.array_equal(b.limits, bal.limits) for b in bals):
-            return None
-        return state, pbal
+        return state, combos[0][2]
 
     def model_wear_ratios(self, mechanism: str, design: str | None = None) -> list:
         """The joint-force model's wear ratios (mean normal force over the default region)."""
@@ -333,7 +322,7 @@ class Analyzer:
         if stacked is not None:         # r_e from the batch above: DR_p, eq. 50
             state = stacked[0]
             r_e, residual = pres[0].radius[0], pres[0].residual[0]   # the perturbed model's
-            dr = rate(ri[0], r_e)
+            dr = rate(ri, pres[0].radius)[0]
             angular, lengths = state.angular_error_deg, list(state.length_error)
         elif service_years > 0:
             state = ageing_state(self.desc, service_years, self.wear_ratios(mechanism))

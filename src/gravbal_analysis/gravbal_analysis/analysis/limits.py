@@ -42,7 +42,8 @@ The limits, and why:
 """
 from __future__ import annotations
 
-import array
+import functools
+import itertools
 import math
 import re
 import threading
@@ -51,10 +52,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from ..core.errors import RequestError, echo as shown
 from ..core.share import package_file
-from ..core.vec3 import hadamard_ratio_3
 
 __all__ = ['MAX_YEARS', 'MAX_RELATIVE_LENGTH_ERROR', 'MAX_JOINT_ANGLE', 'MAX_JOINT_SPEED',
            'MAX_PAYLOAD', 'MAX_POINTS', 'NEAR_SINGULAR', 'Range', 'REQUESTS', 'REPLIES',
@@ -78,8 +79,28 @@ def _num(x: float) -> str:
     return f'{x:g}'
 
 
-_SCALARS = (float, int, np.float64)
-_SEQUENCES = (list, tuple, array.array)
+@njit(cache=True)
+def _first_outside(v, sizes, lo, hi, open_lo, open_hi) -> int:
+    """The index of the first element of ``v`` that is not finite or outside its field's range,
+    or -1. ``v`` holds fields one after the other, ``sizes[f]`` elements each; field f's range
+    is [lo[f], hi[f]], an open end where ``open_lo[f]``/``open_hi[f]`` (one Range: one field;
+    a whole reply: ``check_reply``)."""
+    k = 0
+    for f in range(len(sizes)):
+        for _ in range(sizes[f]):
+            x = v[k]
+            if not (np.isfinite(x) and (x > lo[f] if open_lo[f] else x >= lo[f])
+                    and (x < hi[f] if open_hi[f] else x <= hi[f])):
+                return k
+            k += 1
+    return -1
+
+
+def _bounds_of(ranges) -> tuple:
+    """(lo, hi, open_lo, open_hi) arrays of a sequence of Ranges, for ``_first_outside``."""
+    return (np.array([r.lo for r in ranges], float), np.array([r.hi for r in ranges], float),
+            np.array([r.open_lo for r in ranges], np.bool_),
+            np.array([r.open_hi for r in ranges], np.bool_))
 
 
 @dataclass(frozen=True)
@@ -101,37 +122,20 @@ class Range:
         hi = ')' if self.open_hi or self.hi == math.inf else ']'
         return f'range {lo}{_num(self.lo)}, {_num(self.hi)}{hi}'
 
-    def allows(self, x: float) -> bool:
-        """The same test as :meth:`why` for one Python float (no array built)."""
-        return (math.isfinite(x)
-                and (x > self.lo if self.open_lo else x >= self.lo)
-                and (x < self.hi if self.open_hi else x <= self.hi))
+    @functools.cached_property
+    def _bounds(self) -> tuple:
+        return _bounds_of([self])
 
     def why(self, name: str, value) -> str | None:
         """None when every element is allowed, else the reason naming ``name``."""
-        # a number or a flat sequence of numbers (what a reply's fields hold) is checked in
-        # Python floats; anything else, and every refusal's message, goes through numpy below
-        if type(value) in _SCALARS:
-            if self.allows(float(value)):
-                return None
-        elif type(value) in _SEQUENCES and all(type(x) in _SCALARS and self.allows(float(x))
-                                                for x in value):
-            return None
-        elif (type(value) is np.ndarray and value.dtype.char == 'd'
-              and all(map(self.allows, value.ravel().tolist()))):
-            return None                         # a float64 array (a checked position)
         try:
             v = np.asarray(value, float).ravel()
         except (TypeError, ValueError):
             return f'{name}: expected numbers, got {shown(value)}'
-        bad = ~np.isfinite(v)
-        if self.lo > -math.inf:
-            bad |= (v <= self.lo) if self.open_lo else (v < self.lo)
-        if self.hi < math.inf:
-            bad |= (v >= self.hi) if self.open_hi else (v > self.hi)
-        if not bad.any():
+        k = _first_outside(v, np.array([len(v)]), *self._bounds)
+        if k < 0:
             return None
-        first = float(v[np.argmax(bad)])
+        first = float(v[k])
         first = int(first) if first.is_integer() and abs(first) < 2 ** 53 else first
         unit = f' {self.unit}' if self.unit else ''
         allowed = (f'the allowed {self.text}{unit}' if self.text != 'finite'
@@ -282,20 +286,20 @@ def check_request(service: str, **values):
 def check_reply(service: str, reply) -> str | None:
     """The reason ``reply`` (any object with the reply's fields) may not be sent as a success,
     or None. Also checks that the workspace arrays have the shape's size."""
-    for name, rng in REPLIES[service].items():
-        value = getattr(reply, name)
-        kind = type(value)
-        # what a reply holds (Python floats, float64 arrays) passes here without ``why``'s
-        # checks of element types; anything else, and every refusal, is ``why``'s
-        if kind is float:
-            if rng.allows(value):
-                continue
-        elif kind is array.array and value.typecode == 'd':
-            if all(map(rng.allows, value)):
-                continue
-        why = rng.why(name, value)
-        if why:
-            return f'the reply is not meaningful: {why}'
+    ranges = REPLIES[service]
+    values = [getattr(reply, name) for name in ranges]
+    try:        # every field at once, each element against its field's Range
+        sizes = [1 if type(x) in (float, int) else len(x) for x in values]
+        flat = np.fromiter(itertools.chain.from_iterable(
+            (x,) if n == 1 and type(x) in (float, int) else x
+            for x, n in zip(values, sizes)), float, sum(sizes))
+    except (TypeError, ValueError):
+        flat = None                 # not numbers: ``why`` says which field
+    if flat is None or _first_outside(flat, np.array(sizes, np.int64), *_bounds(ranges)) >= 0:
+        for (name, rng), value in zip(ranges.items(), values):
+            why = rng.why(name, value)
+            if why:
+                return f'the reply is not meaningful: {why}'
     if service == 'EvaluateWorkspace':
         size = math.prod(int(s) for s in reply.shape)
         sizes = {name: (size,) for name in WORKSPACE_MAPS}
@@ -315,13 +319,65 @@ def check_reply(service: str, reply) -> str | None:
     return None
 
 
+_FIELD_BOUNDS = {}      # id of a {field: Range} -> (it, _bounds_of its Ranges)
+
+
+def _bounds(ranges: dict) -> tuple:
+    """``_bounds_of`` the Ranges of {field: Range} (kept while that dict lives)."""
+    kept = _FIELD_BOUNDS.get(id(ranges))
+    if kept is None or kept[0] is not ranges:
+        kept = _FIELD_BOUNDS[id(ranges)] = (ranges, _bounds_of(list(ranges.values())))
+    return kept[1]
+
+
 def hadamard_ratio(J) -> np.ndarray:
     """|det J| / prod of the column norms of each (N, n, n) Jacobian: 0 at a singular posture, 1
-    for orthogonal columns (the measure core.acceleration_radius flags singular below 1e-8)."""
+    for orthogonal columns (the measure core.acceleration_radius flags singular below 1e-8); 0
+    where it is not a finite number (a zero column)."""
     J = np.asarray(J, float)
-    if J.shape == (1, 3, 3):                 # one request: the same ratio in Python floats
-        h = hadamard_ratio_3(J[0].tolist())
-        return np.array([h if math.isfinite(h) else 0.0])
-    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
-        h = np.abs(np.linalg.det(J)) / np.prod(np.linalg.norm(J, axis=1), axis=1)
-    return np.where(np.isfinite(h), h, 0.0)
+    if J.ndim != 3 or J.shape[1] != J.shape[2]:
+        raise ValueError(f'hadamard_ratio takes (N, n, n) Jacobians, got shape {J.shape}')
+    return _hadamard_ratio(J)
+
+
+@njit(cache=True, error_model='numpy')      # 0 / 0 (a zero column): NaN, then 0
+def _hadamard_ratio(J):
+    """``hadamard_ratio`` row by row: det J by Gaussian elimination with partial pivoting."""
+    N, n, _ = J.shape
+    out = np.zeros(N)
+    A = np.empty((n, n))
+    for k in range(N):
+        norms = 1.0
+        for j in range(n):
+            acc = 0.0
+            for i in range(n):
+                A[i, j] = J[k, i, j]
+                acc += J[k, i, j] * J[k, i, j]
+            norms *= math.sqrt(acc)
+        det = 1.0
+        for c in range(n):
+            p = c
+            for i in range(c + 1, n):
+                if abs(A[i, c]) > abs(A[p, c]):
+                    p = i
+            if A[p, c] == 0.0:
+                det = 0.0
+                break
+            if p != c:
+                for j in range(n):
+                    A[c, j], A[p, j] = A[p, j], A[c, j]
+                det = -det
+            det *= A[c, c]
+            for i in range(c + 1, n):
+                f = A[i, c] / A[c, c]
+                for j in range(c + 1, n):
+                    A[i, j] -= f * A[c, j]
+        h = abs(det) / norms
+        out[k] = h if math.isfinite(h) else 0.0
+    return out
+
+
+# compiled (or loaded from numba's cache) on import, for the arrays requests pass, not in the
+# first request
+_first_outside(np.zeros(1), np.ones(1, np.int64), *_bounds_of([Range()]))
+_hadamard_ratio(np.eye(3)[None])
