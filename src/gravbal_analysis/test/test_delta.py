@@ -11,6 +11,8 @@ from gravbal_analysis.models.delta import SingularPostureError, UnreachableError
 from gravbal_analysis.mechanisms.pantograph import line_circle_trajectory
 from gravbal_analysis.models.description import DeltaDescription, load_description
 
+from delta_reference import centre_jacobians, constraint_matrices, static_torque_terms
+
 
 def workspace_points(rng, n):
     """Random platform positions inside the data file's workspace cylinder."""
@@ -72,7 +74,7 @@ def test_jacobian_against_finite_differences_of_forward_kinematics(delta, rng):
 def test_centre_jacobians_against_finite_differences(delta, rng):
     """Eq. 8: the Jacobians of P_1i (mid-arm), P_2i (mid-parallelogram), B_i and P."""
     theta = delta.inverse_kinematics(workspace_points(rng, 30))
-    jac = delta.centre_jacobians(theta)
+    jac = centre_jacobians(delta, theta)
     R, r, la = 0.25, 0.10, 0.75
     u = np.stack([np.cos(np.radians([0, 120, 240])), np.sin(np.radians([0, 120, 240])),
                   np.zeros(3)], axis=1)
@@ -108,7 +110,7 @@ def test_static_torques_are_the_gradient_of_the_potential_energy(delta, rng):
     assert np.max(np.abs(tau - fd)) < 1e-5
     assert np.max(np.abs(delta.potential_energy(theta) - V(theta))) < 1e-9
     # eq. 5's four terms add up, and the platform's (eq. 7) is J^T of its weight
-    terms = delta.static_torque_terms(theta)
+    terms = static_torque_terms(delta, theta)
     J = delta.jacobian(theta)
     assert np.allclose(terms[:, 3], m * g * J[:, 2, :], atol=1e-10)
 
@@ -116,7 +118,7 @@ def test_static_torques_are_the_gradient_of_the_potential_energy(delta, rng):
 def test_constraint_matrices_give_the_jacobian(delta, rng):
     """Eq. 14's B_3i A_{i,i+3} is -J_3i: J = -B diag(A_{i,i+3})."""
     theta = delta.inverse_kinematics(workspace_points(rng, 50))
-    A, B = delta.constraint_matrices(theta)
+    A, B = constraint_matrices(delta, theta)
     diag = A[:, np.arange(3), np.arange(3) + 3]
     assert np.allclose(-B * diag[:, None, :], delta.jacobian(theta), atol=1e-12)
 

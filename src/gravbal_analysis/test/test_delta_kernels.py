@@ -21,6 +21,7 @@ from gravbal_analysis.analysis.requests import make_analyzer
 from gravbal_analysis.models.delta import SINGULAR_TOL, SingularPostureError, UnreachableError
 from gravbal_analysis.robots.loader import load_robot
 
+from delta_reference import static_torque_terms
 from test_delta_elastic import (G_ACC, LA, LB, R_BASE, R_PLAT, flexibility_solution,
                                 workspace_points)
 
@@ -123,7 +124,7 @@ def test_terms_against_finite_differences(robot, postures):
     assert np.allclose(m.mass_matrix(Q, P), M, rtol=0, atol=1e-8 * np.abs(M).max())
     assert np.allclose(m.jdqd(Q, V, P), jdqd, rtol=0, atol=1e-5 * np.abs(jdqd).max())
     # eq. 5's four terms, from the per-body Jacobians of eq. 8, sum to the lumped tau_st
-    assert np.allclose(m.static_torque_terms(Q, P).sum(axis=1), g, rtol=0,
+    assert np.allclose(static_torque_terms(m, Q, P).sum(axis=1), g, rtol=0,
                        atol=1e-8 * np.abs(g).max())
 
 

@@ -8,7 +8,7 @@ reads tau_bal = tau - J^T (0, 0, F), i.e. tau_bal_i = tau_i - J_(3i) F.
 * Constant force over a workspace (eqs. 10-12): minimising sum_p sum_i (tau_i - J_3i F)^2 gives
   F = sum J_3i tau_i / sum J_3i^2 (eq. 12 in this sign convention).
 * The same formula over the samples of a trajectory with the dynamic torques (eqs. 15-17: the
-  paper's B_i3 A_{i,i+3} is -J_3i, see :meth:`DeltaModel.constraint_matrices`).
+  paper's B_i3 A_{i,i+3} is -J_3i, see the tests' ``delta_reference.constraint_matrices``).
 * Variable force: the z component of J^-T tau (eq. 18), or the per-posture least squares
   F_p = sum_i J_3i tau_i / sum_i J_3i^2 (eq. 21, also evaluated for the static case).
 

@@ -442,39 +442,6 @@ class DeltaModel:
         """
         return _col(self._at(theta, thetad, P, _MOVING), _JDQD)
 
-    def constraint_matrices(self, theta, P=None):
-        """Miller & Clavel's constraint Jacobian (ref. [43], eqs. 13-14) and B.
-
-        Constraints Gamma_i = |C_i - B_i|^2 - l_B^2 = 0 in the coordinates (x, y, z, theta_1..3):
-        A (N, 3, 6) = dGamma/d(P, theta), B = (first three columns of A)^-1. Then
-        J = -B diag(A_{i,i+3}), i.e. the torque of the vertical force in eq. 14 is
-        B_{3i} A_{i,i+3} F = -J_{3i} F (the paper prints B_{i3}).
-        """
-        theta = np.atleast_2d(np.asarray(theta, float))
-        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
-        e, _, dB, _ = self.forearms(theta, P)
-        A = np.zeros((len(theta), 3, 6))
-        A[:, :, :3] = 2 * e
-        idx = np.arange(3)
-        A[:, idx, idx + 3] = -2 * np.einsum('nij,nij->ni', e, dB)
-        return A, np.linalg.inv(A[:, :, :3])
-
-    def centre_jacobians(self, theta, P=None):
-        """Jacobians of eq. 8, each (N, 3 legs, 3, 3) (J is (N, 3, 3)):
-        J1 of the arm centres P_1i, J2 of the parallelogram centres P_2i, J3 of the elbows B_i.
-        Column n of J_ji is d(OP_ji)/dtheta_n; P_1i and B_i depend on theta_i only."""
-        theta = np.atleast_2d(np.asarray(theta, float))
-        P = self.forward_kinematics(theta) if P is None else np.atleast_2d(P)
-        J = self.jacobian(theta, P)
-        _, _, dB, _ = self.forearms(theta, P)
-        J3 = np.zeros((len(theta), 3, 3, 3))
-        for i in range(3):
-            J3[:, i, :, i] = dB[:, i]
-        J1 = (self.c_arm / self.la) * J3
-        f = self.fore_centre
-        J2 = (1.0 - f) * J3 + f * J[:, None]
-        return {'J1': J1, 'J2': J2, 'J3': J3, 'J': J}
-
     # -- statics ------------------------------------------------------------------------------
     def potential_energy(self, theta):
         """V (J) relative to the base plane: arms, parallelograms, elbows, platform."""
@@ -491,20 +458,10 @@ class DeltaModel:
         return self.g * (self.m_arm * h1.sum(1) + self.m_fore * h2.sum(1)
                          + self.m_elbow * hB.sum(1) + self.m_plat * hP)
 
-    def static_torque_terms(self, theta, P=None):
-        """The four terms of eq. 5 as holding torques (N, 4, 3): arms, parallelograms, elbow
-        joints, platform (eqs. 6-7 with the sign of this module: tau = -sum J^T G)."""
-        jac = self.centre_jacobians(theta, P)
-        G = -self.g * self.up                                     # unit-mass weight
-        masses = (self.m_arm, self.m_fore, self.m_elbow)
-        terms = [-m * np.einsum('nkji,j->ni', jac[key], G)        # sum over legs k of J^T G
-                 for m, key in zip(masses, ('J1', 'J2', 'J3'))]
-        terms.append(-self.m_plat * np.einsum('nji,j->ni', jac['J'], G))
-        return np.stack(terms, axis=1)
-
     def static_torque(self, theta, P=None):
         """Holding torque (N, 3), N m: eq. 5, M^st (sign: see module), the lumped form of
-        ``_kinematics`` (equal to the sum of ``static_torque_terms`` to rounding)."""
+        ``_kinematics`` (its per-body terms, eqs. 5-8, are written out in the tests'
+        ``delta_reference``)."""
         return _col(self._at(theta, P=P, level=_STATIC), _G)
 
     # -- dynamics -----------------------------------------------------------------------------
