@@ -33,8 +33,8 @@ from waiting import wait_for
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/test'))
 from example_robots import urdf_path  # noqa: E402
-from mixed_reference import (CW_PG, LC, LP, M_FORE, M_UPPER, PG_CW, WC, by_hand,  # noqa: E402
-                             mixed_model, spec_map, spring_torque)
+from mixed_reference import (CW_PG, LC, LP, PG_CW, WC, by_hand,  # noqa: E402
+                             mixed_model, spec_map, spring_torque, wear_ratios_by_hand)
 
 NS = '/mixed_mech'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -147,19 +147,7 @@ def test_project_service_life_of_the_mixed_puma(nodes, caller, puma):
     """Pin 2 (a2) carries (23.45 + cm_1) g, no spring; pin 3 (d4) |W_3 + F_s| + |F_s| with the
     elbow spring's force, averaged over the 41 x 41 default region; 1/1000 of a link's length
     is worn in 12 / ratio years."""
-    cm1 = by_hand(spec_map(CW_PG))['joint_2'][1]
-    a2 = (M_UPPER + M_FORE + cm1) / (M_UPPER + M_FORE)
-    model, ((jid, k, lp, lc, u),) = mixed_model(puma, CW_PG)
-    data = model.createData()
-    z = np.array([0.0, 0.0, 1.0])
-    W3 = -M_FORE * 9.81 * z
-    forces = []
-    for q2 in np.linspace(-0.8, 0.2, 41):
-        for q3 in np.linspace(1.9, 2.9, 41):
-            pin.forwardKinematics(model, data, np.array([0.0, q2, q3]))
-            F = k * (lp * z - lc * data.oMi[jid].rotation @ u)
-            forces.append(np.linalg.norm(W3 + F) + np.linalg.norm(F))
-    d4 = np.mean(forces) / np.linalg.norm(W3)
+    a2, d4 = wear_ratios_by_hand(puma, CW_PG)
     life = caller.call(ProjectServiceLife, f'{NS}/project_service_life', 300.0,
                        robot='puma560', mechanism=CW_PG, years=12.0)
     assert life.success, life.message

@@ -80,3 +80,26 @@ def spring_torque(model, springs, q):
             a = data.oMi[j].rotation @ z
             tau[j - 1] += k * lc * lp * z @ np.cross(a, w)
     return tau
+
+
+def wear_ratios_by_hand(robot, spec=None, g=9.81):
+    """Cheng's wear ratios of the shoulder-counterweight, elbow-spring PUMA (CW_PG), by hand.
+
+    Pin 2 (a2) carries the subtree's weight with the shoulder counterweight, no spring:
+    (m_upper + m_fore + cm_1) / (m_upper + m_fore). Pin 3 (d4) carries |W_3 + F_s| + |F_s| with
+    the elbow spring's force F_s = k (lp z - lc w), averaged over the default region (41 x 41
+    postures); the unbalanced pin carries |W_3|."""
+    spec = CW_PG if spec is None else spec
+    cm1 = by_hand(spec_map(spec))['joint_2'][1]
+    a2 = (M_UPPER + M_FORE + cm1) / (M_UPPER + M_FORE)
+    model, ((jid, k, lp, lc, u),) = mixed_model(robot, spec)
+    data = model.createData()
+    z = np.array([0.0, 0.0, 1.0])
+    W3 = -M_FORE * g * z
+    forces = []
+    for q2 in np.linspace(-0.8, 0.2, 41):
+        for q3 in np.linspace(1.9, 2.9, 41):
+            pin.forwardKinematics(model, data, np.array([0.0, q2, q3]))
+            F = k * (lp * z - lc * data.oMi[jid].rotation @ u)
+            forces.append(np.linalg.norm(W3 + F) + np.linalg.norm(F))
+    return a2, np.mean(forces) / np.linalg.norm(W3)

@@ -18,8 +18,8 @@ from gravbal_analysis.robots.loader import load_robot
 
 from conftest import random_postures
 from example_robots import urdf_path
-from mixed_reference import (CW_PG, G, LC, LP, M_FORE, M_UPPER, PG_CW, WC, by_hand,
-                             mixed_model, spec_map, spring_torque)
+from mixed_reference import (CW_PG, G, LC, LP, PG_CW, WC, by_hand,
+                             mixed_model, spec_map, spring_torque, wear_ratios_by_hand)
 
 
 @pytest.fixture(scope='module')
@@ -125,21 +125,7 @@ def test_mixed_wear_ratios_and_service_life_are_the_mixed_arms(puma):
     unbalanced pin carries |W_3|. Links wear at ratio x 1/1000 of their length in 12 years."""
     from gravbal_analysis.analysis.analyzer import Analyzer
     an = Analyzer(puma)
-    want = by_hand({'joint_2': 'counterweight', 'joint_3': 'parallelogram'})
-    cm1 = want['joint_2'][1]
-    a2 = (M_UPPER + M_FORE + cm1) / (M_UPPER + M_FORE)
-    model, springs = mixed_model(puma, CW_PG)
-    (jid, k, lp, lc, u), = springs
-    data = model.createData()
-    z = np.array([0.0, 0.0, 1.0])
-    W3 = M_FORE * G * -z
-    forces = []
-    for q2 in np.linspace(-0.8, 0.2, 41):
-        for q3 in np.linspace(1.9, 2.9, 41):
-            pin.forwardKinematics(model, data, np.array([0.0, q2, q3]))
-            F = k * (lp * z - lc * data.oMi[jid].rotation @ u)
-            forces.append(np.linalg.norm(W3 + F) + np.linalg.norm(F))
-    d4 = np.mean(forces) / np.linalg.norm(W3)
+    a2, d4 = wear_ratios_by_hand(puma, CW_PG, g=G)
     assert an.wear_ratios(CW_PG) == pytest.approx([a2, d4], rel=1e-9)
     life = an.service_life(CW_PG, 12.0)
     assert life.wear_ratios == pytest.approx([a2, d4], rel=1e-9)
