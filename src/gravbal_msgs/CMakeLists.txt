@@ -6,6 +6,7 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(action_msgs REQUIRED)
+find_package(trajectory_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BalanceTorque.msg"
@@ -15,7 +16,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/ProjectServiceLife.srv"
   "action/SweepDesigns.action"
   "action/MapWorkspace.action"
-  DEPENDENCIES std_msgs geometry_msgs action_msgs
+  "action/EvaluateTrajectory.action"
+  DEPENDENCIES std_msgs geometry_msgs action_msgs trajectory_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -3,7 +3,7 @@
 <package format="3">
   <name>gravbal_msgs</name>
   <version>0.1.0</version>
-  <description>Messages and services of the gravbal gravity-balancing analysis (BalanceTorque, EvaluatePosture, DesignBalancer, EvaluateWorkspace, ProjectServiceLife; actions SweepDesigns, MapWorkspace).</description>
+  <description>Messages and services of the gravbal gravity-balancing analysis (BalanceTorque, EvaluatePosture, DesignBalancer, EvaluateWorkspace, ProjectServiceLife; actions SweepDesigns, MapWorkspace, EvaluateTrajectory).</description>
   <maintainer email="gravbal@example.org">gravbal dev</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,7 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>action_msgs</depend>
+  <depend>trajectory_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

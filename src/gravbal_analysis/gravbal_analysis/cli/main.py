@@ -4,6 +4,7 @@
     gravbal start [--params FILE] [--output-dir DIR] [--log-dir DIR] [--bag-name NAME]
     gravbal demo [demo options]
     gravbal sweep ROBOT MECHANISM [sweep options]   (docs/sweep.md)
+    gravbal trajectory FILE [trajectory options]    (a YAML JointTrajectory or a bag)
     gravbal bag info BAG
     gravbal bag reindex BAG
 
@@ -235,6 +236,9 @@ def main(argv=None) -> int:
     if argv[:1] == ['sweep']:
         from .sweep import main as sweep_main
         return sweep_main(argv[1:])
+    if argv[:1] == ['trajectory']:
+        from .trajectory import main as trajectory_main
+        return trajectory_main(argv[1:])
     ap = argparse.ArgumentParser(prog='gravbal', description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest='command', required=True)
     up = sub.add_parser('up', help='bring up the whole suite until SIGINT/SIGTERM')
@@ -256,6 +260,7 @@ def main(argv=None) -> int:
                        '(0: as up, the longer of 120 s and the group\'s stop_timeout + 10 s)')
     sub.add_parser('demo', help='the demo (gravbal demo --help)')
     sub.add_parser('sweep', help='a design sweep (gravbal sweep --help)')
+    sub.add_parser('trajectory', help='torques along a trajectory (gravbal trajectory --help)')
     bag = sub.add_parser('bag', help='inspect or repair a bag', description=(
         'info: messages per topic and whether the bag was closed (a closed file is read from '
         'its MCAP summary and its record layout, nothing decompressed; with --verify its chunk '

@@ -55,6 +55,7 @@ from ..core.errors import RequestError, echo
 from ..mechanisms.balancer import DESIGNS
 from ..robots.loader import load_robot
 from .actions import RESULT_TIMEOUT, serve_actions
+from .trajectory_action import serve_trajectory
 from .memory import bound_event_contents, fix_mmap_threshold, trim
 from .parameters import Param, Parameters
 from .replies import check_all as check_replies, fill
@@ -251,6 +252,7 @@ class AnalyserNode(Node):
         self.create_service(ProjectServiceLife, 'project_service_life',
                             self.on_project_service_life, callback_group=self.long_group)
         self._actions = serve_actions(self)  # /sweep_designs, /map_workspace
+        self._actions.append(serve_trajectory(self))    # /evaluate_trajectory
         enable_service_introspection(self)   # parameter service_introspection (recorder, rosbag2)
         # memory (nodes/memory.py): big replies' events without their maps, large blocks
         # mmapped, free pages given back after a long job's reply (and its action result) went

@@ -49,7 +49,7 @@ def _texts(value):
 
 
 _CONVERT = {'double': float, 'float': float, 'boolean': bool, 'string': _text,
-            'sequence<string>': _texts}
+            'sequence<string>': _texts, 'uint64': int, 'uint32': int}
 _PLANS = {}
 
 
