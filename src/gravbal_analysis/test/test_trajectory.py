@@ -191,3 +191,76 @@ def test_payload_out_of_range_refused(analyzer, evaluated):
     mo = evaluated[0]
     with pytest.raises(RequestError, match='payload'):
         tr.evaluate_motion(Jobs(Engine('inprocess')), analyzer, mo, 'none', payload=-1.0)
+
+
+# ---- gravbal trajectory (cli/trajectory.py) ----------------------------------------------------
+
+def _csv(path):
+    rows = open(path).read().splitlines()
+    head = rows[0].split(',')
+    return head, np.array([[float(x) for x in r.split(',')] for r in rows[1:]])
+
+
+def test_cli_reads_a_yaml_goal_and_prints_the_table(tmp_path, capsys, analyzer):
+    import yaml
+    from gravbal_analysis.cli.trajectory import main
+    t, Q, V, A = _smooth(40)
+    pts = [{'positions': [float(q[2]), float(q[0]), float(q[1]), 0.02],
+            'time_from_start': {'sec': int(tk), 'nanosec': int(round((tk % 1) * 1e9))}}
+           for q, tk in zip(Q, t)]
+    f = tmp_path / 'goal.yaml'
+    f.write_text(yaml.safe_dump({'robot': 'puma560', 'mechanism': 'none', 'trajectory': {
+        'joint_names': ['joint_3', 'joint_1', 'joint_2', 'gripper'], 'points': pts}}))
+    assert main([str(f), '--output-dir', str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert '40 points' in out and 'gripper' in out and 'joint_2' in out
+    csv_path = out.split('csv: ')[1].split('\n')[0]
+    head, data = _csv(csv_path)
+    assert len(data) == 40
+    tt = data[:, head.index('t')]
+    # positions-only: torques are the RNEA at the differentiated motion
+    model = pin.Model(analyzer.robot.model.model)
+    d = model.createData()
+    q = data[:, [head.index(f'q_{j}') for j in JOINTS]]
+    qd = data[:, [head.index(f'qdot_{j}') for j in JOINTS]]
+    qdd = data[:, [head.index(f'qddot_{j}') for j in JOINTS]]
+    np.testing.assert_allclose(q, Q, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(tt, t, rtol=0, atol=1e-9)
+    for k in range(40):
+        np.testing.assert_allclose(data[k, [head.index(f'tau_unbalanced_{j}') for j in JOINTS]],
+                                   pin.rnea(model, d, q[k], qd[k], qdd[k]), rtol=0, atol=1e-9)
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(yaml.safe_dump({'joint_names': ['joint_1'], 'points': pts[:3]}))
+    assert main([str(bad), '--output-dir', str(tmp_path)]) == 1
+    assert 'lacks the robot joints joint_2, joint_3' in capsys.readouterr().err
+
+
+def test_cli_reads_the_joint_states_of_a_bag(tmp_path, capsys):
+    from rosbags.typesys import Stores, get_typestore
+    from gravbal_analysis.bag.writer import BagWriter
+    from gravbal_analysis.cli.trajectory import main, read_bag_states
+    store = get_typestore(Stores.ROS2_JAZZY)
+    JSt, H = store.types['sensor_msgs/msg/JointState'], store.types['std_msgs/msg/Header']
+    T = store.types['builtin_interfaces/msg/Time']
+    t, Q, V, A = _smooth(30)
+    w = BagWriter(tmp_path / 'bag')
+    w.add_topic('/puma560/joint_states', 'sensor_msgs/msg/JointState')
+    t0 = 1_800_000_000 * 10 ** 9
+    for k in range(30):
+        ns = t0 + int(round(t[k] * 1e9))
+        msg = JSt(header=H(stamp=T(sec=ns // 10 ** 9, nanosec=ns % 10 ** 9), frame_id=''),
+                  name=list(JOINTS), position=Q[k].copy(), velocity=V[k].copy(),
+                  effort=np.zeros(3))
+        w.write('/puma560/joint_states', store.serialize_cdr(msg, 'sensor_msgs/msg/JointState'),
+                ns, ns, sequence=k + 1)
+    w.close()
+    topic, names, times, pos, vel = read_bag_states(tmp_path / 'bag')
+    assert topic == '/puma560/joint_states' and names == list(JOINTS)
+    np.testing.assert_allclose(times, t, rtol=0, atol=1e-9)     # integer ns subtracted
+    np.testing.assert_array_equal(np.array(pos), Q)
+    np.testing.assert_array_equal(np.array(vel), V)
+    assert main([str(tmp_path / 'bag'), '--mechanism', 'parallelogram',
+                 '--output-dir', str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert '30 JointState messages on /puma560/joint_states' in out
+    assert 'accelerations differentiated from the velocities' in out

@@ -70,8 +70,8 @@ def read_bag_states(path, topic: str = '') -> tuple:
             names = list(js.name)
         elif list(js.name) != names:
             continue                       # another group's message on the same topic
-        stamp = js.header.stamp.sec + js.header.stamp.nanosec * 1e-9
-        times.append(stamp if stamp > 0 else m.log_time * 1e-9)
+        stamp = js.header.stamp.sec * 10 ** 9 + js.header.stamp.nanosec      # ns, exact
+        times.append(stamp if stamp > 0 else m.log_time)
         pos.append(list(js.position))
         vel.append(list(js.velocity))
     if names is None:
@@ -80,7 +80,7 @@ def read_bag_states(path, topic: str = '') -> tuple:
     if any(len(v) == 0 for v in vel):
         vel = [[] for _ in vel]
     t0 = times[0]
-    return topic, names, [t - t0 for t in times], pos, vel
+    return topic, names, [(t - t0) * 1e-9 for t in times], pos, vel
 
 
 def _table(rep, out):
