@@ -8,6 +8,7 @@ as ros2-style client code calls an action.
   to the total, the result's CSV holds every point (times and positions as sent, in the robot's
   joint order), the unbalanced torques in the CSV equal this test's Pinocchio RNEA at every
   point and the energies equal the CSV's trapezoid sums;
+* a cancelled goal of 10^5 points ends CANCELED before its total;
 * refused goals (an unknown joint instead of a robot joint, times going back, a NaN) end ABORTED
   with the reason, and the analyser keeps serving.
 """
@@ -164,3 +165,26 @@ def test_bad_goals_are_refused_and_the_node_serves_on(ros_node, client, change, 
     ok = _send(ros_node, client, EvaluateTrajectory.Goal(
         robot='puma560', mechanism='none', trajectory=_trajectory(*_motion(3))))
     assert ok[0] == GoalStatus.STATUS_SUCCEEDED and ok[1].points == 3
+
+
+def test_cancelled_goal_ends_canceled(ros_node, client):
+    """10^5 points (1,000 chunks on the one worker): cancelled after the first feedback that
+    counts evaluated points, the goal ends CANCELED before the total."""
+    def spin():
+        rclpy.spin_once(ros_node, timeout_sec=0.05)
+    goal = EvaluateTrajectory.Goal(robot='puma560', mechanism='counterweight',
+                                   trajectory=_trajectory(*_motion(100_000)))
+    feedback = []
+    sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m.feedback))
+    wait_for(sent.done, spin=spin, what='the goal\'s acceptance')
+    handle = sent.result()
+    wait_for(lambda: feedback and feedback[-1].done > 0, lambda: len(feedback), spin=spin,
+             what='the first chunks')
+    cancel = handle.cancel_goal_async()
+    wait_for(cancel.done, spin=spin, what='the cancel response')
+    res = handle.get_result_async()
+    wait_for(res.done, lambda: len(feedback), spin=spin, what='the cancelled goal\'s result')
+    assert res.result().status == GoalStatus.STATUS_CANCELED
+    r = res.result().result
+    assert not r.success and 'cancelled' in r.message
+    assert feedback[-1].total == 100_000 and feedback[-1].done < 100_000

@@ -264,3 +264,27 @@ def test_cli_reads_the_joint_states_of_a_bag(tmp_path, capsys):
     out = capsys.readouterr().out
     assert '30 JointState messages on /puma560/joint_states' in out
     assert 'accelerations differentiated from the velocities' in out
+
+
+def test_payload_torques_equal_rnea_with_a_point_mass_at_the_end_point(analyzer):
+    """2.5 kg held: this test's models (base and mixed arm) with a point mass at the end point
+    (the arm's end frame: its parent joint and placement), RNEA at every point."""
+    t, Q, V, A = _smooth(60)
+    mo = tr.motion(JOINTS, list(JOINTS), t, Q.tolist(), V.tolist(), A.tolist())
+    res = tr.run(Jobs(Engine('inprocess'), chunk_postures=25), analyzer, mo, CW_PG, payload=2.5)
+    arm = analyzer.robot.model
+    base = pin.Model(arm.model)
+    mixed, springs = mixed_model(analyzer.robot, CW_PG)
+    for m in (base, mixed):
+        m.inertias[arm.end_parent] = m.inertias[arm.end_parent] + pin.Inertia(
+            2.5, np.array(arm.end_placement.translation), np.zeros((3, 3)))
+    bd, md = base.createData(), mixed.createData()
+    for k in range(len(t)):
+        np.testing.assert_allclose(res['tau_o'][k], pin.rnea(base, bd, Q[k], V[k], A[k]),
+                                   rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            res['tau'][k], pin.rnea(mixed, md, Q[k], V[k], A[k])
+            - spring_torque(mixed, springs, Q[k]), rtol=0, atol=1e-9)
+    # the payload is felt: 2.5 kg at ~0.43-0.86 m changes the shoulder torque by N m
+    unloaded = tr.run(Jobs(Engine('inprocess')), analyzer, mo, CW_PG)
+    assert np.min(np.abs(res['tau_o'][:, 1] - unloaded['tau_o'][:, 1])) > 1.0
