@@ -288,3 +288,36 @@ def test_payload_torques_equal_rnea_with_a_point_mass_at_the_end_point(analyzer)
     # the payload is felt: 2.5 kg at ~0.43-0.86 m changes the shoulder torque by N m
     unloaded = tr.run(Jobs(Engine('inprocess')), analyzer, mo, CW_PG)
     assert np.min(np.abs(res['tau_o'][:, 1] - unloaded['tau_o'][:, 1])) > 1.0
+
+
+def test_urdf_panda_moveit_group_with_its_finger_joint():
+    """A URDF arm (the Panda, 7 joints; its finger joints off the chain) sent as MoveIt plans it:
+    the arm joints reversed and a finger joint; the torques equal RNEA on the full URDF model
+    (fingers at rest) at every point."""
+    from gravbal_analysis.analysis.requests import make_analyzer
+    from example_robots import urdf_path
+    an = make_analyzer(urdf_path('panda'))
+    joints = list(an.robot.joint_names)
+    assert len(joints) == 7
+    rng = np.random.default_rng(11)
+    t = np.cumsum(rng.uniform(0.01, 0.03, 50))
+    phase = rng.uniform(0, 3, 7)
+    Q = 0.3 * np.sin(1.5 * t[:, None] + phase)
+    V = 0.45 * np.cos(1.5 * t[:, None] + phase)
+    A = -0.675 * np.sin(1.5 * t[:, None] + phase)
+    names = joints[::-1] + ['panda_finger_joint1']
+
+    def pts(X):
+        return [list(x[::-1]) + [0.0] for x in X]
+    mo = tr.motion(an.robot.joint_names, names, t, pts(Q), pts(V), pts(A))
+    assert mo.ignored == ('panda_finger_joint1',)
+    res = tr.run(Jobs(Engine('inprocess')), an, mo, 'none')
+    full = pin.buildModelFromUrdf(urdf_path('panda'))
+    d = full.createData()
+    iq = [full.joints[full.getJointId(j)].idx_q for j in joints]
+    iv = [full.joints[full.getJointId(j)].idx_v for j in joints]
+    for k in range(len(t)):
+        q, v, a = np.zeros(full.nq), np.zeros(full.nv), np.zeros(full.nv)
+        q[iq], v[iv], a[iv] = Q[k], V[k], A[k]
+        np.testing.assert_allclose(res['tau_o'][k], pin.rnea(full, d, q, v, a)[iv], rtol=0,
+                                   atol=1e-9)
