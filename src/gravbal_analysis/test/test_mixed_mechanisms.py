@@ -239,7 +239,11 @@ def test_the_interfaces_mechanism_comments_name_the_registrys_names_and_the_pair
     files = sorted(p for d in ('srv', 'msg', 'action') for p in (msgs / d).iterdir())
     fields = [(p.name, line) for p in files for line in p.read_text().splitlines()
               if line.startswith('string mechanism ')]
-    assert len(fields) == 7, [f for f, _ in fields]
+    # every interface with a mechanism field (the four services, the three actions, BalanceTorque)
+    assert {f for f, _ in fields} >= {
+        'DesignBalancer.srv', 'EvaluatePosture.srv', 'EvaluateWorkspace.srv',
+        'ProjectServiceLife.srv', 'MapWorkspace.action', 'SweepDesigns.action',
+        'EvaluateTrajectory.action', 'BalanceTorque.msg'}, [f for f, _ in fields]
     serial = ' | '.join(f'"{m}"' for m in registry.names())
     kinds = {'delta': 'the Delta', 'parallel_drive': "Mahjoub's arms"}
     assert set(registry.kinds()) == set(kinds)
