@@ -38,7 +38,10 @@ from waiting import STARTUP_S, communicate, run
 ROOT = Path(__file__).resolve().parents[1]
 DECODE = ROOT / 'foxglove' / 'decode_bag.mjs'
 LAYOUT = ROOT / 'foxglove' / 'gravbal_layout.json'
-EVERY = 500
+#: every EVERY-th message of a topic is a sample (and the last). A prime: on /balance_torque,
+#: where the two robots' messages alternate, an even stride (it was 500) sampled one robot
+#: only, and the layout's /balance_torque{robot=="delta"} paths found no message to resolve on
+EVERY = 499
 
 
 def foxglove_decode(bag: Path) -> dict:
