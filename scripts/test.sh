@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # gravbal tests: set-up/build (scripts/setup.sh), then
 #   (a) the packages' tests:   colcon test (pytest in src/<pkg>/test) + colcon test-result --verbose
-#   (b) the workspace tests:   python -m pytest test/ -v   (with install/setup.bash sourced)
+#   (b) the workspace tests:   python -m pytest test/ -v -n 2 --dist loadscope (install/setup.bash
+#       sourced): two pytest-xdist workers, each a session with its own ROS_DOMAIN_ID; a module's
+#       tests on one worker, the 1 kHz / CPU-burner modules one after the other (test/conftest.py).
+#       GRAVBAL_TEST_WORKERS=N sets the worker count; 0 runs them in this process, one by one.
 # and a combined "N passed, M failed" line from the JUnit results. Exits non-zero if anything failed.
 #   bash scripts/test.sh
 # ROS discovery is kept on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless already set.
@@ -44,9 +47,14 @@ t_pkg=$((SECONDS - t_phase))
 # (b) workspace-level tests in test/
 t_phase=$SECONDS
 if [ -d test ] && [ -n "$(find test \( -name 'test_*.py' -o -name '*_test.py' \) -print -quit)" ]; then
-  say "python -m pytest test/ -v"
+  workers="${GRAVBAL_TEST_WORKERS:-2}"
+  xdist=()
+  if [ "$workers" != 0 ]; then
+    xdist=(-n "$workers" --dist loadscope)
+  fi
+  say "python -m pytest test/ -v ${xdist[*]}"
   mkdir -p build/workspace_tests
-  python -m pytest test/ -v --junit-xml=build/workspace_tests/pytest.xml \
+  python -m pytest test/ -v "${xdist[@]}" --junit-xml=build/workspace_tests/pytest.xml \
     -o cache_dir=build/workspace_tests/.pytest_cache
   rc=$?
   if [ $rc -ne 0 ]; then

@@ -1,19 +1,89 @@
 """Workspace-level tests: real node processes, called from this process as a user would.
 
 Every test session uses its own ROS_DOMAIN_ID and localhost-only discovery, and stops every
-process it starts.
+process it starts. Under pytest-xdist (``-n N --dist loadscope``, as scripts/test.sh runs them)
+every worker is a session of its own, with its own domain: ``domain_id()``.
+
+Scheduling under xdist ``--dist loadscope`` (``pytest_xdist_make_scheduler``): the tests of a
+module stay on one worker (its module fixtures start their processes once), and the modules of
+``SERIAL`` (1 kHz streams of the whole suite, CPU burners) are one unit, so they run one after
+the other on one worker, never beside each other. Units are handed out in collection order,
+which ``pytest_collection_modifyitems`` sorts: the serial unit, then ``SLOW_FIRST`` (the longest
+units first, so that no long module starts last), then the rest as collected. (xdist's own
+``--dist loadgroup`` cannot do this with pytest 9: it renames ``item._nodeid``, which pytest 9's
+node ids no longer read, so every test became a unit of its own.)
 """
 import os
+import zlib
+from pathlib import Path
 
 import pytest
 
-os.environ['ROS_DOMAIN_ID'] = os.environ.get('GRAVBAL_TEST_DOMAIN_ID', str(1 + os.getpid() % 100))
+
+def domain_id(env=os.environ) -> int:
+    """This session's ROS_DOMAIN_ID: GRAVBAL_TEST_DOMAIN_ID if set; else one of 1-100 from the
+    process id, or, under xdist, from the run's id plus the worker's index (the workers of one
+    run never share a domain; 101-200 are the package tests')."""
+    if env.get('GRAVBAL_TEST_DOMAIN_ID'):
+        return int(env['GRAVBAL_TEST_DOMAIN_ID'])
+    worker = env.get('PYTEST_XDIST_WORKER', '')
+    if not worker.startswith('gw'):
+        return 1 + os.getpid() % 100
+    n = max(1, int(env.get('PYTEST_XDIST_WORKER_COUNT', '1')))
+    k = int(worker[2:])
+    span = max(1, 100 // n)
+    run = zlib.crc32(env.get('PYTEST_XDIST_TESTRUNUID', str(os.getppid())).encode())
+    return 1 + (run % span) * n + k % n
+
+
+os.environ['ROS_DOMAIN_ID'] = str(domain_id())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import rclpy  # noqa: E402
 
 from gravbal_analysis.nodes.client import ServiceCaller, executable, start_node  # noqa: E402
 from waiting import STALL_S, STARTUP_S, stop_all  # noqa: E402
+
+#: modules that must not run beside each other: 1 kHz streams of the whole suite, CPU burners
+SERIAL = ('test_live_load', 'test_killed_recorder', 'test_live_suite')
+#: the longest modules (JUnit times of a quiet run), handed out first under xdist
+SLOW_FIRST = ('test_bag_faults', 'test_bag_readers', 'test_capability_service', 'test_fuzz',
+              'test_sweep_action', 'test_launch', 'test_analyser_parameters', 'test_bringup')
+
+
+def _unit(nodeid: str) -> str:
+    """The xdist unit of a test: its module's path, or 'serial' for the modules of SERIAL."""
+    path = nodeid.split('::', 1)[0]
+    return 'serial' if Path(path).stem in SERIAL else path
+
+
+def pytest_collection_modifyitems(config, items):
+    """The units in the order workers take them (the same order in every worker: xdist checks
+    that the collections are equal). A stable sort: a module's tests keep their order."""
+    rank = {name: k for k, name in enumerate(SLOW_FIRST)}
+    seen = {}
+    for item in items:
+        seen.setdefault(_unit(item.nodeid), len(seen))
+
+    def key(item):
+        unit = _unit(item.nodeid)
+        return (-1 if unit == 'serial' else rank.get(Path(unit).stem, len(rank))), seen[unit]
+    items.sort(key=key)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadscope`` with the units of ``_unit``, in collection order."""
+    if config.getvalue('dist') != 'loadscope':
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class ModuleUnits(LoadScopeScheduling):
+        def _split_scope(self, nodeid):
+            return _unit(nodeid)
+
+    config.option.loadscopereorder = False       # the order is the sorted collection's
+    return ModuleUnits(config, log)
 
 
 class Caller(ServiceCaller):
