@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # gravbal tests: set-up/build (scripts/setup.sh), then
-#   (a) the packages' tests:   colcon test (pytest in src/<pkg>/test) + colcon test-result --verbose
+#   (a) the packages' tests:   colcon test (pytest -n 2 in src/<pkg>/test) + colcon test-result --verbose
 #   (b) the workspace tests:   python -m pytest test/ -v -n 2 --dist loadscope (install/setup.bash
 #       sourced): two pytest-xdist workers, each a session with its own ROS_DOMAIN_ID; a module's
 #       tests on one worker, the 1 kHz / CPU-burner modules one after the other (test/conftest.py).
@@ -31,9 +31,14 @@ broken_steps=0   # steps that failed (non-zero exit) in a way the JUnit files ma
 t_phase=$SECONDS
 colcon test-result --delete-yes >/dev/null 2>&1 || true
 rm -rf build/workspace_tests
-say "colcon test --base-paths src"
+workers="${GRAVBAL_TEST_WORKERS:-2}"
+pkg_xdist=()
+if [ "$workers" != 0 ]; then
+  pkg_xdist=(--pytest-args -n "$workers")   # each worker a process: its own ROS_DOMAIN_ID (pid)
+fi
+say "colcon test --base-paths src ${pkg_xdist[*]}"
 colcon test --base-paths src --metas ./colcon.meta --return-code-on-test-failure \
-  --event-handlers console_direct- console_cohesion+
+  --event-handlers console_direct- console_cohesion+ "${pkg_xdist[@]}"
 rc=$?
 if [ $rc -ne 0 ]; then
   say "colcon test exited with $rc"
@@ -47,7 +52,6 @@ t_pkg=$((SECONDS - t_phase))
 # (b) workspace-level tests in test/
 t_phase=$SECONDS
 if [ -d test ] && [ -n "$(find test \( -name 'test_*.py' -o -name '*_test.py' \) -print -quit)" ]; then
-  workers="${GRAVBAL_TEST_WORKERS:-2}"
   xdist=()
   if [ "$workers" != 0 ]; then
     xdist=(-n "$workers" --dist loadscope)

@@ -1,18 +1,18 @@
 """The analyser's memory under a storm of the largest maps it admits (issue 26, point 4).
 
-The analyser, idle after one small answer of each service and robot, runs with the smallest job bound (``max_job_memory_mb`` 16) and no map contents in
-its service events (``max_event_contents_kb`` 0), so the README's bound is its idle RSS + 64 MB
-+ 16 MB. The storm keeps three requests in flight, the largest maps that bound admits by the
-README's estimate (400 bytes per grid posture, 1,200 with the Delta's elastic maps, and the
-transient of one 1,000-posture chunk computed in the analyser: 2 kB a posture, 10 kB with
-elastic maps): PUMA 192 x 192 through /evaluate_workspace and /map_workspace, the Delta's 75 x 75
-plane, and a map one step above the bound, which must be refused naming it. Busy refusals
-(one such map fills the bound) are retried until every kind has been answered with its map a
-few times.
+The analyser, idle after one small answer of each service and robot, runs with the smallest job
+bound (``max_job_memory_mb`` 16) and no map contents in its service events
+(``max_event_contents_kb`` 0), so the README's bound is its idle RSS + 64 MB + 16 MB. The storm
+keeps three requests in flight, the largest maps that bound admits by the README's estimate (400
+bytes per grid posture, 1,200 with the Delta's elastic maps, and the transient of one 1,000-posture
+chunk computed in the analyser: 2 kB a posture, 10 kB with elastic maps): PUMA 192 x 192 through
+/evaluate_workspace and /map_workspace, the Delta's 75 x 75 plane, and a map one step above the
+bound, which must be refused naming it. Busy refusals (one such map fills the bound) are retried
+until every kind has been answered with its map a few times.
 
 Asserted: the kernel's peak RSS of the analyser during the storm (VmHWM in /proc/<pid>/status,
-reset at the idle reading) stays below the bound; after the storm its RSS comes back within 2x the idle RSS (waited for with
-test/waiting.py: it fails when the RSS stops falling above that).
+reset at the idle reading) stays below the bound; after the storm its RSS comes back within
+2x the idle RSS (waited for with test/waiting.py: it fails when the RSS stops falling above that).
 """
 import numpy as np
 import pytest
@@ -26,8 +26,8 @@ from waiting import wait_for
 
 NS = '/memory'
 MAX_JOB_MB = 16.0
-BASE_MB = 64.0                 # README: the bound is the idle RSS + 64 MB + max_job_memory_mb
-                               # + 1,000 x max_event_contents_kb
+# README: the bound is the idle RSS + 64 MB + max_job_memory_mb + 1,000 x max_event_contents_kb
+BASE_MB = 64.0
 PUMA = dict(robot='puma560', mechanism='counterweight', lower=[-0.8, 1.9], upper=[0.2, 2.9],
             samples=[192, 192])          # 36,864 x 400 B + 1,000 x 2 kB <= 16 MiB
 DELTA = dict(robot='delta', mechanism='pantograph', lower=[-0.7, -0.7, -1.0],

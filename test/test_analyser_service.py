@@ -55,8 +55,10 @@ def test_evaluate_posture_readme_example(analyser, caller):
             / r.acceleration_radius_unbalanced, rel=1e-12)
     for m in ('counterweight', 'parallelogram'):
         assert max(abs(x) for x in replies[m].residual_torque) < 1e-9   # physical design balances
-        assert list(replies[m].compensation_torque) == pytest.approx(list(replies[m].gravity_torque))
-    assert replies['counterweight'].maneuverability_ratio < 0 < replies['parallelogram'].maneuverability_ratio
+        assert list(replies[m].compensation_torque) == pytest.approx(
+            list(replies[m].gravity_torque))
+    mr = {m: replies[m].maneuverability_ratio for m in ('counterweight', 'parallelogram')}
+    assert mr['counterweight'] < 0 < mr['parallelogram']
 
 
 def test_thesis_design_is_selected_by_parameter(analyser, caller):

@@ -83,7 +83,7 @@ def test_malformed_states_are_skipped_and_the_node_keeps_going(link, ros_node):
 def test_names_in_another_order_are_reordered(link, ros_node):
     _, got, pubs = link
     (m,) = send(ros_node, got, pubs['puma560'], [(['joint_3', 'joint_1', 'joint_2'],
-                                                   [2.5, 0.0, -0.5], [], [])], expect=1)
+                                                  [2.5, 0.0, -0.5], [], [])], expect=1)
     assert list(m.joint_names) == J and list(m.position) == [0.0, -0.5, 2.5]
 
 
@@ -110,7 +110,7 @@ def test_mechanism_and_robot_change_at_run_time_with_validation(link, caller, ro
     wait_for(lambda: pubs['delta'].get_subscription_count() >= 1, spin=spinner(ros_node, 0.1),
              what='the balancer subscribed to /delta/joint_states')
     (m,) = send(ros_node, got, pubs['delta'], [(['theta_1', 'theta_2', 'theta_3'],
-                                                 [0.7, 0.7, 0.7], [], [])], expect=1)
+                                                [0.7, 0.7, 0.7], [], [])], expect=1)
     assert (m.robot, m.mechanism) == ('delta', 'pantograph')
     assert m.compensation_force.z > 0 and m.compensation_force.x == 0.0
     assert proc.poll() is None

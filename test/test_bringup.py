@@ -43,7 +43,7 @@ def test_up_runs_until_a_signal_and_stops_every_node(tmp_path, sig, with_analyse
         suite['/analyser'] = {'ros__parameters': {'robots': ['puma560']}}
     rc, out = bring_up(tmp_path, suite, sig)
     assert rc == 0, out
-    stopped = next(l for l in out.splitlines() if l.startswith('stopped: '))
+    stopped = next(ln for ln in out.splitlines() if ln.startswith('stopped: '))
     assert stopped.count('(0)') == len(suite), stopped
     (bag,) = (tmp_path / 'out').glob('gravbal_*')
     counts = {t: n for t, (_, n) in bag_summary(bag).items()}
@@ -74,7 +74,7 @@ def test_a_signal_during_the_start_stops_everything_before_the_sims_start(tmp_pa
     print(f'stopped {time.monotonic() - t0:.1f} s after SIGINT')
     assert proc.returncode == 0, first + rest
     assert 'running:' not in rest
-    stopped = next(l for l in rest.splitlines() if l.startswith('stopped: '))
+    stopped = next(ln for ln in rest.splitlines() if ln.startswith('stopped: '))
     # a node stops cleanly (0), or dies of SIGTERM before its handlers are installed (-15)
     assert all(c in ('0', '-15') for c in re.findall(r'\((-?\d+)\)', stopped)), stopped
     for bag in (tmp_path / 'out').glob('gravbal_*'):

@@ -122,7 +122,7 @@ def documented_ranges(srv: str) -> dict:
 
 
 RANGES = {s: documented_ranges(s) for s in ('EvaluatePosture', 'EvaluateWorkspace',
-                                             'ProjectServiceLife', 'DesignBalancer')}
+                                            'ProjectServiceLife', 'DesignBalancer')}
 
 
 def assert_meaningful(srv: str, reply, request: dict):

@@ -51,7 +51,8 @@ from launch_standins import FakeNode, load_launch_file  # noqa: E402
 from waiting import (STARTUP_S, activity, communicate, cpu_ticks, read_lines,  # noqa: E402
                      spinner, wait_for, wait_future, wait_process)
 
-LAUNCH_FILE = Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/launch' / 'gravbal.launch.py'
+LAUNCH_FILE = (Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/launch'
+               / 'gravbal.launch.py')
 DEPTH = 30000
 
 
@@ -112,7 +113,7 @@ def available(proc, quiet=0.5) -> list:
 def log_time(path, pattern) -> float:
     """The time stamp of the last ROS log line of a node's log that matches ``pattern``."""
     stamps = [float(m.group(1)) for m in re.finditer(r'\[\w+\] \[(\d+\.\d+)\] \[[^\]]*\]: '
-                                                      + pattern, path.read_text())]
+                                                     + pattern, path.read_text())]
     assert stamps, (path, pattern, path.read_text()[-2000:])
     return stamps[-1]
 

@@ -3,13 +3,13 @@
 Two CPU-burning processes (one per core) run beside every test of this module, and are stopped
 by their PIDs at its end.
 
-1. ``gravbal up`` with the whole suite (both simulators at 1 kHz, both balancers, the analyser,
-   the recorder) runs for RUN_S = 5 s (about 5,000 states per robot, in five or more of the
-   recorder's chunks, one per 1 s flush) and gets SIGINT mid-stream: in the bag every JointState of both
+1. ``gravbal up`` with the whole suite (both simulators at 1 kHz, both balancers, the analyser, the
+   recorder) runs for RUN_S = 5 s (about 5,000 states per robot, in five or more of the recorder's
+   chunks, one per 1 s flush) and gets SIGINT mid-stream: in the bag every JointState of both
    robots has exactly one BalanceTorque with its stamp, in order, the first state included; the
-   publishers' sequence numbers have no gap; the counts equal the nodes' own; the stamps are
-   1 ms apart (the simulator's clock-driven schedule); sampled BalanceTorques equal the
-   per-state computation.
+   publishers' sequence numbers have no gap; the counts equal the nodes' own; the stamps are 1 ms
+   apart (the simulator's clock-driven schedule); sampled BalanceTorques equal the per-state
+   computation.
 2. SIGTERM to both balancers while their queues hold a backlog (a burst of states, every one
    acknowledged by the balancer's subscription before the signal): nothing is lost, every state
    of the burst has its BalanceTorque in the bag, in order. The balancers wait for the
@@ -109,7 +109,7 @@ def test_whole_suite_at_1khz_under_load_sigint_keeps_every_state(tmp_path, burne
         rest, _ = communicate(proc, tmp_path / 'out', tmp_path / 'logs')
     out = ''.join(lines) + rest
     assert proc.returncode == 0, out
-    stopped = next(l for l in out.splitlines() if l.startswith('stopped: '))
+    stopped = next(ln for ln in out.splitlines() if ln.startswith('stopped: '))
     assert stopped.count('(0)') == len(suite), stopped
     for log in (tmp_path / 'logs').glob('*.log'):      # every node logged to the end
         assert 'publisher\'s context is invalid' not in log.read_text(), log

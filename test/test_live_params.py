@@ -102,7 +102,7 @@ def test_effort_command_is_the_standing_residual_in_the_requested_order(link, ca
     idx = [J.index(j) for j in ORDER]
     # mechanism none: the standing residual is gravity, g(q) from Pinocchio directly
     states = [(J, Q[k].tolist(), [], []) if k % 2 else (J, Q[k].tolist(), V[k].tolist(),
-                                                         T[k].tolist()) for k in range(6)]
+                                                        T[k].tolist()) for k in range(6)]
     bt, eff = send(ros_node, link, states, 6)
     assert len(bt) == len(eff) == 6
     for k, (b, e) in enumerate(zip(bt, eff)):
@@ -126,7 +126,7 @@ def test_effort_command_is_the_standing_residual_in_the_requested_order(link, ca
 
 
 def test_hostile_parameters_are_refused_and_the_node_keeps_going(link, caller, ros_node,
-                                                                tmp_path):
+                                                                 tmp_path):
     broken = tmp_path / 'broken.yaml'
     broken.write_text('joints: [a, b\n  - : :\n')
     refused = [('robot', str(broken), ''), ('robot', 'x' * 300, ''), ('robot', '', 'robot'),

@@ -241,7 +241,7 @@ def test_playback_into_a_fresh_balancer_reproduces_balance_torque(run, processes
     for m in got:
         r = recorded[(m.header.stamp.sec, m.header.stamp.nanosec)]
         assert (m.robot, m.mechanism, list(m.joint_names)) == (r.robot, r.mechanism,
-                                                                list(r.joint_names))
+                                                               list(r.joint_names))
         for f in ('position', 'gravity_torque', 'compensation_torque', 'residual_torque'):
             worst = max(worst, float(np.max(np.abs(np.subtract(getattr(m, f), getattr(r, f))))))
     print(f'playback: {len(got)} messages, max |difference| {worst:.3g}')

@@ -119,5 +119,5 @@ def test_a_republished_urdf_replaces_the_robot(setup, caller):
     before = pin.computeGeneralizedGravity(old, old.createData(), np.array(Q))
     assert np.max(np.abs(want - before)) > 0.1        # a kilogram more on the wrist
     r = _served(caller, 'ur5', lambda r: r.success and np.allclose(r.gravity_torque, want,
-                                                                 atol=1e-9))
+                                                                   atol=1e-9))
     assert list(r.gravity_torque) == pytest.approx(want, abs=1e-9)

@@ -32,8 +32,8 @@ def test_one_shot_trajectory_start_and_stop(processes, caller, ros_node, tmp_pat
         'loop': 'false', 'autostart': 'false', 'rate': 200.0, 'topic': '/oneshot/js',
         'wait_for_subscribers': 1})
     got = []
-    sub = ros_node.create_subscription(JointState, '/oneshot/js', got.append,
-                                       QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    sub = ros_node.create_subscription(JointState, '/oneshot/js', got.append, qos)
     try:
         assert caller.wait(Trigger, '/oneshot/sim/start')
         # the sim holds the start until our subscription is matched (wait_for_subscribers)

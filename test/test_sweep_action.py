@@ -3,8 +3,9 @@ here on localhost (stopped by PID), the analyser given `dask_scheduler`.
 
 * a /sweep_designs goal of 6 designs (two chunks, the last one partial; the grid's corners, no
   springs and both springs, checked against closed forms) runs there (the scheduler's own task
-  records), its feedback grows to the total, the CSV holds every design, and its values equal the in-process evaluation of the
-  same designs (to 1e-12); the Pareto indices equal a brute-force dominance check;
+  records), its feedback grows to the total, the CSV holds every design, and its values equal
+  the in-process evaluation of the same designs (to 1e-12); the Pareto indices equal a
+  brute-force dominance check;
 * a second goal is cancelled: it ends CANCELED and the scheduler has nothing of it left to run;
 * /evaluate_posture is answered all the while, while the jobs are still running;
 * a 400 x 400 /evaluate_workspace request (8 chunks of 20,000 postures on the worker, a thousand
@@ -203,6 +204,7 @@ def test_cancelled_sweep_ends_canceled_and_leaves_nothing_on_the_cluster(
     def idle():
         states = _scheduler_prefixes(cluster[1], now=True).get('sweep_chunk', {})
         return not any(states.get(s, 0) for s in active)
+
     def calls():
         _posture(caller)
         time.sleep(0.2)

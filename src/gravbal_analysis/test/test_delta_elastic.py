@@ -43,7 +43,7 @@ def workspace_points(rng, n, radius=0.7):
 
 # -- closed forms written out here, independent of the module ---------------------------------
 
-def cantilever_compliance(w, L, A, I, J, kappa):
+def cantilever_compliance(w, L, A, I, J, kappa):  # noqa: E741 (I: the area moment)
     """Tip (u, theta) per tip (force, moment) of a clamped round-section beam along w:
     u = L/EA f_ax + (L^3/3EI + L/kGA) f_tr + L^2/2EI m x w,
     theta = L^2/2EI w x f + L/EI m_tr + L/GJ m_ax."""

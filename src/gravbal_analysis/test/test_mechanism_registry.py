@@ -29,6 +29,7 @@ from gravbal_analysis.mechanisms.element import Mechanism
 
 from torsion_mechanism import NAME, TorsionMechanism
 
+
 @pytest.fixture
 def torsion():
     registry.register(TorsionMechanism)

@@ -123,5 +123,3 @@ def test_perturbed_models_follow_the_error_state(analyzer, puma):
     # the error state moves the end point by the a2 error along the forearm's direction
     d = p2.arm.end_position(q)[0] - p1.arm.end_position(q)[0]
     assert math.isclose(np.linalg.norm(d), 1e-3, rel_tol=1e-9)
-
-

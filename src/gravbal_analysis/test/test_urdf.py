@@ -105,7 +105,7 @@ def test_spring_torque_is_minus_the_gradient_of_spring_energy(arm, rng):
                 - pg.spring_energy(bal.arm, bal.design.springs, q - h * e)[0]) / (2 * h)
               for e in np.eye(robot.nq)]
         assert pg.spring_torque(bal.arm, bal.design.springs, q)[0] == pytest.approx(fd,
-                                                                                  abs=1e-5)
+                                                                                    abs=1e-5)
 
 
 def test_counterweight_inertia_follows_eq52_generalised(rng):
@@ -238,7 +238,7 @@ def urdf(*parts, name='bad'):
 
 GOOD = urdf('<link name="base"/>', LINK.format('l1'), LINK.format('l2'),
             JOINT.format('j1', 'revolute', 'base', 'l1', 10), JOINT.format('j2', 'revolute',
-                                                                         'l1', 'l2', 10))
+                                                                           'l1', 'l2', 10))
 BAD = {
     'not xml': ('<robot name="x"><link name="a">', 'not a URDF'),
     'not a robot': ('<sdf version="1.6"/>', 'not a URDF'),

@@ -26,11 +26,11 @@ they need, see ``_serial_plan``), then
 tests hold the two equal to 1e-9 N m.
 
 A state is skipped, with its reason, when its message cannot be decoded, its names do not include
-the robot's joints (others are ignored) or repeat one, its arrays have the wrong lengths, a value is not finite, its posture cannot be
-evaluated (the Delta: unreachable or singular), or it is beyond the robot's physical limits: its
-effort, its velocity torques c(q, qd) + g(q) or any torque computed for it exceeds
-``limit_factor`` times the robot's torque limit at a joint (a velocity of 1e100 rad/s would
-otherwise give residuals of 1e184 N m).
+the robot's joints (others are ignored) or repeat one, its arrays have the wrong lengths, a value is
+not finite, its posture cannot be evaluated (the Delta: unreachable or singular), or it is beyond
+the robot's physical limits: its effort, its velocity torques c(q, qd) + g(q) or any torque computed
+for it exceeds ``limit_factor`` times the robot's torque limit at a joint (a velocity of 1e100 rad/s
+would otherwise give residuals of 1e184 N m).
 """
 from __future__ import annotations
 

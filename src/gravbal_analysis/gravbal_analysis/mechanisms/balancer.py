@@ -23,7 +23,8 @@ from .mixed import mixed_design, mixed_sweep_parameters, mixed_variant
 from .spec import parse
 from ..models.serial_arm import SerialArm
 
-__all__ = ['MECHANISMS', 'DESIGNS', 'BalancerDesign', 'BalancedArm', 'design_balancer',
+__all__ = ['MECHANISMS', 'DESIGNS',  # noqa: F822 (MECHANISMS: a module __getattr__)
+           'BalancerDesign', 'BalancedArm', 'design_balancer',
            'thesis_sizing', 'SweepParameter', 'sweep_parameters', 'design_variant',
            'mechanisms']
 

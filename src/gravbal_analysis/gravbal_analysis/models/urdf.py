@@ -375,8 +375,8 @@ class UrdfArm(SerialArm):
             jid = model.frames[end].parentJoint
             for k in carried:
                 fr = model.frames[k]
-                I = fr.placement.act(fr.inertia)
-                model.inertias[jid] = model.inertias[jid] - I + delta.act(I)
+                inertia = fr.placement.act(fr.inertia)
+                model.inertias[jid] = model.inertias[jid] - inertia + delta.act(inertia)
             model.frames[end].placement = placements[1]
         self.extra_masses = tuple(extra_masses)
         self._append_extra_masses(model)
