@@ -113,3 +113,17 @@ def _analyzer(analyzers, robot):
                            + ''.join(f'; not loaded: {e}: {r}'
                                      for e, r in failed.items()))
     return analyzers[robot]
+
+
+def compile_kernels() -> None:
+    """Compile (or load from numba's cache) every numba kernel once: the radius and force
+    capability's (``radius.compile_kernels``), the reply checks' (compiled when ``limits`` is
+    imported), and the Delta's kinematics, terms and stiffness (compiled when its model is built
+    and its first reply, elastic errors included, is evaluated). ``scripts/setup.sh`` calls
+    this after the build (and imports ``live.cdr``, whose stamp kernel compiles at import), so
+    that no node's first request or first Delta start compiles (tens of seconds on a busy
+    machine)."""
+    from . import limits  # noqa: F401  (its kernels compile at import)
+    from .radius import compile_kernels as compile_radius
+    compile_radius()
+    make_analyzer('delta').report('pantograph', [0.7, 0.7, 0.7])
