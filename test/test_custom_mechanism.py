@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-import rclpy
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -30,7 +29,7 @@ from gravbal_analysis.mechanisms import registry
 from gravbal_analysis.nodes.client import ActionCaller, executable
 from gravbal_analysis.robots.loader import load_robot
 
-from waiting import run, wait_for
+from waiting import exchange, run
 
 PLUGIN_DIR = Path(__file__).resolve().parents[1] / 'src' / 'gravbal_analysis' / 'test'
 NS = '/custom_mech'
@@ -167,16 +166,8 @@ def test_balance_torque_of_the_balancer(nodes, caller, ros_node):
     got = []
     sub = ros_node.create_subscription(BalanceTorque, f'{NS}/balance_torque', got.append, QOS)
     pub = ros_node.create_publisher(JointState, f'{NS}/joint_states', QOS)
-
-    def spin():
-        rclpy.spin_once(ros_node, timeout_sec=0.05)
-    wait_for(lambda: pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1,
-             what='the balancer matched both ways', spin=spin)
-    for q in POSTURES:
-        pub.publish(JointState(name=['joint_1', 'joint_2', 'joint_3'], position=q.tolist()))
-
-    wait_for(lambda: len(got) >= len(POSTURES), lambda: len(got),
-             what='a BalanceTorque per state', spin=spin)
+    exchange(ros_node, pub, sub, [JointState(name=['joint_1', 'joint_2', 'joint_3'],
+                                             position=q.tolist()) for q in POSTURES], got)
     ros_node.destroy_subscription(sub)
     ros_node.destroy_publisher(pub)
     assert all(m.mechanism == NAME for m in got)

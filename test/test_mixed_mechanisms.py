@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
@@ -29,7 +28,7 @@ from gravbal_analysis.mechanisms import registry
 from gravbal_analysis.nodes.client import ActionCaller
 from gravbal_analysis.robots.loader import load_robot
 
-from waiting import wait_for
+from waiting import exchange
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src/gravbal_analysis/test'))
 from example_robots import urdf_path  # noqa: E402
@@ -201,21 +200,16 @@ def test_balance_torque_of_a_mixed_balancer(nodes, caller, ros_node, puma):
         v = rng.normal(size=3)
         tau = pin.rnea(base, base.createData(), q, v, rng.normal(size=3))
         states.append((q, v, tau))
-    got = []
-    sub = ros_node.create_subscription(BalanceTorque, f'{NS}/balance_torque', got.append, QOS)
-    pub = ros_node.create_publisher(JointState, f'{NS}/joint_states', QOS)
-
-    def spin():
-        rclpy.spin_once(ros_node, timeout_sec=0.05)
-    wait_for(lambda: pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1,
-             what='the balancer matched both ways', spin=spin)
+    msgs = []
     for q, v, tau in states:
         msg = JointState(name=['joint_1', 'joint_2', 'joint_3'], position=q.tolist())
         if v is not None:
             msg.velocity, msg.effort = v.tolist(), tau.tolist()
-        pub.publish(msg)
-    wait_for(lambda: len(got) >= len(states), lambda: len(got),
-             what='a BalanceTorque per state', spin=spin)
+        msgs.append(msg)
+    got = []
+    sub = ros_node.create_subscription(BalanceTorque, f'{NS}/balance_torque', got.append, QOS)
+    pub = ros_node.create_publisher(JointState, f'{NS}/joint_states', QOS)
+    exchange(ros_node, pub, sub, msgs, got)
     ros_node.destroy_subscription(sub)
     ros_node.destroy_publisher(pub)
     assert all(m.mechanism == CW_PG for m in got)

@@ -82,6 +82,21 @@ def spinner(node, timeout_s: float = 0.05):
     return lambda: rclpy.spin_once(node, timeout_sec=timeout_s)
 
 
+def exchange(node, publisher, subscription, messages, got, **kw) -> list:
+    """Publish ``messages`` once ``publisher`` and ``subscription`` (whose callback appends to
+    ``got``) are matched both ways to the node under test, and wait until ``got`` holds one
+    reply per message (ends on a stall: a lost reply fails). Returns ``got``."""
+    spin = spinner(node)
+    wait_for(lambda: (publisher.get_subscription_count() >= 1
+                      and subscription.get_publisher_count() >= 1),
+             what='matched both ways', spin=spin, **kw)
+    for m in messages:
+        publisher.publish(m)
+    wait_for(lambda: len(got) >= len(messages), lambda: len(got),
+             what='a reply per message', spin=spin, **kw)
+    return got
+
+
 def wait_graph(node, count, want, **kw):
     """Wait until ``count(topic) >= n`` for every ``topic: n`` of ``want`` (e.g.
     ``node.count_subscribers``): discovery of processes that are starting, so the start-up
