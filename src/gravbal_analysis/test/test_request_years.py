@@ -150,8 +150,8 @@ def test_ageing_state_kept_per_request_scalars(analyzers):
 
 
 def test_one_posture_paths_are_the_batch_rows(analyzers, rng):
-    """SerialArm's one-posture shortcuts (terms, joint_rotations, end_position) and the kept
-    SpringTorque of a BalancedArm give the floats of the batched row pass, bit for bit."""
+    """A posture alone gets the floats of its row in a batch (terms, joint_rotations,
+    end_position, the kept SpringTorque of a BalancedArm): one row pass serves both."""
     Q = random_postures(rng, 7)
     for an in (analyzers[OPTIONS[0]], analyzers[OPTIONS[1]]):
         for mech in MECHANISMS:

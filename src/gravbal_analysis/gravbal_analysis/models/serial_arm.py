@@ -256,9 +256,6 @@ class SerialArm:
         """End-point position in the base frame, (N, 3), m."""
         Q = self._postures(Q)
         m, d = self.model, self.data
-        if len(Q) == 1:                           # a single request: no loop
-            pin.framesForwardKinematics(m, d, Q[0])
-            return np.array([d.oMf[self.end_frame].translation])   # a copy: data's own
         out = np.empty((len(Q), 3))
         for k, q in enumerate(Q):
             pin.framesForwardKinematics(m, d, q)
@@ -267,13 +264,7 @@ class SerialArm:
 
     def joint_rotations(self, Q) -> np.ndarray:
         """World rotation of every joint's frame, (N, n, 3, 3); column 2 is the joint's axis."""
-        Q = self._postures(Q)
-        if len(Q) == 1:                           # a single posture: the same reads, no loop
-            m, d = self.model, self.data
-            pin.forwardKinematics(m, d, Q[0])
-            oMi = d.oMi
-            return np.array([[oMi[j].rotation for j in range(1, self.nq + 1)]])
-        return self._row_pass(Q, dynamics=False, rotations=True)[5]
+        return self._row_pass(self._postures(Q), dynamics=False, rotations=True)[5]
 
     def joint_axes(self, Q, R=None) -> np.ndarray:
         """World rotation axis of every joint, (N, n, 3); zero for prismatic joints."""
