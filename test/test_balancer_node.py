@@ -12,7 +12,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from gravbal_msgs.msg import BalanceTorque
-from waiting import spinner, wait_count, wait_for
+from waiting import PING, handshake, spinner, wait_count, wait_for
 
 NODE = '/live_test/balancer'
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -23,17 +23,18 @@ def link(processes, caller, ros_node):
     proc = processes('gravbal_analysis', 'balancer', ns='/live_test', params={
         'robot': 'puma560', 'mechanism': 'parallelogram', 'output_topic': '/live_test/out',
         'warn_period': 0.5})
-    got = []
-    sub = ros_node.create_subscription(BalanceTorque, '/live_test/out', got.append, QOS)
+    got, pings = [], []
+    sub = ros_node.create_subscription(
+        BalanceTorque, '/live_test/out',
+        lambda m: (pings if m.header.frame_id == PING else got).append(m), QOS)
     pubs = {r: ros_node.create_publisher(JointState, f'/{r}/joint_states', QOS)
             for r in ('puma560', 'delta')}
     assert caller.wait(SetParameters, f'{NODE}/set_parameters')
-    # both ends matched: the balancer's subscription to our states, our subscription to its
-    # output (under load the second can come later: the first outputs were lost)
-    matched = lambda: (pubs['puma560'].get_subscription_count(),  # noqa: E731
-                       sub.get_publisher_count())
-    wait_for(lambda: min(matched()) >= 1, matched, spin=spinner(ros_node, 0.1),
-             what='the balancer matched both ways')
+    # the balancer takes our states and its outputs reach us (a ping answered: matched counts
+    # on our side are not enough under load, and its first outputs would be lost)
+    ping = JointState(name=J, position=[0.0, -0.5, 2.5])
+    ping.header.frame_id = PING
+    handshake(ros_node, pubs['puma560'], lambda: len(pings), ping)
     yield proc, got, pubs
     ros_node.destroy_subscription(sub)
     for p in pubs.values():

@@ -82,18 +82,42 @@ def spinner(node, timeout_s: float = 0.05):
     return lambda: rclpy.spin_once(node, timeout_sec=timeout_s)
 
 
+PING = 'gravbal_test_ping'
+
+
+def handshake(node, publisher, replies, ping, **kw):
+    """Publish ``ping`` (a message whose reply carries its header, frame_id ``PING``) until
+    ``replies()`` counts one: the node under test then takes from ``publisher`` *and* its
+    output reaches us. Matched counts on our side are not enough: under load the node's writer
+    can match our reader after ours matched it, and a volatile writer drops what it publishes
+    before (a test's first outputs lost, never re-sent)."""
+    import rclpy
+
+    def spin():
+        publisher.publish(ping)
+        rclpy.spin_once(node, timeout_sec=0.2)
+    wait_for(lambda: replies() >= 1, replies, what='a reply to the handshake', spin=spin, **kw)
+
+
 def exchange(node, publisher, subscription, messages, got, **kw) -> list:
-    """Publish ``messages`` once ``publisher`` and ``subscription`` (whose callback appends to
-    ``got``) are matched both ways to the node under test, and wait until ``got`` holds one
-    reply per message (ends on a stall: a lost reply fails). Returns ``got``."""
-    spin = spinner(node)
-    wait_for(lambda: (publisher.get_subscription_count() >= 1
-                      and subscription.get_publisher_count() >= 1),
-             what='matched both ways', spin=spin, **kw)
+    """Publish ``messages`` once the node under test answers ``publisher`` on
+    ``subscription`` (whose callback appends to ``got``; :func:`handshake` with a copy of the
+    first message as the ping), and wait until ``got`` holds one reply per message (ends on a
+    stall: a lost reply fails). The handshake's replies are removed from ``got``, which is
+    returned."""
+    import copy
+    ping = copy.deepcopy(messages[0])
+    ping.header.frame_id = PING
+
+    def is_ping(m):
+        return m.header.frame_id == PING
+
+    handshake(node, publisher, lambda: sum(map(is_ping, got)), ping, **kw)
     for m in messages:
         publisher.publish(m)
-    wait_for(lambda: len(got) >= len(messages), lambda: len(got),
-             what='a reply per message', spin=spin, **kw)
+    wait_for(lambda: len(got) - sum(map(is_ping, got)) >= len(messages),
+             lambda: len(got), what='a reply per message', spin=spinner(node), **kw)
+    got[:] = [m for m in got if not is_ping(m)]
     return got
 
 
